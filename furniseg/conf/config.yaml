@@ -1,0 +1,33 @@
+# furniseg root config. `energy` is deliberately not in the defaults: add it with
+# `+energy=PRESET` (python -m furniseg +energy=full depth=on).
+defaults:
+  - data: synthetic
+  - test_data: null      # used by protocol=transfer, e.g. test_data=coco test_data.root=DIR
+  - protocol: cv
+  - depth: "off"
+  - edges: canny
+  - lines: hough
+  - proposer: line_pairs
+  - augment: split_merge
+  - weighting: shape_only
+  - moves: default
+  - optimizer: rjmcmc
+  - tracking: local
+  - _self_
+
+seed: 0
+n_jobs: 1               # worker processes for per-image work inside one run
+front:
+  long_side: 500        # the rectified front is resized so that its longer side has this many px
+artifacts:
+  overlays: 6           # how many test images per fold get overlay/edge/pool pictures
+  traces: 3             # how many energy traces per fold are plotted
+
+hydra:
+  run:
+    dir: runs/hydra/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: runs/hydra/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,2 @@
+# Depth is used: depth edge forest, depth cues in the shape prior.
+enabled: true

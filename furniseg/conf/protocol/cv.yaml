@@ -1,0 +1,3 @@
+# k-fold cross-validation over `data`; folds fixed by `seed`.
+name: cv
+folds: 4

@@ -1,0 +1,1 @@
+"""Types, registries, pipeline, sampler and tracking. No plugin code lives here."""

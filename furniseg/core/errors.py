@@ -1,0 +1,15 @@
+"""Errors a user can act on. Both map to exit code 2 with one line on stderr (SPEC)."""
+
+
+class FurnisegError(Exception):
+    """Base class of the errors that are the user's to fix (bad input or bad config)."""
+
+    exit_code = 2
+
+
+class ConfigError(FurnisegError, ValueError):
+    """A config key, value or plugin name is wrong; the message names the key and what is allowed."""
+
+
+class InputError(FurnisegError, ValueError):
+    """An input file is missing, unreadable or inconsistent; the message names the file."""
