@@ -1,0 +1,5 @@
+# Shape-only weighting: probabilistic SVM on relative width, height, aspect (+ depth cues
+# with depth=on) times the label prior. use_depth comes from the depth group.
+name: shape_only
+prior: true     # multiply in the training label frequencies p(l)
+svm_c: 3.0      # C of the RBF SVM (balanced class weights, Platt-calibrated)

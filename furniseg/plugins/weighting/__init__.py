@@ -1,0 +1,8 @@
+"""Rectangle weighting p(l | r, I) (paper §3.1.2, Eq. 1–2).
+
+* ``features``: shape-prior features of rectangles (relative size, aspect, depth cues).
+* ``shape_prior``: the probabilistic SVM p(r | l) and the label prior p(l).
+* ``patches``: the M×M resampled gradient-magnitude patches the codebooks describe.
+* ``codebook``: simplex-constrained codebook fit (Eq. 2), vectorised, and codebook learning.
+* ``shape_only`` / ``codebook_svm``: the registered weighting models.
+"""
