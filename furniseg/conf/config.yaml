@@ -31,3 +31,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    mlflow_sweep:
+      _target_: furniseg.core.sweep.SweepCallback

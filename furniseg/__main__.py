@@ -1,0 +1,55 @@
+"""``python -m furniseg +energy=PRESET [overrides]`` — one experiment (or a sweep with -m)."""
+
+from __future__ import annotations
+
+import sys
+
+import hydra
+from omegaconf import DictConfig
+
+from furniseg.core.cli import fail, guarded
+
+
+def _precheck(argv: list[str]) -> None:
+    """Compose and validate every job before Hydra launches anything, so that a bad
+    config stops with exit code 2 and one line, and no run is started."""
+    from furniseg.core.config import compose, expand_sweep, validate
+
+    flags = [a for a in argv if a.startswith("-")]
+    if any(f not in ("-m", "--multirun") for f in flags):
+        return  # --help, --cfg, -cd ...: Hydra's own business
+    overrides = [a for a in argv if not a.startswith("-") and not a.startswith("hydra")]
+    jobs = [overrides]
+    if flags:
+        try:
+            jobs = expand_sweep(overrides)
+        except Exception:  # e.g. glob() needs the config loader: validated per job instead
+            return
+    for job in jobs:
+        validate(compose(job))
+
+
+@hydra.main(config_path="conf", config_name="config", version_base="1.3")
+def _task(cfg: DictConfig) -> float:
+    from furniseg.core.config import require_energy
+    from furniseg.core.experiment import run_experiment
+    from furniseg.core.registry import to_plain
+
+    plain = to_plain(cfg)
+    guarded(require_energy, plain)
+    result = guarded(run_experiment, plain)
+    return float(result.get("segmentation/combined", 0.0)) if result else 0.0
+
+
+def main() -> None:
+    guarded(_precheck, sys.argv[1:])
+    try:
+        _task()
+    except SystemExit as exc:
+        raise exc
+    except Exception as exc:  # pragma: no cover - Hydra reports its own
+        fail(str(exc), 1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""Shared command-line behaviour: exit codes and one-line errors (SPEC).
+
+0 success; 2 bad input or bad config (one line on stderr, no traceback unless
+HYDRA_FULL_ERROR=1); 1 an internal error.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from collections.abc import Callable
+from typing import Any, NoReturn
+
+from furniseg.core.errors import FurnisegError
+
+
+def fail(message: str, code: int = 2) -> NoReturn:
+    print(f"error: {message}", file=sys.stderr)
+    if os.environ.get("HYDRA_FULL_ERROR") == "1" and sys.exc_info()[0] is not None:
+        traceback.print_exc()
+    sys.exit(code)
+
+
+def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """Run fn, mapping user errors to exit 2 and interrupts to 130."""
+    try:
+        return fn(*args, **kwargs)
+    except FurnisegError as exc:
+        fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 2)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
+
+
+def parse_kv(argv: list[str], allowed: dict[str, Any], prog: str) -> dict[str, Any]:
+    """``key=value`` arguments for the small commands (datagen, predict, compare)."""
+    out = dict(allowed)
+    for arg in argv:
+        if arg in ("-h", "--help"):
+            print(f"usage: python -m {prog} " + " ".join(f"{k}={'VALUE' if v is None else v}" for k, v in allowed.items()))
+            sys.exit(0)
+        if "=" not in arg:
+            fail(f"{prog}: expected key=value, got {arg!r}; keys: {', '.join(allowed)}")
+        k, v = arg.split("=", 1)
+        if k not in allowed:
+            fail(f"{prog}: unknown key {k!r}; keys: {', '.join(allowed)}")
+        out[k] = v
+    return out

@@ -1,0 +1,83 @@
+"""Composing and validating configs outside Hydra's launch (for a clean exit-2 message
+before any job starts, and for tests and tools that need a config)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from importlib import resources
+from typing import Any
+
+from furniseg.core.errors import ConfigError
+
+CONFIG_MODULE = "furniseg.conf"
+
+
+def group_options(group: str) -> list[str]:
+    """Options of a config group, from the YAML files shipped in the package."""
+    root = resources.files(CONFIG_MODULE)
+    node = root
+    for part in group.split("/"):
+        node = node / part
+    if not node.is_dir():
+        return []
+    return sorted(p.name[:-5] for p in node.iterdir() if p.name.endswith(".yaml"))
+
+
+def compose(overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Compose the config tree with Hydra's compose API; errors become ConfigError."""
+    from hydra import compose as hcompose
+    from hydra import initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    gh = GlobalHydra.instance()
+    was = gh.is_initialized()
+    if was:
+        gh.clear()
+    try:
+        with initialize_config_module(CONFIG_MODULE, version_base="1.3"):
+            try:
+                cfg = hcompose("config", overrides=list(overrides))
+            except Exception as exc:  # Hydra/OmegaConf raise many types for a bad override
+                raise ConfigError(_first_line(exc)) from exc
+            return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return lines[0] if lines else type(exc).__name__
+
+
+def require_energy(cfg: dict[str, Any]) -> None:
+    if cfg.get("energy") is None:
+        raise ConfigError(
+            "no energy preset: add +energy=PRESET, one of: " + ", ".join(group_options("energy"))
+        )
+
+
+def validate(cfg: dict[str, Any]) -> None:
+    """Everything that can be checked without data: the energy preset, every plugin's
+    name and parameters, the protocol."""
+    from furniseg.core.pipeline import Pipeline
+
+    require_energy(cfg)
+    Pipeline(cfg)
+    proto = cfg.get("protocol", {})
+    if proto.get("name") == "transfer" and not cfg.get("test_data"):
+        raise ConfigError("protocol=transfer needs test_data (e.g. test_data=coco test_data.root=DIR)")
+    if not isinstance(cfg.get("seed"), int):
+        raise ConfigError(f"seed: expected an int, got {cfg.get('seed')!r}")
+    if not isinstance(cfg.get("n_jobs"), int) or cfg["n_jobs"] == 0:
+        raise ConfigError(f"n_jobs: expected a non-zero int, got {cfg.get('n_jobs')!r}")
+
+
+def expand_sweep(overrides: Sequence[str]) -> list[list[str]]:
+    """The override list of every job of a sweep (``a=1,2 b=x,y`` -> 4 lists)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(list(overrides))
+    batches = BasicSweeper.split_arguments(parsed, None)
+    return [list(job) for batch in batches for job in batch]

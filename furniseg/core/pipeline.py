@@ -1,0 +1,148 @@
+"""The pipeline: configured plugins run in order, ``fit(samples)`` / ``predict(sample)``.
+
+sample -> front (rectify) -> edges -> lines -> proposals -> augmentation -> weighting
+-> selection -> elements (mapped back to image pixels).
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from furniseg.core import registry as R
+from furniseg.core.errors import ConfigError
+from furniseg.core.geometry import front_to_image, rectify
+from furniseg.core.types import N_LABELS, Elements, Front, Prediction, Sample
+
+STAGES: tuple[tuple[str, R.Registry], ...] = (
+    ("edges", R.EDGES),
+    ("lines", R.LINES),
+    ("proposer", R.PROPOSERS),
+    ("augment", R.AUGMENTERS),
+    ("weighting", R.WEIGHTING),
+    ("optimizer", R.OPTIMIZERS),
+)
+
+
+def build_components(node: Mapping[str, Any] | None, registry: R.Registry, where: str,
+                     **context: Any) -> list[Any]:
+    """Build a named collection (energy terms, moves): ``{key: {weight: w, **params}}``.
+    The key is the plugin name unless the entry has its own ``name``; ``weight`` is set
+    on the built object (term weight, or a move's share of the mixture)."""
+    built = []
+    for key, params in dict(R.to_plain(node) or {}).items():
+        params = dict(params or {})
+        weight = params.pop("weight", 1.0)
+        if not isinstance(weight, int | float) or isinstance(weight, bool) or weight < 0:
+            raise ConfigError(f"{where}.{key}.weight: expected a number >= 0, got {weight!r}")
+        params.setdefault("name", key)
+        obj = registry.build(params, where=f"{where}.{key}", **context)
+        obj.weight = float(weight)
+        obj.key = key
+        built.append(obj)
+    return built
+
+
+def image_seed(seed: int, sample_id: int) -> int:
+    """A per-image seed that does not depend on the order images are processed in."""
+    return zlib.crc32(f"{seed}:{sample_id}".encode()) & 0x7FFFFFFF
+
+
+class Pipeline:
+    """All configured plugins of one experiment. Build from the composed config (plain dict
+    or DictConfig); ``fit`` trains the learning plugins; ``predict`` segments one sample."""
+
+    def __init__(self, cfg: Mapping[str, Any]) -> None:
+        cfg = R.to_plain(cfg)
+        self.cfg: dict[str, Any] = cfg
+        if "energy" not in cfg or cfg["energy"] is None:
+            raise ConfigError("energy: no preset chosen; add +energy=PRESET (e.g. +energy=full)")
+        self.use_depth = bool(cfg.get("depth", {}).get("enabled", False))
+        self.long_side = int(cfg.get("front", {}).get("long_side", 500))
+        self.seed = int(cfg.get("seed", 0))
+        self.plugins: dict[str, Any] = {}
+        for key, reg in STAGES:
+            if key not in cfg:
+                raise ConfigError(f"{key}: missing config group; choose one of: {', '.join(reg.names())}")
+            self.plugins[key] = reg.build(cfg[key], where=key, use_depth=self.use_depth)
+        energy = cfg["energy"]
+        if not isinstance(energy, Mapping) or set(energy) - {"terms"}:
+            raise ConfigError(f"energy: expected a preset with only 'terms', got keys {sorted(energy)}")
+        self.terms = build_components(energy.get("terms"), R.ENERGY_TERMS, "energy.terms", use_depth=self.use_depth)
+        if not self.terms:
+            raise ConfigError("energy.terms: the preset has no energy terms")
+        moves = cfg.get("moves") or {}
+        if set(moves) - {"kernels"}:
+            raise ConfigError(f"moves: expected only 'kernels', got keys {sorted(moves)}")
+        self.moves = build_components(moves.get("kernels"), R.MOVES, "moves.kernels")
+        if not self.moves or sum(m.weight for m in self.moves) <= 0:
+            raise ConfigError("moves.kernels: need at least one move with weight > 0")
+        self.fitted_ = False
+
+    def __getattr__(self, name: str) -> Any:
+        plugins = self.__dict__.get("plugins", {})
+        if name in plugins:
+            return plugins[name]
+        raise AttributeError(name)
+
+    def front(self, sample: Sample) -> Front:
+        return rectify(sample, self.long_side, use_depth=self.use_depth)
+
+    def fit(self, samples: Sequence[Sample]) -> Pipeline:
+        fronts = [self.front(s) for s in samples]
+        return self.fit_fronts(fronts)
+
+    def fit_fronts(self, fronts: Sequence[Front]) -> Pipeline:
+        for key, _ in STAGES:
+            self.plugins[key].fit(fronts)
+        self.fitted_ = True
+        return self
+
+    def predict(self, sample: Sample, seed: int | None = None) -> Prediction:
+        t: dict[str, float] = {}
+        t0 = time.perf_counter()
+        front = self.front(sample)
+        return self.predict_front(front, sample.id, seed=seed, timings=t, t0=t0)
+
+    def predict_front(self, front: Front, sample_id: int, seed: int | None = None,
+                      timings: dict[str, float] | None = None, t0: float | None = None) -> Prediction:
+        t = timings if timings is not None else {}
+        t0 = time.perf_counter() if t0 is None else t0
+        p = self.plugins
+
+        def lap(name: str, start: float) -> float:
+            now = time.perf_counter()
+            t[name] = now - start
+            return now
+
+        s = lap("rectify", t0)
+        edges = p["edges"].detect(front)
+        s = lap("edges", s)
+        lines = p["lines"].detect(front, edges)
+        s = lap("lines", s)
+        pool = p["proposer"].propose(front, edges, lines)
+        s = lap("proposer", s)
+        pool = p["augment"].augment(front, edges, pool)
+        s = lap("augment", s)
+        weighted = p["weighting"].weigh(front, pool.boxes)
+        s = lap("weighting", s)
+        seed = image_seed(self.seed, sample_id) if seed is None else seed
+        selection = p["optimizer"].select(weighted, self.terms, self.moves, seed)
+        s = lap("selection", s)
+        t["total"] = s - t0
+        rect = selection.entries // N_LABELS
+        labels = (selection.entries % N_LABELS).astype(np.int64)
+        fboxes = weighted.boxes[rect].reshape(-1, 4)
+        probs = weighted.probs[rect].reshape(-1, N_LABELS)
+        quads, boxes = front_to_image(fboxes, front.H)
+        elements = Elements(
+            sample_id=sample_id, boxes=boxes, labels=labels, probs=probs,
+            scores=probs[np.arange(len(labels)), labels] if len(labels) else np.zeros(0),
+            quads=quads, front_boxes=fboxes, confidence=selection.confidence,
+        )
+        return Prediction(elements=elements, front=front, edges=edges, lines=lines, pool=pool,
+                          weighted=weighted, selection=selection, timings=t)
