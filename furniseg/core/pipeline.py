@@ -146,3 +146,16 @@ class Pipeline:
         )
         return Prediction(elements=elements, front=front, edges=edges, lines=lines, pool=pool,
                           weighted=weighted, selection=selection, timings=t)
+
+    def save(self, path: str) -> None:
+        """Write the fitted pipeline (config + every plugin's learned state) to a folder."""
+        from furniseg.core.model import save_model
+
+        save_model(self, path)
+
+    @classmethod
+    def load(cls, path_or_run_id: str) -> Pipeline:
+        """A fitted pipeline from a model folder or the MLflow run that saved it."""
+        from furniseg.core.model import load_model
+
+        return load_model(path_or_run_id)
