@@ -1,0 +1,2 @@
+# No augmentation: the proposer's pool as is (ablation).
+name: none

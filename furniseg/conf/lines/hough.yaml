@@ -1,0 +1,10 @@
+# Axis-parallel Hough lines with the release's adaptive threshold (see furniseg/plugins/lines/hough.py).
+name: hough
+threshold_start: 30.0   # votes; raised by threshold_step until <= max_lines H+V lines remain
+threshold_step: 10.0
+max_lines: 30
+merge_tol: 3.0          # px: weaker lines this close to a stronger one are dropped (release: 1.5)
+score: run              # run: longest gap-tolerant run of edge pixels; count: plain Hough votes
+max_gap: 3              # px of gap bridged inside a run
+thickness: 1            # px: votes gathered from +-thickness rows/columns (0 = 1-px accumulator)
+layer: ""               # edge-map layer to vote on ("" = the binary map)

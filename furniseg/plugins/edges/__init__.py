@@ -1,0 +1,1 @@
+"""Edge detectors (``edges`` group): Canny and the paper's supervised edge forest."""

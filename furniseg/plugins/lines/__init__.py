@@ -1,0 +1,1 @@
+"""Line detectors (``lines`` group): axis-parallel lines of the edge map."""

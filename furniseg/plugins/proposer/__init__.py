@@ -1,0 +1,1 @@
+"""Rectangle proposers (``proposer`` group): IE candidates from line pairs (paper §3.1.1)."""

@@ -1,0 +1,128 @@
+"""``proposer=line_pairs``: rectangles from two horizontal and two vertical lines (§3.1.1).
+
+A hypothesis is accepted when every pixel of its border lies within chessboard distance
+``rdt`` of an edge pixel (Pohlen et al. [26]; the release's RDT). The release samples
+200,000 random line quadruples; with ~30 lines enumerating all of them is both exhaustive
+and cheaper: a distance transform turns the test into "is the border inside the
+near-edge mask", and per-line cumulative sums of that mask give each side's coverage in
+O(1), so all quadruples are scored with a few array operations.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from furniseg.core.interfaces import Proposer
+from furniseg.core.registry import PROPOSERS
+from furniseg.core.types import EdgeMap, Front, Lines, ProposalPool
+from furniseg.plugins.proposer.boxes import cluster_unique
+
+
+def near_edge_mask(binary: np.ndarray, rdt: int) -> np.ndarray:
+    """Pixels within chessboard distance ``rdt`` of an edge pixel (a (2rdt+1)^2 dilation
+    is exactly the chessboard distance transform thresholded at rdt)."""
+    if rdt <= 0:
+        return binary.astype(bool)
+    k = np.ones((2 * rdt + 1, 2 * rdt + 1), np.uint8)
+    return cv2.dilate(binary.astype(np.uint8), k) > 0
+
+
+def _pairs(pos: np.ndarray, min_spacing: float, min_size: float) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(len(pos), k=1)
+    d = pos[j] - pos[i]
+    ok = (d >= min_spacing) & (d >= min_size)
+    return i[ok], j[ok]
+
+
+def side_coverage(near: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> dict[str, np.ndarray]:
+    """Cumulative near-edge counts along each horizontal line's row (``rows``, shape
+    (nh, w+1)) and each vertical line's column (``cols``, (nv, h+1)), plus the pixel index
+    of each line."""
+    h, w = near.shape
+    ry = np.clip(np.floor(ys).astype(np.int64), 0, h - 1)
+    cx = np.clip(np.floor(xs).astype(np.int64), 0, w - 1)
+    nz = near.astype(np.int32)
+    rows = np.zeros((len(ys), w + 1), np.int32)
+    rows[:, 1:] = np.cumsum(nz[ry, :], axis=1)
+    cols = np.zeros((len(xs), h + 1), np.int32)
+    cols[:, 1:] = np.cumsum(nz[:, cx].T, axis=1)
+    return {"rows": rows, "cols": cols, "ry": ry, "cx": cx}
+
+
+def score_quadruples(
+    near: np.ndarray,
+    ys: np.ndarray,
+    xs: np.ndarray,
+    hp: tuple[np.ndarray, np.ndarray],
+    vp: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """Smallest near-edge fraction over the four sides of every (horizontal pair,
+    vertical pair) rectangle -> (n_hpairs, n_vpairs); 1.0 = the whole border is near."""
+    cov = side_coverage(near, ys, xs)
+    rows, cols, ry, cx = cov["rows"], cov["cols"], cov["ry"], cov["cx"]
+    top, bot = hp
+    left, right = vp
+    # border pixel spans: columns cx[left]..cx[right], rows ry[top]..ry[bot] (inclusive)
+    c0, c1 = cx[left][None, :], cx[right][None, :] + 1
+    r0, r1 = ry[top][:, None], ry[bot][:, None] + 1
+    width = (c1 - c0).astype(np.float64)
+    height = (r1 - r0).astype(np.float64)
+    f_top = (rows[top][:, c1[0]] - rows[top][:, c0[0]]) / width
+    f_bot = (rows[bot][:, c1[0]] - rows[bot][:, c0[0]]) / width
+    f_left = (cols[left][:, r1[:, 0]] - cols[left][:, r0[:, 0]]).T / height
+    f_right = (cols[right][:, r1[:, 0]] - cols[right][:, r0[:, 0]]).T / height
+    return np.minimum(np.minimum(f_top, f_bot), np.minimum(f_left, f_right))
+
+
+@PROPOSERS.register("line_pairs")
+class LinePairs(Proposer):
+    """Every line quadruple whose border is near edges (see module doc).
+
+    ``min_size`` is a fraction of the front's longer side (0.064 x 500 px = the release's
+    32 px), so the rule does not change with the front's resolution. ``min_border_fraction``
+    < 1 accepts a rectangle when each side is at least that fraction near an edge (1.0 =
+    the release's strict rule).
+    """
+
+    def __init__(
+        self,
+        rdt: int = 3,
+        min_spacing: float = 5.0,
+        min_size: float = 0.064,
+        min_border_fraction: float = 1.0,
+        cluster_iou: float = 0.95,
+        max_proposals: int = 0,
+    ) -> None:
+        self.rdt = rdt
+        self.min_spacing = min_spacing
+        self.min_size = min_size
+        self.min_border_fraction = min_border_fraction
+        self.cluster_iou = cluster_iou
+        self.max_proposals = max_proposals
+
+    def propose(self, front: Front, edges: EdgeMap, lines: Lines) -> ProposalPool:
+        h, w = edges.binary.shape
+        whole = np.array([[0.0, 0.0, float(w), float(h)]])
+        ys = np.asarray(lines.horizontal, dtype=np.float64)
+        xs = np.asarray(lines.vertical, dtype=np.float64)
+        min_size = self.min_size * max(h, w)
+        hp = _pairs(ys, self.min_spacing, min_size)
+        vp = _pairs(xs, self.min_spacing, min_size)
+        boxes = np.zeros((0, 4))
+        score = np.zeros(0)
+        if hp[0].size and vp[0].size:
+            near = near_edge_mask(edges.binary, self.rdt)
+            frac = score_quadruples(near, ys, xs, hp, vp)
+            a, b = np.nonzero(frac >= self.min_border_fraction - 1e-9)
+            boxes = np.stack([xs[vp[0][b]], ys[hp[0][a]], xs[vp[1][b]], ys[hp[1][a]]], axis=1)
+            score = frac[a, b]
+        # best supported first, then larger: the cluster representative is the sharpest
+        area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+        order = np.lexsort((-area, -score))
+        boxes = np.concatenate([whole, boxes[order]])
+        boxes = boxes[cluster_unique(boxes, self.cluster_iou)]
+        if self.max_proposals > 0:
+            boxes = boxes[: self.max_proposals]
+        origin = np.array(["front"] + ["lines"] * (len(boxes) - 1), dtype="<U8")
+        return ProposalPool(boxes=boxes, n_initial=len(boxes), origin=origin)

@@ -1,0 +1,50 @@
+"""hough lines: real lines found at their position, border lines always present, capped."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from furniseg.core.registry import LINES
+from furniseg.core.types import EdgeMap, Front
+
+
+def _front(h, w):
+    return Front(sample_id=0, rgb=np.zeros((h, w, 3), np.uint8), depth=None, H=np.eye(3))
+
+
+def test_lines_at_edges_and_border():
+    h, w = 300, 400
+    b = np.zeros((h, w), bool)
+    b[120, 50:350] = True  # long horizontal
+    b[40:90, 200] = True  # short vertical segment (50 px)
+    lines = LINES.build({"name": "hough"}).detect(_front(h, w), EdgeMap(b.astype(np.float32), b))
+    assert lines.horizontal[0] == 0 and lines.horizontal[-1] == h
+    assert lines.vertical[0] == 0 and lines.vertical[-1] == w
+    assert np.abs(lines.horizontal - 120.5).min() <= 1.0
+    assert np.abs(lines.vertical - 200.5).min() <= 1.0
+    assert np.all(np.diff(lines.horizontal) > 0) and np.all(np.diff(lines.vertical) > 0)
+
+
+def test_adaptive_threshold_caps_lines_and_keeps_strongest():
+    h, w = 300, 400
+    rng = np.random.default_rng(0)
+    b = rng.random((h, w)) < 0.08  # clutter
+    b[150, :] = True
+    b[:, 77] = True
+    for score in ("run", "count"):
+        det = LINES.build({"name": "hough", "score": score, "max_lines": 10})
+        lines = det.detect(_front(h, w), EdgeMap(b.astype(np.float32), b))
+        n = len(lines.horizontal) + len(lines.vertical) - 4
+        assert n <= 10
+        assert np.abs(lines.horizontal - 150.5).min() <= 1.0
+        assert np.abs(lines.vertical - 77.5).min() <= 1.0
+
+
+def test_rotated_lines_are_not_axis_parallel():
+    h, w = 300, 400
+    m = np.zeros((h, w), np.uint8)
+    cv2.line(m, (20, 20), (380, 280), 1, 1)  # a diagonal
+    b = m > 0
+    lines = LINES.build({"name": "hough"}).detect(_front(h, w), EdgeMap(b.astype(np.float32), b))
+    assert len(lines.horizontal) == 2 and len(lines.vertical) == 2
