@@ -1,0 +1,200 @@
+"""``augment=split_merge``: the paper's rectangle-set augmentation (§3.1.1).
+
+* Split: inside each large enough rectangle, the horizontal and vertical edge-pixel
+  histograms (share of each row / column of the rectangle lying on an edge); every peak
+  above ``split_min_fraction`` cuts the rectangle into two, both kept. This recovers
+  borders too short for the global line detector (a drawer split inside one column).
+* Merge: neighbours of nearly the same height side by side, and of nearly the same width
+  stacked, give their union (a double door from two leaves, a drawer pair).
+* A new rectangle enters only if its IoU with every rectangle already in the pool (and
+  every rectangle added before it) is <= ``max_iou`` (paper: 0.85).
+
+Lengths are fractions of the front's longer side (the release's pixels / 500), so the
+rules do not depend on the front's resolution.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from furniseg.core.interfaces import Augmenter
+from furniseg.core.registry import AUGMENTERS
+from furniseg.core.types import EdgeMap, Front, ProposalPool
+from furniseg.plugins.proposer.boxes import add_novel
+
+
+def edge_histograms(binary: np.ndarray, tol: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cumulative sums of "edge within ``tol`` px across the line" along rows (h, w+1) and
+    along columns (w, h+1), so a row or column segment's edge share costs O(1)."""
+    b = binary.astype(np.uint8)
+    if tol > 0:
+        bh = cv2.dilate(b, np.ones((2 * tol + 1, 1), np.uint8))
+        bv = cv2.dilate(b, np.ones((1, 2 * tol + 1), np.uint8))
+    else:
+        bh = bv = b
+    h, w = b.shape
+    rows = np.zeros((h, w + 1), np.int32)
+    rows[:, 1:] = np.cumsum(bh, axis=1)
+    cols = np.zeros((w, h + 1), np.int32)
+    cols[:, 1:] = np.cumsum(bv.T, axis=1)
+    return rows, cols
+
+
+def histogram_peaks(hist: np.ndarray, thr: float, radius: int) -> np.ndarray:
+    """Indices of local maxima of ``hist`` (within +-radius) that reach ``thr``."""
+    if hist.size == 0:
+        return np.zeros(0, np.int64)
+    k = np.ones((2 * radius + 1,), np.float64)
+    padded = np.pad(hist, radius, constant_values=-1.0)
+    win = np.lib.stride_tricks.sliding_window_view(padded, k.size).max(axis=1)
+    cand = np.flatnonzero((hist >= thr) & (hist >= win))
+    # plateaus: keep the first index of each run of equal maxima
+    if cand.size > 1:
+        cand = cand[np.concatenate([[True], np.diff(cand) > radius])]
+    return cand
+
+
+def split_boxes(
+    boxes: np.ndarray,
+    binary: np.ndarray,
+    min_area: float,
+    thr: float,
+    min_piece: float,
+    margin: int,
+    tol: int,
+    radius: int,
+) -> np.ndarray:
+    """Both pieces of every cut at an edge-histogram peak of every box (see module doc)."""
+    h, w = binary.shape
+    rows, cols = edge_histograms(binary, tol)
+    out: list[list[float]] = []
+    area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+    for x0, y0, x1, y1 in boxes[area >= min_area * h * w]:
+        c0, c1 = int(np.clip(np.ceil(x0) + margin, 0, w)), int(np.clip(np.floor(x1) - margin, 0, w))
+        r0, r1 = int(np.clip(np.ceil(y0) + margin, 0, h)), int(np.clip(np.floor(y1) - margin, 0, h))
+        if c1 - c0 < 2 or r1 - r0 < 2:
+            continue
+        # horizontal cuts: rows r0..r1-1 scored by their share of columns c0..c1-1 on an edge
+        hist_r = (rows[r0:r1, c1] - rows[r0:r1, c0]) / float(c1 - c0)
+        for r in histogram_peaks(hist_r, thr, radius) + r0:
+            y = r + 0.5
+            f = (y - y0) / (y1 - y0)
+            if min_piece <= f <= 1 - min_piece:
+                out += [[x0, y0, x1, y], [x0, y, x1, y1]]
+        hist_c = (cols[c0:c1, r1] - cols[c0:c1, r0]) / float(r1 - r0)
+        for c in histogram_peaks(hist_c, thr, radius) + c0:
+            x = c + 0.5
+            f = (x - x0) / (x1 - x0)
+            if min_piece <= f <= 1 - min_piece:
+                out += [[x0, y0, x, y1], [x, y0, x1, y1]]
+    return np.array(out, dtype=np.float64).reshape(-1, 4)
+
+
+def merge_boxes(
+    boxes: np.ndarray, size_tol: float, offset_tol: float, max_gap: float
+) -> np.ndarray:
+    """Unions of neighbours: nearly equal height side by side, nearly equal width stacked.
+    ``size_tol``/``offset_tol``/``max_gap`` in pixels; overlaps up to ``max_gap`` too."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    if len(b) < 2:
+        return np.zeros((0, 4))
+    out = []
+    for ax in (0, 1):  # 0: side by side (compare heights), 1: stacked (compare widths)
+        lo, hi = (0, 2) if ax == 0 else (1, 3)  # along the merge direction
+        plo, phi = (1, 3) if ax == 0 else (0, 2)  # across it
+        size = b[:, phi] - b[:, plo]
+        centre = 0.5 * (b[:, phi] + b[:, plo])
+        gap = b[None, :, lo] - b[:, None, hi]  # j starts after i ends
+        ok = (
+            (np.abs(size[:, None] - size[None, :]) <= size_tol)
+            & (np.abs(centre[:, None] - centre[None, :]) <= offset_tol)
+            & (np.abs(gap) <= max_gap)
+            & (b[None, :, hi] > b[:, None, hi])  # j really lies beyond i
+        )
+        i, j = np.nonzero(ok)
+        if i.size:
+            u = np.stack(
+                [
+                    np.minimum(b[i, 0], b[j, 0]),
+                    np.minimum(b[i, 1], b[j, 1]),
+                    np.maximum(b[i, 2], b[j, 2]),
+                    np.maximum(b[i, 3], b[j, 3]),
+                ],
+                axis=1,
+            )
+            out.append(u)
+    return np.concatenate(out) if out else np.zeros((0, 4))
+
+
+@AUGMENTERS.register("split_merge")
+class SplitMerge(Augmenter):
+    """Split at edge-histogram peaks and merge similar neighbours (paper §3.1.1)."""
+
+    def __init__(
+        self,
+        split: bool = True,
+        merge: bool = True,
+        max_iou: float = 0.85,
+        split_min_area: float = 0.01,
+        split_min_fraction: float = 0.8,
+        split_min_piece: float = 0.1,
+        split_margin: int = 4,
+        split_tol: int = 1,
+        split_peak_radius: int = 3,
+        merge_size_tol: float = 0.04,
+        merge_offset_tol: float = 0.04,
+        merge_max_gap: float = 0.08,
+        max_new: int = 0,
+    ) -> None:
+        self.split = split
+        self.merge = merge
+        self.max_iou = max_iou
+        self.split_min_area = split_min_area
+        self.split_min_fraction = split_min_fraction
+        self.split_min_piece = split_min_piece
+        self.split_margin = split_margin
+        self.split_tol = split_tol
+        self.split_peak_radius = split_peak_radius
+        self.merge_size_tol = merge_size_tol
+        self.merge_offset_tol = merge_offset_tol
+        self.merge_max_gap = merge_max_gap
+        self.max_new = max_new
+
+    def augment(self, front: Front, edges: EdgeMap, pool: ProposalPool) -> ProposalPool:
+        binary = edges.binary
+        h, w = binary.shape
+        scale = float(max(h, w))
+        base = pool.boxes[: pool.n_initial]
+        boxes, origin = pool.boxes, list(pool.origin)
+        for step in ("split", "merge"):
+            if not getattr(self, step):
+                continue
+            if step == "split":
+                new = split_boxes(
+                    base,
+                    binary,
+                    self.split_min_area,
+                    self.split_min_fraction,
+                    self.split_min_piece,
+                    self.split_margin,
+                    self.split_tol,
+                    self.split_peak_radius,
+                )
+            else:
+                # the whole front merges with nothing; keep it out of the pair search
+                parts = base[((base[:, 2] - base[:, 0]) < w) | ((base[:, 3] - base[:, 1]) < h)]
+                new = merge_boxes(
+                    parts,
+                    self.merge_size_tol * scale,
+                    self.merge_offset_tol * scale,
+                    self.merge_max_gap * scale,
+                )
+            new = add_novel(boxes, new, self.max_iou)
+            if self.max_new > 0:
+                new = new[: max(0, self.max_new - (len(boxes) - pool.n_initial))]
+            boxes = np.concatenate([boxes, new])
+            origin += [step] * len(new)
+        return ProposalPool(
+            boxes=boxes, n_initial=pool.n_initial, origin=np.array(origin, dtype="<U8")
+        )
