@@ -79,7 +79,7 @@ def evaluate_image(
     """Structure and label counts of one image (boxes in one common frame)."""
     pi, gi = match(pred_boxes, gt_boxes, thr)
     c = Counts(n_pred=len(pred_boxes), n_gt=len(gt_boxes), tp=len(pi))
-    np.add.at(c.confusion, (np.asarray(gt_labels)[gi], np.asarray(pred_labels)[pi]), 1)
+    np.add.at(c.confusion, (np.asarray(gt_labels, dtype=np.int64)[gi], np.asarray(pred_labels, dtype=np.int64)[pi]), 1)
     return c
 
 

@@ -1,0 +1,112 @@
+"""Every option of every config group composes and builds; bad configs stop with exit 2."""
+
+import os
+import subprocess
+import sys
+from importlib import resources
+
+import pytest
+
+from furniseg.core import registry as R
+from furniseg.core.config import compose, group_options, validate
+from furniseg.core.errors import ConfigError
+from furniseg.core.pipeline import Pipeline
+
+PLUGIN_GROUPS = {
+    "edges": R.EDGES,
+    "lines": R.LINES,
+    "proposer": R.PROPOSERS,
+    "augment": R.AUGMENTERS,
+    "weighting": R.WEIGHTING,
+    "optimizer": R.OPTIMIZERS,
+    "data": R.DATASETS,
+    "test_data": R.DATASETS,
+}
+CONF = resources.files("furniseg.conf")
+
+
+def _groups():
+    return sorted(
+        p.name for p in CONF.iterdir() if p.is_dir() and p.name not in ("hydra", "__pycache__")
+    )
+
+
+def _cases():
+    for group in _groups():
+        for option in group_options(group):
+            yield group, option
+
+
+@pytest.mark.parametrize(("group", "option"), list(_cases()))
+def test_every_option_composes_and_builds(group, option):
+    prefix = "+" if group in ("energy", "experiment", "row") else ""
+    overrides = [f"{prefix}{group}={option}"]
+    if group != "energy":
+        overrides.append("+energy=full")
+    cfg = compose(overrides)
+    if group in PLUGIN_GROUPS:
+        node = cfg[group]
+        obj = PLUGIN_GROUPS[group].build(node, where=group)
+        # every YAML key is a parameter of the plugin, and the plugin stores it unchanged
+        for key, val in node.items():
+            if key != "name":
+                assert getattr(obj, key) == val, f"{group}/{option}: {key}"
+    if group not in ("data", "test_data", "experiment", "row", "protocol"):
+        Pipeline(cfg)
+
+
+def test_depth_group_and_energy_not_in_defaults():
+    assert group_options("depth") == ["off", "on"]
+    cfg = compose([])
+    assert cfg["depth"]["enabled"] is False and "energy" not in cfg
+    with pytest.raises(ConfigError, match="no energy preset: add \\+energy=PRESET, one of: .*full"):
+        validate(cfg)
+
+
+def test_depth_off_gives_no_depth_to_plugins():
+    pipe = Pipeline(compose(["+energy=full", "depth=off"]))
+    assert pipe.use_depth is False
+    for p in pipe.plugins.values():
+        assert getattr(p, "use_depth", False) is False
+
+
+def _run(*args):
+    env = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
+    env.pop("HYDRA_FULL_ERROR", None)
+    return subprocess.run(
+        [sys.executable, "-m", "furniseg", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        ((), r"no energy preset: add \+energy=PRESET, one of: .*full"),
+        (("+energy=nope",), r"energy/nope"),
+        (("+energy=full", "edges=nope"), r"edges/nope"),
+        (("+energy=full", "edges.name=nope"), r"unknown edges plugin 'nope'; registered: .*canny"),
+        (
+            ("+energy=full", "+edges.lowthreshold=3"),
+            r"edges\.lowthreshold: not a parameter of .*allowed",
+        ),
+        (("+energy=full", "protocol.folds=four"), r"protocol\.folds|folds"),
+        (("+energy=full", "seedd=1"), r"seedd"),
+        (
+            ("+energy=full", "+energy.terms.cover.weight=abc"),
+            r"energy\.terms\.cover\.weight: expected a number",
+        ),
+    ],
+)
+def test_bad_config_exits_2_with_one_line(tmp_path, args, pattern):
+    import re
+
+    out = _run(*args, f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, out.stderr
+    assert re.search(pattern, lines[0]), lines[0]
+    assert "Traceback" not in out.stderr

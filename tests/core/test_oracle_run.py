@@ -1,0 +1,187 @@
+"""The oracle check: a pipeline whose selection returns the ground truth scores 1.0,
+through the real experiment runner, real image-frame mapping and a real MLflow store."""
+
+import numpy as np
+import pytest
+
+from furniseg.core import registry as R
+from furniseg.core.interfaces import (
+    Dataset,
+    EdgeDetector,
+    LineDetector,
+    Optimizer,
+    Proposer,
+    WeightingModel,
+)
+from furniseg.core.types import EdgeMap, Lines, ProposalPool, Sample, Selection, WeightedPool
+
+
+def make_sample(i: int) -> Sample:
+    rng = np.random.default_rng(i)
+    h, w = 240, 320
+    rgb = rng.integers(80, 120, (h, w, 3), dtype=np.uint8)
+    quad = np.array([[40, 20], [280, 20], [280, 220], [40, 220]], float)
+    boxes = np.array([[40, 20, 160, 220], [160, 20, 280, 120], [160, 120, 280, 220]], float)
+    return Sample(
+        id=100 + i, stem=f"s{i}", rgb=rgb, front_quad=quad, boxes=boxes, labels=np.array([0, 1, 2])
+    )
+
+
+@R.DATASETS.register("oracle_test_memory")
+class MemoryData(Dataset):
+    def __init__(self, n: int = 4) -> None:
+        self.n = n
+
+    def load(self):
+        return [make_sample(i) for i in range(self.n)]
+
+
+@R.EDGES.register("oracle_test_edges")
+class NoEdges(EdgeDetector):
+    def detect(self, front):
+        return EdgeMap(np.zeros(front.gray.shape, np.float32), np.zeros(front.gray.shape, bool))
+
+
+@R.LINES.register("oracle_test_lines")
+class NoLines(LineDetector):
+    def detect(self, front, edges):
+        return Lines(np.array([0.0, front.height]), np.array([0.0, front.width]))
+
+
+@R.PROPOSERS.register("oracle_test_truth")
+class TruthPlusJunk(Proposer):
+    def propose(self, front, edges, lines):
+        junk = np.array([[0, 0, front.width, front.height], [5, 5, 50, 50]], float)
+        return ProposalPool(np.vstack([front.gt_boxes, junk]), n_initial=len(front.gt_boxes) + 2)
+
+
+@R.WEIGHTING.register("oracle_test_labels")
+class TruthLabels(WeightingModel):
+    def weigh(self, front, boxes):
+        probs = np.full((len(boxes), 3), 1 / 3)
+        for i, b in enumerate(boxes):
+            hit = np.flatnonzero(np.all(np.abs(front.gt_boxes - b) < 1e-9, axis=1))
+            if len(hit):
+                probs[i] = np.eye(3)[front.gt_labels[hit[0]]]
+        return WeightedPool(boxes, probs, (front.height, front.width))
+
+
+@R.OPTIMIZERS.register("oracle_test_select")
+class SelectCertain(Optimizer):
+    def select(self, pool, terms, moves, seed):
+        rect = np.flatnonzero(pool.probs.max(axis=1) > 0.99)
+        entries = rect * 3 + pool.probs[rect].argmax(axis=1)
+        return Selection(
+            entries=entries,
+            energy=0.0,
+            info={"proposals_per_s": 1.0, "acceptance": 1.0, "trace": [1.0, 0.0]},
+        )
+
+
+@R.ENERGY_TERMS.register("oracle_test_term")
+class ZeroTerm:
+    def __init__(self) -> None:
+        pass
+
+
+@R.MOVES.register("oracle_test_move")
+class NoMove:
+    def __init__(self) -> None:
+        pass
+
+
+def oracle_cfg():
+    return {
+        "data": {"name": "oracle_test_memory", "n": 4},
+        "test_data": None,
+        "protocol": {"name": "cv", "folds": 2},
+        "depth": {"enabled": False},
+        "edges": {"name": "oracle_test_edges"},
+        "lines": {"name": "oracle_test_lines"},
+        "proposer": {"name": "oracle_test_truth"},
+        "augment": {"name": "oracle_test_none"},
+        "weighting": {"name": "oracle_test_labels"},
+        "optimizer": {"name": "oracle_test_select"},
+        "energy": {"terms": {"oracle_test_term": {"weight": 1.0}}},
+        "moves": {"kernels": {"oracle_test_move": {"weight": 1.0}}},
+        "tracking": {"uri": None, "experiment": "oracle"},
+        "seed": 0,
+        "n_jobs": 1,
+        "front": {"long_side": 200},
+        "artifacts": {"overlays": 1, "traces": 1},
+    }
+
+
+@R.AUGMENTERS.register("oracle_test_none")
+class KeepPool:
+    def augment(self, front, edges, pool):
+        return pool
+
+    def fit(self, fronts):
+        return self
+
+
+def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
+    from mlflow.tracking import MlflowClient
+
+    from furniseg.core.experiment import run_experiment
+
+    monkeypatch.chdir(tmp_path)
+    m = run_experiment(oracle_cfg())
+    for key in (
+        "structure/precision",
+        "structure/recall",
+        "structure/f1",
+        "label/acc_door",
+        "label/acc_drawer",
+        "label/acc_shelf",
+        "segmentation/combined",
+        "proposals/recall",
+        "label/oracle_acc_shelf",
+    ):
+        assert m[key] == pytest.approx(1.0), key
+    assert m["proposals/pool_size"] == 5
+    out = capsys.readouterr().out
+    assert "MLflow run:" in out and "100.0" in out
+    client = MlflowClient(f"sqlite:///{tmp_path}/runs/mlflow.db")
+    exp = client.get_experiment_by_name("oracle")
+    (run,) = client.search_runs([exp.experiment_id])
+    assert run.info.status == "FINISHED"
+    assert run.data.metrics["structure/f1"] == 1.0
+    hist = client.get_metric_history(run.info.run_id, "folds/structure/f1")
+    assert sorted(h.step for h in hist) == [0, 1]
+    assert run.data.params["protocol.folds"] == "2"
+    assert run.data.tags["furniseg.version"]
+    arts = {a.path for a in client.list_artifacts(run.info.run_id)}
+    assert {"predictions_coco.json", "metrics.json", "config.json", "overlays"} <= arts
+
+
+def test_failed_run_is_marked_failed_and_keeps_outputs(tmp_path, monkeypatch):
+    from mlflow.tracking import MlflowClient
+
+    from furniseg.core.experiment import run_experiment
+
+    @R.OPTIMIZERS.register("oracle_test_broken")
+    class Broken(SelectCertain):
+        calls = 0
+
+        def select(self, pool, terms, moves, seed):
+            Broken.calls += 1
+            if Broken.calls > 1:
+                raise RuntimeError("boom")
+            return super().select(pool, terms, moves, seed)
+
+    monkeypatch.chdir(tmp_path)
+    cfg = oracle_cfg()
+    cfg["optimizer"] = {"name": "oracle_test_broken"}
+    with pytest.raises(RuntimeError, match="boom"):
+        run_experiment(cfg)
+    client = MlflowClient(f"sqlite:///{tmp_path}/runs/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("oracle").experiment_id])
+    assert run.info.status == "FAILED"
+    lines = (
+        (tmp_path / "runs" / "outputs" / run.info.run_id / "predictions.jsonl")
+        .read_text()
+        .splitlines()
+    )
+    assert len(lines) == 1  # the image finished before the error is kept
