@@ -86,3 +86,35 @@ def without_depth(front: Front) -> Front:
         gt_boxes=front.gt_boxes,
         gt_labels=front.gt_labels,
     )
+
+
+class NoDepthFront(Front):
+    """A front whose depth attribute explodes when read: proves depth off never reads it."""
+
+    @property
+    def depth(self):  # type: ignore[override]
+        raise AssertionError("depth was read with use_depth=False")
+
+    @depth.setter
+    def depth(self, value) -> None:
+        pass
+
+
+def no_depth(f: Front) -> Front:
+    return NoDepthFront(
+        sample_id=f.sample_id,
+        rgb=f.rgb,
+        depth=None,
+        H=f.H,
+        gt_boxes=f.gt_boxes,
+        gt_labels=f.gt_labels,
+    )
+
+
+def class_accuracy(model, fronts) -> np.ndarray:
+    hits, total = np.zeros(3), np.zeros(3)
+    for f in fronts:
+        pool = model.weigh(f, f.gt_boxes)
+        np.add.at(hits, f.gt_labels, pool.probs.argmax(1) == f.gt_labels)
+        np.add.at(total, f.gt_labels, 1)
+    return hits / np.maximum(total, 1)

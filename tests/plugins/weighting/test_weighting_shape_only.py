@@ -2,34 +2,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from handmade import random_fronts, without_depth
+from handmade import class_accuracy, no_depth, random_fronts, without_depth
 
 from furniseg.core.registry import WEIGHTING
-from furniseg.core.types import Front
 from furniseg.plugins.weighting.features import depth_shape_features, front_plane_depth
-
-
-class NoDepthFront(Front):
-    """A front whose depth attribute explodes when read: proves depth off never reads it."""
-
-    @property
-    def depth(self):  # type: ignore[override]
-        raise AssertionError("depth was read with use_depth=False")
-
-    @depth.setter
-    def depth(self, value) -> None:
-        pass
-
-
-def _no_depth(f: Front) -> Front:
-    return NoDepthFront(
-        sample_id=f.sample_id,
-        rgb=f.rgb,
-        depth=None,
-        H=f.H,
-        gt_boxes=f.gt_boxes,
-        gt_labels=f.gt_labels,
-    )
 
 
 @pytest.fixture(scope="module")
@@ -37,28 +13,19 @@ def fronts():
     return random_fronts(24, seed=1)
 
 
-def _class_accuracy(model, fronts) -> np.ndarray:
-    hits, total = np.zeros(3), np.zeros(3)
-    for f in fronts:
-        pool = model.weigh(f, f.gt_boxes)
-        np.add.at(hits, f.gt_labels, pool.probs.argmax(1) == f.gt_labels)
-        np.add.at(total, f.gt_labels, 1)
-    return hits / np.maximum(total, 1)
-
-
 @pytest.mark.parametrize("use_depth", [False, True])
 def test_shape_only_learns_and_sums_to_one(fronts, use_depth):
     model = WEIGHTING.build({"name": "shape_only"}, use_depth=use_depth)
     train, test = fronts[:18], fronts[18:]
     if not use_depth:
-        train, test = [_no_depth(f) for f in train], [_no_depth(f) for f in test]
+        train, test = [no_depth(f) for f in train], [no_depth(f) for f in test]
     model.fit(train)
     pool = model.weigh(test[0], test[0].gt_boxes)
     assert pool.probs.shape == (len(test[0].gt_boxes), 3)
     np.testing.assert_allclose(pool.probs.sum(1), 1.0, atol=1e-9)
     assert np.isfinite(pool.probs).all()
     assert set(pool.factors) >= {"shape", "prior"}
-    acc = _class_accuracy(model, test)
+    acc = class_accuracy(model, test)
     # shelves and drawers share their shape here: only depth separates them
     assert acc[0] > 0.9
     if use_depth:
