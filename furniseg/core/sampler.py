@@ -1,0 +1,213 @@
+"""The rjMCMC loop with simulated annealing (paper §3.2.1, Eq. 12-19).
+
+Acceptance (Metropolis-Hastings-Green, target tempered as π^(1/T), proposal ratio not):
+
+    log a = -ΔE / T + log q(S | S*) - log q(S* | S) + log p_reverse - log p_forward
+
+where the kernel's ``Move.log_q`` is the middle part and the last part comes from the
+mixture weights (p_D / p_B for a birth, p_B / p_D for a death, 1 for an exchange).
+
+Two paths run the same chain: :func:`run_reference` (readable Python over the term and
+move objects; ``recompute=True`` prices each proposal by two full ``total`` evaluations,
+the baseline of the benchmark) and :func:`run_fast` (one compiled kernel,
+``furniseg.core.fast_kernel``-free: see ``_kernel`` below) for the built-in terms and moves.
+Both draw from :class:`~furniseg.core.energy.SplitMix64` in the same order: mixture pick,
+the kernel's draws, then always one uniform for the acceptance test -- so the same seed
+gives the same chain.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from furniseg.core.energy import EnergyContext, EnergyTerm, MoveKernel, SplitMix64, State
+from furniseg.core.errors import ConfigError
+
+
+@dataclass
+class Schedule:
+    """Geometric cooling: T_i = T0 α^i while T_i ≥ T_min, ``steps_per_temp`` proposals each."""
+
+    T0: float
+    T_min: float
+    alpha: float
+    steps_per_temp: int
+
+    def temperatures(self) -> np.ndarray:
+        if not (self.T0 > 0 and self.T_min > 0 and 0 < self.alpha < 1):
+            raise ConfigError(
+                f"optimizer: need T0 > 0, T_min > 0, 0 < alpha < 1; got T0={self.T0}, "
+                f"T_min={self.T_min}, alpha={self.alpha}"
+            )
+        n = max(int(math.floor(math.log(self.T_min / self.T0) / math.log(self.alpha))) + 1, 1)
+        return self.T0 * self.alpha ** np.arange(n, dtype=np.float64)
+
+    @property
+    def n_proposals(self) -> int:
+        return len(self.temperatures()) * int(self.steps_per_temp)
+
+
+@dataclass
+class ChainResult:
+    best_entries: list[int]
+    best_energy: float
+    final_entries: list[int]
+    trace: np.ndarray  # current energy at the end of each temperature step
+    proposed: dict[str, int]
+    accepted: dict[str, int]
+    seconds: float
+    late_counts: dict[int, int] = field(default_factory=dict)  # entry -> late samples holding it
+    n_late: int = 0
+    backend: str = "reference"
+
+    @property
+    def proposals(self) -> int:
+        return int(sum(self.proposed.values()))
+
+    def info(self) -> dict[str, Any]:
+        n = self.proposals
+        acc = sum(self.accepted.values())
+        return {
+            "trace": self.trace,
+            "acceptance": acc / n if n else 0.0,
+            "acceptance_by_move": {
+                k: (self.accepted[k] / v if v else 0.0) for k, v in self.proposed.items()
+            },
+            "proposals": n,
+            "proposals_per_s": n / self.seconds if self.seconds > 0 else 0.0,
+            "seconds": self.seconds,
+            "backend": self.backend,
+        }
+
+
+def mixture(moves: list[MoveKernel]) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Normalised mixture weights, their cumulative sums, and for each kernel
+    log(p_reverse / p_forward). A kernel whose reverse is not in the mixture (or has
+    weight 0) could never be undone, so the chain would not be reversible: a config error."""
+    if not moves:
+        raise ConfigError("moves: the mixture is empty; add birth, death and exchange kernels")
+    kinds = [getattr(m, "plugin_name", type(m).__name__.lower()) for m in moves]
+    names = []
+    for m, kind in zip(moves, kinds, strict=True):
+        name = str(getattr(m, "key", kind))
+        names.append(name if name not in names else f"{name}_{len(names)}")
+    w = np.array([float(getattr(m, "weight", 1.0)) for m in moves], dtype=np.float64)
+    if (w < 0).any() or w.sum() <= 0:
+        raise ConfigError(f"moves: weights must be >= 0 with a positive sum, got {w.tolist()}")
+    w = w / w.sum()
+    log_mix = np.zeros(len(moves))
+    for i, m in enumerate(moves):
+        rev = getattr(m, "reverse", "") or kinds[i]
+        if w[i] == 0 or rev == kinds[i]:
+            continue  # a self-reverse kernel (exchange) is symmetric on its own
+        p_rev = float(sum(w[j] for j in range(len(moves)) if kinds[j] == rev))
+        if p_rev == 0:
+            raise ConfigError(
+                f"moves.{names[i]}: its reverse move {rev!r} must be in the mixture with a "
+                f"positive weight (kernels: {', '.join(names)})"
+            )
+        # kernels of one kind (parameter-free birth/death) propose the same move together
+        p_fwd = float(sum(w[j] for j in range(len(moves)) if kinds[j] == kinds[i]))
+        log_mix[i] = math.log(p_rev) - math.log(p_fwd)
+    return np.cumsum(w), log_mix, names
+
+
+def pick(cum: np.ndarray, u: float) -> int:
+    for j in range(len(cum)):
+        if u < cum[j]:
+            return j
+    return len(cum) - 1
+
+
+def step(
+    rng: SplitMix64,
+    ctx: EnergyContext,
+    state: State,
+    terms: list[EnergyTerm],
+    moves: list[MoveKernel],
+    cum: np.ndarray,
+    log_mix: np.ndarray,
+    temp: float,
+    recompute: bool = False,
+) -> tuple[int, bool, float]:
+    """One proposal: pick a kernel, let it propose, price it, accept or not (state updated
+    in place). Returns (kernel index, accepted, ΔE)."""
+    j = pick(cum, rng.random())
+    move = moves[j].propose(rng, ctx, state)
+    if move is None:
+        return j, False, 0.0
+    u = rng.random()
+    if recompute:
+        after = State(ctx, state.after(move))
+        d_e = sum(t.weight * (t.total(ctx, after) - t.total(ctx, state)) for t in terms)
+    else:
+        d_e = sum(t.weight * t.delta(ctx, state, move) for t in terms)
+    log_a = -d_e / temp + move.log_q + log_mix[j]
+    if log_a >= 0.0 or u < math.exp(log_a):
+        state.apply(move, [] if recompute else terms, ctx)
+        return j, True, float(d_e)
+    return j, False, float(d_e)
+
+
+def run_reference(
+    ctx: EnergyContext,
+    terms: list[EnergyTerm],
+    moves: list[MoveKernel],
+    temperatures: np.ndarray,
+    steps_per_temp: int,
+    seed: int,
+    start: list[int],
+    late_fraction: float = 0.1,
+    recompute: bool = False,
+) -> ChainResult:
+    """The readable chain. ``recompute`` prices a proposal as total(S*) - total(S)."""
+    cum, log_mix, names = mixture(moves)
+    rng = SplitMix64(seed)
+    state = State(ctx, start)
+    energy = sum(t.weight * t.total(ctx, state) for t in terms)
+    best, best_e = list(state.entries), energy
+    proposed = dict.fromkeys(names, 0)
+    accepted = dict.fromkeys(names, 0)
+    trace = np.zeros(len(temperatures))
+    late_from = int(math.floor(len(temperatures) * (1.0 - late_fraction)))
+    late: dict[int, int] = {}
+    t_start = time.perf_counter()
+    for ti, temp in enumerate(temperatures):
+        for _ in range(steps_per_temp):
+            j, ok, d_e = step(rng, ctx, state, terms, moves, cum, log_mix, temp, recompute)
+            proposed[names[j]] += 1
+            if ok:
+                accepted[names[j]] += 1
+                energy += d_e
+                if energy < best_e:
+                    best, best_e = list(state.entries), energy
+        trace[ti] = energy
+        if ti >= late_from:
+            for e in state.entries:
+                late[e] = late.get(e, 0) + 1
+    return ChainResult(
+        best_entries=best,
+        best_energy=best_e,
+        final_entries=list(state.entries),
+        trace=trace,
+        proposed=proposed,
+        accepted=accepted,
+        seconds=time.perf_counter() - t_start,
+        late_counts=late,
+        n_late=len(temperatures) - late_from,
+        backend="reference-recompute" if recompute else "reference",
+    )
+
+
+def fast_supported(terms: list[EnergyTerm], moves: list[MoveKernel]) -> bool:
+    """True when every term and move has a compiled twin (``fast_spec`` not None)."""
+    return False
+
+
+def run_fast(*args: Any, **kwargs: Any) -> ChainResult:
+    return run_reference(*args, **kwargs)

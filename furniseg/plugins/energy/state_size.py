@@ -1,0 +1,40 @@
+"""State size energy E_s (paper Eq. 11)."""
+
+from __future__ import annotations
+
+from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
+from furniseg.core.registry import ENERGY_TERMS
+
+
+@ENERGY_TERMS.register("state_size")
+class StateSize(EnergyTerm):
+    """E_s = -K / D + single_penalty * [K = 1]   (Eq. 11).
+
+    The paper's D is the pool size N (``divisor: null``), which makes the term vanish for
+    pools of hundreds of rectangles; the release uses D = 10 and adds 0.25 to one-element
+    states (its constant +1 is dropped: constants do not change the chain). Defaults are
+    the release's.
+    """
+
+    def __init__(self, divisor: float | None = 10.0, single_penalty: float = 0.25) -> None:
+        self.divisor = divisor
+        self.single_penalty = single_penalty
+
+    def _d(self, ctx: EnergyContext) -> float:
+        return float(self.divisor) if self.divisor else float(max(ctx.n_rects, 1))
+
+    def total(self, ctx: EnergyContext, state: State) -> float:
+        return self.value(ctx, state.k)
+
+    def init_cache(self, ctx: EnergyContext, state: State) -> int:
+        return state.k
+
+    def next_cache(self, ctx: EnergyContext, state: State, move: Move) -> int:
+        return self._cache(ctx, state) + {"birth": 1, "death": -1}.get(move.kind, 0)
+
+    def value(self, ctx: EnergyContext, cache: int) -> float:
+        k = int(cache)
+        return -k / self._d(ctx) + (self.single_penalty if k == 1 else 0.0)
+
+    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
+        return (3, (float(self.divisor or 0.0), float(self.single_penalty)))

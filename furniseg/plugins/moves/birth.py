@@ -1,0 +1,39 @@
+"""Birth move (paper Eq. 13-15)."""
+
+from __future__ import annotations
+
+import math
+
+from furniseg.core.energy import EnergyContext, Move, MoveKernel, SplitMix64, State, draw_free_rect
+from furniseg.core.registry import MOVES
+from furniseg.core.types import N_LABELS
+
+
+@MOVES.register("birth")
+class Birth(MoveKernel):
+    """Add one entry, drawn uniformly among the B(S) = 3 (N - k) entries whose rectangle is
+    not in the state (N rectangles in the pool, k in the state).
+
+    Proposal ratio (Jacobian 1): q_D(S | S*) / q_B(S* | S) = (1 / (k + 1)) / (1 / B(S))
+    = 3 (N - k) / (k + 1). With the pool counted in entries (3N of them) this is the
+    METHOD_NOTES' (N_e - k) / (k + 1) restricted to entries of free rectangles; the paper's
+    Eq. 15 prints (N - k) / k, which is off by one in the denominator (the reverse death
+    chooses among the k + 1 elements of S*).
+    """
+
+    reverse = "death"
+
+    def __init__(self) -> None:
+        pass
+
+    def propose(self, rng: SplitMix64, ctx: EnergyContext, state: State) -> Move | None:
+        k = state.k
+        if k >= min(ctx.n_rects, ctx.max_elements):
+            return None
+        r = draw_free_rect(rng, ctx, state)
+        label = rng.integers(N_LABELS)
+        log_q = math.log(N_LABELS * (ctx.n_rects - k)) - math.log(k + 1)
+        return Move("birth", add=r * N_LABELS + label, log_q=log_q, reverse=self.reverse)
+
+    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
+        return (0, ())

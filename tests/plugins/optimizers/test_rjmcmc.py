@@ -1,0 +1,92 @@
+"""optimizer=rjmcmc: finds a hidden grid, reports what the pipeline logs, is reproducible."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from furniseg.core.energy import grid_pool
+from furniseg.core.pipeline import build_components
+from furniseg.core.registry import ENERGY_TERMS, MOVES, OPTIMIZERS, init_parameters
+
+CONF = Path(__file__).resolve().parents[3] / "furniseg" / "conf"
+
+
+def load(group: str, option: str) -> dict:
+    return yaml.safe_load((CONF / group / f"{option}.yaml").read_text())
+
+
+def terms_of(preset: str) -> list:
+    return build_components(load("energy", preset)["terms"], ENERGY_TERMS, "energy.terms")
+
+
+def default_moves() -> list:
+    return build_components(load("moves", "default")["kernels"], MOVES, "moves.kernels")
+
+
+@pytest.mark.parametrize("backend", ["reference", "auto"])
+def test_finds_the_hidden_grid_with_the_full_energy(backend):
+    pool, truth = grid_pool(0, seed=2)
+    opt = OPTIMIZERS.build(
+        {**load("optimizer", "rjmcmc"), "backend": backend, "alpha": 0.8, "steps_per_temp": 400}
+    )
+    sel = opt.select(pool, terms_of("full"), default_moves(), seed=0)
+    assert sorted(sel.entries.tolist()) == truth.tolist()
+    info = sel.info
+    for key in (
+        "trace",
+        "acceptance",
+        "acceptance_by_move",
+        "proposals",
+        "proposals_per_s",
+        "seconds",
+    ):
+        assert key in info
+    assert set(info["acceptance_by_move"]) == {"birth", "death", "exchange"}
+    assert info["proposals"] == len(info["trace"]) * 400
+    assert 0 < info["acceptance"] < 1
+    assert sel.confidence is not None and sel.confidence.shape == sel.entries.shape
+    assert ((0 <= sel.confidence) & (sel.confidence <= 1)).all()
+
+
+def test_seeded_and_reproducible():
+    pool, _ = grid_pool(3, seed=1)
+    opt = OPTIMIZERS.build(
+        {"name": "rjmcmc", "alpha": 0.7, "steps_per_temp": 200, "backend": "reference"}
+    )
+    a = opt.select(pool, terms_of("cover_overlap"), default_moves(), seed=3)
+    b = opt.select(pool, terms_of("cover_overlap"), default_moves(), seed=3)
+    assert np.array_equal(a.entries, b.entries) and np.array_equal(a.info["trace"], b.info["trace"])
+
+
+@pytest.mark.parametrize("option", ["rjmcmc", "rjmcmc_release"])
+def test_yaml_keys_are_parameters(option):
+    cfg = load("optimizer", option)
+    cls = OPTIMIZERS.get(cfg.pop("name"))
+    assert set(cfg) <= set(init_parameters(cls))
+
+
+def test_release_schedule_is_the_release_one():
+    opt = OPTIMIZERS.build(load("optimizer", "rjmcmc_release"))
+    assert opt.schedule().n_proposals == pytest.approx(1.84e6, rel=0.01)
+
+
+def test_every_energy_preset_builds_and_says_what_it_is():
+    presets = sorted(p.stem for p in (CONF / "energy").glob("*.yaml"))
+    assert {
+        "full",
+        "cover",
+        "overlap",
+        "weight",
+        "cover_overlap",
+        "cover_overlap_weight",
+        "label_smoothing",
+        "layout_variance",
+        "state_size",
+    } <= set(presets)
+    for p in presets:
+        assert (CONF / "energy" / f"{p}.yaml").read_text().startswith("#")
+        assert terms_of(p)
