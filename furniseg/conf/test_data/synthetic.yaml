@@ -1,0 +1,14 @@
+# The built-in synthetic RGB-D set (generated on first use, cached under runs/datasets/).
+name: synthetic
+n: 160
+seed: 0
+cache_dir: null     # default <cwd>/runs/datasets
+width: 640
+height: 480
+focal: 525.0        # pinhole focal length, px
+distance_min: 0.8   # camera to front, metres
+distance_max: 3.5
+p_jpeg: 0.3         # share of images with JPEG artefacts
+noise: 1.0          # RGB noise/blur scale (0 = clean)
+p_objects: 0.5      # chance of objects inside an open compartment
+depth_noise: true   # Kinect noise, quantisation, missing readings

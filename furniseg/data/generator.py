@@ -1,0 +1,57 @@
+"""The synthetic RGB-D furniture generator: layout -> scene -> render -> sensors -> Sample."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from furniseg.core.types import Sample
+from furniseg.data.layout import Layout, make_layout
+from furniseg.data.params import GeneratorParams
+from furniseg.data.render import Camera, render
+from furniseg.data.scene import build_scene
+from furniseg.data.sensor import camera_rgb, kinect_depth
+
+
+def layout_for(params: GeneratorParams, index: int) -> tuple[Layout, np.random.Generator]:
+    """The furniture of image ``index`` and the random state that goes on to render it."""
+    rng = np.random.default_rng([params.seed, index, 0x5EED])
+    for _ in range(20):  # a layout without any element is rare; draw again
+        layout = make_layout(rng)
+        if layout.cells:
+            break
+    return layout, rng
+
+
+def generate_sample(params: GeneratorParams, index: int) -> Sample:
+    """Image ``index`` of the set: depends only on (params, index), so any subset of a set
+    can be regenerated on its own."""
+    layout, rng = layout_for(params, index)
+    cam = Camera(params.focal, params.width, params.height)
+    scene = build_scene(
+        layout, cam, rng, params.distance_min, params.distance_max, params.p_objects
+    )
+    out = render(scene.quads, scene.mats, cam, scene.light, scene.recesses, scene.occluder)
+    rgb = camera_rgb(out["rgb"], rng, params.noise, params.p_jpeg)
+    if params.depth_noise:
+        depth = kinect_depth(out["depth"], out["cos"], rng, out["missing"])
+    else:
+        depth = (np.rint(out["depth"] * 1000.0) / 1000.0).astype(np.float32)
+    stem = f"synth_{index:04d}"
+    return Sample(
+        id=index + 1,
+        stem=stem,
+        rgb=rgb,
+        depth=depth,
+        front_quad=scene.front_quad,
+        boxes=scene.boxes,
+        labels=scene.labels,
+        file_name=f"rgb/{stem}.png",
+        meta={"archetype": layout.archetype, "distance_m": round(scene.distance, 4)},
+    )
+
+
+def generate(params: GeneratorParams) -> Iterator[Sample]:
+    for i in range(params.n):
+        yield generate_sample(params, i)

@@ -1,0 +1,77 @@
+"""Pictures of a dataset: a contact sheet with the ground truth drawn and an RGB/depth/GT
+triple. ``python -m furniseg.data.pictures [out=docs/images] [n=160] [seed=0]``."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from furniseg.core.types import Sample
+
+COLORS = {
+    0: (230, 60, 40),
+    1: (40, 170, 60),
+    2: (40, 100, 240),
+}  # door red, drawer green, shelf blue
+
+
+def draw_gt(s: Sample, thickness: int = 2) -> np.ndarray:
+    img = s.rgb.copy()
+    if s.front_quad is not None:
+        cv2.polylines(img, [np.rint(s.front_quad).astype(np.int32)], True, (255, 220, 0), 1)
+    for box, lab in zip(s.boxes, s.labels, strict=True):
+        x0, y0, x1, y1 = np.rint(box).astype(int)
+        cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), COLORS[int(lab)], thickness)
+    return img
+
+
+def depth_colour(depth: np.ndarray | None, shape: tuple[int, int]) -> np.ndarray:
+    if depth is None:
+        return np.zeros((*shape, 3), np.uint8)
+    valid = depth > 0
+    lo, hi = np.percentile(depth[valid], [1, 99]) if valid.any() else (0.0, 1.0)
+    d8 = (np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1) * 255).astype(np.uint8)
+    col = cv2.cvtColor(cv2.applyColorMap(d8, cv2.COLORMAP_TURBO), cv2.COLOR_BGR2RGB)
+    col[~valid] = 0
+    return col
+
+
+def contact_sheet(samples: Sequence[Sample], cols: int = 16, thumb: int = 160) -> np.ndarray:
+    th = thumb * 3 // 4
+    rows = -(-len(samples) // cols)
+    sheet = np.full((rows * th, cols * thumb, 3), 255, np.uint8)
+    for k, s in enumerate(samples):
+        img = cv2.resize(draw_gt(s, 4), (thumb, th), interpolation=cv2.INTER_AREA)
+        r, c = divmod(k, cols)
+        sheet[r * th : (r + 1) * th, c * thumb : (c + 1) * thumb] = img
+    return sheet
+
+
+def triple(s: Sample) -> np.ndarray:
+    return np.concatenate([s.rgb, depth_colour(s.depth, s.rgb.shape[:2]), draw_gt(s, 2)], axis=1)
+
+
+def save_rgb(path: Path, img: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+
+
+def main(argv: list[str]) -> int:
+    from furniseg.data.generator import generate
+    from furniseg.data.params import GeneratorParams
+
+    args = dict(a.split("=", 1) for a in argv)
+    out = Path(args.pop("out", "docs/images"))
+    index = int(args.pop("triple", "5"))
+    samples = list(generate(GeneratorParams.from_strings(args)))
+    save_rgb(out / "dataset_contact_sheet.png", contact_sheet(samples))
+    save_rgb(out / "dataset_triple.png", triple(samples[min(index, len(samples) - 1)]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

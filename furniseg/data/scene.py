@@ -1,0 +1,281 @@
+"""A layout placed in front of the camera as 3D surfaces with materials, plus its ground
+truth (boxes in image pixels and the front face) computed from the same geometry."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from furniseg.data.layout import Cell, Layout
+from furniseg.data.materials import Material, finish_material, make_material
+from furniseg.data.render import Camera, Light, Quad, Recess, add_box
+
+LABEL_INDEX = {"door": 0, "drawer": 1, "shelf": 2}
+WALL, FLOOR, CARCASS, FRONT, FRONT2, INTERIOR, CAVITY, METAL, GLASS, OBJ0 = range(10)
+N_OBJECT_MATS = 6
+
+
+@dataclass
+class Scene:
+    quads: list[Quad]
+    mats: list[Material]
+    cam: Camera
+    light: Light
+    recesses: list[Recess]
+    occluder: tuple
+    boxes: np.ndarray  # (n, 4) image pixels
+    labels: np.ndarray
+    front_quad: np.ndarray  # (4, 2) TL TR BR BL
+    distance: float
+
+
+def _materials(rng: np.random.Generator) -> list[Material]:
+    front = finish_material(rng)
+    carcass = front if rng.random() < 0.55 else finish_material(rng)
+    front2 = front if rng.random() < 0.8 else finish_material(rng)
+    interior = carcass if rng.random() < 0.6 else make_material("plain", rng)
+    wall = make_material("wall", rng, tuple(rng.uniform(0.55, 0.95) * rng.uniform(0.85, 1.0, 3)))
+    floor_kind = str(rng.choice(["floor_wood", "floor_tile", "carpet"], p=[0.5, 0.3, 0.2]))
+    floor = make_material(floor_kind, rng, tuple(rng.uniform(0.2, 0.8, 3)))
+    cavity = make_material("dark", rng, tuple(np.full(3, rng.uniform(0.04, 0.15))))
+    metal = make_material("metal", rng)
+    glass = make_material("glass", rng, tuple(rng.uniform(0.15, 0.45, 3)))
+    objs = [
+        make_material(str(rng.choice(["paint", "plain", "wood"])), rng)
+        for _ in range(N_OBJECT_MATS)
+    ]
+    return [wall, floor, carcass, front, front2, interior, cavity, metal, glass, *objs]
+
+
+def _place_camera(layout: Layout, cam: Camera, rng: np.random.Generator, dmin: float, dmax: float):
+    """Distance and offset so that the furniture fills 45-90% of the frame, off-centre."""
+    htot = layout.H + layout.base_h
+    fill = rng.uniform(0.45, 0.9)
+    z = cam.f * max(layout.W / (fill * cam.width), htot / (fill * cam.height))
+    z = float(np.clip(z, dmin, dmax))
+    z = max(z, cam.f * max(layout.W / (0.95 * cam.width), htot / (0.95 * cam.height)))
+    w_px, h_px = cam.f * layout.W / z, cam.f * htot / z
+    margin = 6.0
+    u_left = rng.uniform(margin, max(margin, cam.width - margin - w_px))
+    v_top = rng.uniform(margin, max(margin, cam.height - margin - h_px))
+    return z, (u_left - cam.cx) * z / cam.f, (v_top - cam.cy) * z / cam.f
+
+
+def _front(
+    quads: list[Quad], c: Cell, X0: float, Y0: float, zf: float, t: float, mat: int, rng
+) -> None:
+    """A door or drawer front: board with its edges, shaker/glass panel and handles."""
+    assert c.front is not None
+    x0, y0, x1, y1 = c.front[0] + X0, c.front[1] + Y0, c.front[2] + X0, c.front[3] + Y0
+    grain_t = c.kind == "door" or rng.random() < 0.3
+    face = Quad(2, zf, (x0, x1), (y0, y1), mat, grain_t=grain_t)
+    quads.append(face)
+    if t > 1e-4:
+        for q in (
+            Quad(0, x0, (zf, zf + t), (y0, y1), mat),
+            Quad(0, x1, (zf, zf + t), (y0, y1), mat),
+            Quad(1, y0, (x0, x1), (zf, zf + t), mat),
+            Quad(1, y1, (x0, x1), (zf, zf + t), mat),
+        ):
+            quads.append(q)
+    if c.style in ("shaker", "glass"):
+        m = min(rng.uniform(0.035, 0.08), 0.22 * min(x1 - x0, y1 - y0))
+        hx0, hx1, hy0, hy1 = x0 + m, x1 - m, y0 + m, y1 - m
+        face.holes.append((hx0, hx1, hy0, hy1))
+        d = rng.uniform(0.004, 0.01)
+        glass = c.style == "glass"
+        inner = Quad(2, zf + d, (hx0, hx1), (hy0, hy1), GLASS if glass else mat, grain_t=grain_t)
+        inner.missing = 0.4 if glass else 0.0
+        quads += [
+            inner,
+            Quad(0, hx0, (zf, zf + d), (hy0, hy1), mat),
+            Quad(0, hx1, (zf, zf + d), (hy0, hy1), mat),
+        ]
+        quads += [
+            Quad(1, hy0, (hx0, hx1), (zf, zf + d), mat),
+            Quad(1, hy1, (hx0, hx1), (zf, zf + d), mat),
+        ]
+    for h in c.handles:
+        a0, b0, a1, b1 = h.rect[0] + X0, h.rect[1] + Y0, h.rect[2] + X0, h.rect[3] + Y0
+        if h.kind == "knob":
+            quads.append(Quad(2, zf - h.proud, (a0, a1), (b0, b1), METAL, disk=True))
+            r = (a1 - a0) * 0.3
+            cx, cy = (a0 + a1) / 2, (b0 + b1) / 2
+            add_box(quads, cx - r, cx + r, cy - r, cy + r, zf - h.proud, zf, METAL)
+        elif h.kind == "grip":
+            face.holes.append((a0, a1, b0, b1))
+            quads.append(Quad(2, zf + h.proud, (a0, a1), (b0, b1), CAVITY))
+            quads += [Quad(0, a0, (zf, zf + h.proud), (b0, b1), mat, shade=0.6)]
+            quads += [Quad(0, a1, (zf, zf + h.proud), (b0, b1), mat, shade=0.6)]
+            quads += [Quad(1, b0, (a0, a1), (zf, zf + h.proud), mat, shade=0.4)]
+            quads += [Quad(1, b1, (a0, a1), (zf, zf + h.proud), mat, shade=0.8)]
+        else:
+            add_box(quads, a0, a1, b0, b1, zf - h.proud, zf, METAL)
+            if h.kind == "cup":  # the pull's shadowed underside
+                quads.append(
+                    Quad(2, zf - h.proud * 0.5, (a0, a1), (b0 + 0.6 * (b1 - b0), b1), CAVITY)
+                )
+
+
+def _objects(quads: list[Quad], rec: Recess, k: int, rng: np.random.Generator) -> None:
+    """Books or boxes standing on a shelf board, covering at most half of the opening."""
+    w, h = rec.x1 - rec.x0, rec.y1 - rec.y0
+    depth = rec.z_back - rec.z_open
+    budget = w * rng.uniform(0.2, 0.5)
+    x = rec.x0 + rng.uniform(0.005, max(0.006, w - budget))
+    books = rng.random() < 0.6
+    end = x + budget
+    while x < end - 0.01:
+        bw = rng.uniform(0.015, 0.05) if books else rng.uniform(0.06, 0.3)
+        bw = min(bw, end - x)
+        bh = h * rng.uniform(0.45, 0.85)
+        bd = min(depth * 0.9, rng.uniform(0.1, 0.3))
+        z0 = rec.z_open + rng.uniform(0.01, max(0.011, depth - bd - 0.005))
+        mat = OBJ0 + int(rng.integers(N_OBJECT_MATS))
+        add_box(quads, x, x + bw, rec.y1 - bh, rec.y1 - 1e-4, z0, z0 + bd, mat, recess=k)
+        x += bw + (rng.uniform(0.0, 0.004) if books else rng.uniform(0.01, 0.06))
+
+
+def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[float]:
+    u0, v0 = cam.project(X0 + r[0], Y0 + r[1], z)
+    u1, v1 = cam.project(X0 + r[2], Y0 + r[3], z)
+    return [u0, v0, u1, v1]
+
+
+def _clip_shelves(boxes: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """A proud front next to an opening hides a sliver of it in perspective: the visible
+    opening is the true IE, so shelf boxes give way to overlapping fronts."""
+    for i in np.flatnonzero(labels == 2):
+        for j in np.flatnonzero(labels != 2):
+            a, b = boxes[i], boxes[j]
+            ox = min(a[2], b[2]) - max(a[0], b[0])
+            oy = min(a[3], b[3]) - max(a[1], b[1])
+            if ox <= 0 or oy <= 0:
+                continue
+            if ox < oy:
+                if b[0] <= a[0]:
+                    a[0] = b[2]
+                else:
+                    a[2] = b[0]
+            elif b[1] <= a[1]:
+                a[1] = b[3]
+            else:
+                a[3] = b[1]
+    return boxes
+
+
+def build_scene(
+    layout: Layout,
+    cam: Camera,
+    rng: np.random.Generator,
+    dmin: float,
+    dmax: float,
+    p_objects: float,
+) -> Scene:
+    mats = _materials(rng)
+    Zc, X0, Y0 = _place_camera(layout, cam, rng, dmin, dmax)
+    W, H, D = layout.W, layout.H, layout.D
+    y_floor = Y0 + H + layout.base_h
+    z_wall = Zc + D + rng.uniform(0.01, 0.3)
+    quads: list[Quad] = []
+    floor_visible = y_floor > 0.05
+    quads.append(
+        Quad(
+            2,
+            z_wall,
+            (-50.0, 50.0),
+            (-50.0, y_floor if floor_visible else 50.0),
+            WALL,
+            receiver=True,
+        )
+    )
+    if floor_visible:
+        quads.append(
+            Quad(1, y_floor, (-50.0, 50.0), (0.2, z_wall), FLOOR, receiver=True, grain_t=False)
+        )
+    for s in layout.strips:
+        quads.append(
+            Quad(
+                2,
+                Zc,
+                (X0 + s[0], X0 + s[2]),
+                (Y0 + s[1], Y0 + s[3]),
+                CARCASS,
+                grain_t=s[3] - s[1] > s[2] - s[0],
+            )
+        )
+    quads.append(Quad(0, X0, (Zc, Zc + D), (Y0, Y0 + H), CARCASS, shade=0.9))
+    quads.append(Quad(0, X0 + W, (Zc, Zc + D), (Y0, Y0 + H), CARCASS, shade=0.9))
+    quads.append(Quad(1, Y0, (X0, X0 + W), (Zc, Zc + D), CARCASS, grain_t=False))
+    if layout.base == "plinth":
+        setback = rng.uniform(0.0, 0.06)
+        quads.append(
+            Quad(2, Zc + setback, (X0 + 0.01, X0 + W - 0.01), (Y0 + H, y_floor), CARCASS, shade=0.6)
+        )
+    elif layout.base == "legs":
+        lw = rng.uniform(0.025, 0.05)
+        for lx in (X0 + 0.02, X0 + W - 0.02 - lw):
+            for lz in (Zc + 0.02, Zc + D - 0.06):
+                add_box(
+                    quads,
+                    lx,
+                    lx + lw,
+                    Y0 + H,
+                    y_floor - 1e-4,
+                    lz,
+                    lz + lw,
+                    METAL if rng.random() < 0.5 else CARCASS,
+                )
+    t = layout.front_t
+    zf = Zc - t
+    recesses: list[Recess] = []
+    boxes, labels = [], []
+    two_tone = rng.random() < 0.5
+    for c in layout.cells:
+        x0, y0, x1, y1 = X0 + c.rect[0], Y0 + c.rect[1], X0 + c.rect[2], Y0 + c.rect[3]
+        if c.kind == "shelf":
+            zb = Zc + D - rng.uniform(0.005, 0.02)
+            rec = Recess(x0, x1, y0, y1, Zc, zb)
+            k = len(recesses)
+            recesses.append(rec)
+            quads.append(Quad(2, zb, (x0, x1), (y0, y1), INTERIOR, recess=k))
+            quads.append(Quad(0, x0, (Zc, zb), (y0, y1), CARCASS, recess=k))
+            quads.append(Quad(0, x1, (Zc, zb), (y0, y1), CARCASS, recess=k))
+            quads.append(Quad(1, y0, (x0, x1), (Zc, zb), CARCASS, recess=k, grain_t=False))
+            quads.append(Quad(1, y1, (x0, x1), (Zc, zb), CARCASS, recess=k, grain_t=False))
+            if rng.random() < p_objects:
+                _objects(quads, rec, k, rng)
+            boxes.append(_project_box(cam, c.rect, X0, Y0, Zc))
+        else:
+            assert c.front is not None
+            fx0, fy0, fx1, fy1 = X0 + c.front[0], Y0 + c.front[1], X0 + c.front[2], Y0 + c.front[3]
+            if layout.overlay:  # the shadowed gap between neighbouring proud fronts
+                g = layout.gap
+                quads.append(
+                    Quad(2, Zc - 5e-4, (fx0 - g, fx1 + g), (fy0 - g, fy1 + g), CAVITY, shade=0.8)
+                )
+            else:
+                quads.append(Quad(2, Zc + 0.012, (x0, x1), (y0, y1), CAVITY, missing=0.2))
+            mat = FRONT2 if (two_tone and c.kind == "drawer") else FRONT
+            _front(quads, c, X0, Y0, zf, t, mat, rng)
+            boxes.append(_project_box(cam, c.front, X0, Y0, zf))
+        labels.append(LABEL_INDEX[c.kind])
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    lab = np.asarray(labels, dtype=np.int64)
+    b = _clip_shelves(b, lab)
+    u0, v0 = cam.project(X0, Y0, Zc)
+    u1, v1 = cam.project(X0 + W, Y0 + H, Zc)
+    if len(b):
+        u0, v0 = min(u0, b[:, 0].min()), min(v0, b[:, 1].min())
+        u1, v1 = max(u1, b[:, 2].max()), max(v1, b[:, 3].max())
+    quad = np.array([[u0, v0], [u1, v0], [u1, v1], [u0, v1]], dtype=np.float64)
+    Ld = np.array([rng.uniform(-0.7, 0.7), rng.uniform(0.15, 1.0), rng.uniform(0.35, 1.0)])
+    light = Light(
+        Ld / np.linalg.norm(Ld),
+        float(rng.uniform(0.25, 0.6)),
+        float(rng.uniform(0.5, 0.9)),
+        rng.uniform(0.92, 1.08, 3).astype(np.float32),
+    )
+    occluder = (X0, X0 + W, Y0, y_floor, Zc - t, Zc + D)
+    return Scene(quads, mats, cam, light, recesses, occluder, b, lab, quad, Zc)

@@ -1,0 +1,5 @@
+import sys
+
+from furniseg.datagen import main
+
+sys.exit(main())

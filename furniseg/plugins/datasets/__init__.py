@@ -1,0 +1,1 @@
+"""Dataset plugins: ``synthetic`` (generated and cached) and ``coco`` (any folder in the layout)."""

@@ -1,0 +1,125 @@
+"""The synthetic generator: determinism, ground-truth geometry, depth, label balance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from furniseg.core.types import LABELS
+from furniseg.data.generator import generate_sample, layout_for
+from furniseg.data.params import GeneratorParams
+from furniseg.data.sensor import axial_sigma, kinect_depth
+
+N = 8
+
+
+@pytest.fixture(scope="module")
+def samples():
+    p = GeneratorParams(n=N, seed=0)
+    return [generate_sample(p, i) for i in range(N)]
+
+
+def test_deterministic_for_a_seed():
+    p = GeneratorParams(n=2, seed=7)
+    a, b = generate_sample(p, 1), generate_sample(p, 1)
+    assert np.array_equal(a.rgb, b.rgb)
+    assert np.array_equal(a.depth, b.depth)
+    assert np.array_equal(a.boxes, b.boxes) and np.array_equal(a.labels, b.labels)
+    c = generate_sample(GeneratorParams(n=2, seed=8), 1)
+    assert not np.array_equal(a.rgb, c.rgb)
+
+
+def test_sample_fields(samples):
+    for s in samples:
+        assert s.rgb.shape == (480, 640, 3) and s.rgb.dtype == np.uint8
+        assert s.depth is not None and s.depth.shape == (480, 640) and s.depth.dtype == np.float32
+        assert s.front_quad.shape == (4, 2)
+        assert len(s.boxes) == len(s.labels) >= 1
+        assert set(s.labels.tolist()) <= {0, 1, 2}
+        assert np.all(s.boxes[:, 2] > s.boxes[:, 0]) and np.all(s.boxes[:, 3] > s.boxes[:, 1])
+
+
+def test_every_box_inside_the_front_and_the_front_inside_the_image(samples):
+    for s in samples:
+        (x0, y0), (x1, y1) = s.front_quad[0], s.front_quad[2]
+        assert 0 <= x0 < x1 <= s.width and 0 <= y0 < y1 <= s.height
+        b = s.boxes
+        assert np.all(b[:, 0] >= x0 - 1e-9) and np.all(b[:, 1] >= y0 - 1e-9)
+        assert np.all(b[:, 2] <= x1 + 1e-9) and np.all(b[:, 3] <= y1 + 1e-9)
+
+
+def test_true_elements_do_not_overlap(samples):
+    for s in samples:
+        b = s.boxes
+        ox = np.minimum(b[:, None, 2], b[None, :, 2]) - np.maximum(b[:, None, 0], b[None, :, 0])
+        oy = np.minimum(b[:, None, 3], b[None, :, 3]) - np.maximum(b[:, None, 1], b[None, :, 1])
+        inter = np.clip(ox, 0, None) * np.clip(oy, 0, None)
+        np.fill_diagonal(inter, 0.0)
+        assert inter.max() < 1e-9, s.stem
+
+
+def _inner(s, box, shrink=0.25):
+    x0, y0, x1, y1 = box
+    dx, dy = (x1 - x0) * shrink, (y1 - y0) * shrink
+    d = s.depth[int(y0 + dy) : int(np.ceil(y1 - dy)), int(x0 + dx) : int(np.ceil(x1 - dx))]
+    return d[d > 0]
+
+
+def test_open_compartments_deeper_than_fronts():
+    p = GeneratorParams(n=40, seed=3)
+    checked = 0
+    for i in range(40):
+        s = generate_sample(p, i)
+        shelves = [b for b, lab in zip(s.boxes, s.labels, strict=True) if lab == 2]
+        fronts = [b for b, lab in zip(s.boxes, s.labels, strict=True) if lab != 2]
+        if not shelves or not fronts:
+            continue
+        front_depth = np.median(np.concatenate([_inner(s, b) for b in fronts]))
+        for b in shelves:
+            assert np.percentile(_inner(s, b), 75) > front_depth + 0.1, s.stem
+        checked += 1
+        if checked >= 4:
+            break
+    assert checked >= 2
+
+
+@pytest.mark.parametrize("z", [1.0, 3.0])
+def test_noise_spread_matches_sigma_z(z):
+    rng = np.random.default_rng(0)
+    plane = np.full((200, 200), z, np.float32)
+    noisy = kinect_depth(plane, np.ones_like(plane), rng)
+    err = noisy[noisy > 0] - z
+    want = float(axial_sigma(np.float64(z), np.float64(0.0)))
+    assert abs(err.std() / want - 1.0) < 0.2
+    assert abs(err.mean()) < 0.2 * want
+
+
+def test_depth_is_millimetre_quantised_and_has_missing_readings(samples):
+    d = samples[0].depth
+    mm = d[d > 0] * 1000.0
+    assert np.allclose(mm, np.rint(mm), atol=1e-2)
+    assert 0.0 < np.mean(d == 0) < 0.5
+
+
+def test_grazing_angles_lose_readings():
+    rng = np.random.default_rng(1)
+    plane = np.full((100, 100), 1.5, np.float32)
+    grazing = kinect_depth(plane, np.full_like(plane, np.cos(np.deg2rad(84))), rng)
+    frontal = kinect_depth(plane, np.ones_like(plane), rng)
+    assert np.mean(grazing == 0) > 0.6 and np.mean(frontal == 0) < 0.05
+
+
+def test_layout_gives_the_labels_of_the_sample(samples):
+    p = GeneratorParams(n=N, seed=0)
+    for i in range(3):
+        kinds = [c.kind for c in layout_for(p, i)[0].cells]
+        assert [LABELS.index(k) for k in kinds] == samples[i].labels.tolist()
+
+
+def test_label_balance_of_the_default_set():
+    p = GeneratorParams()  # n=160, seed=0: the built-in set; labels come from the layouts
+    counts = np.zeros(3)
+    for i in range(p.n):
+        kinds = [c.kind for c in layout_for(p, i)[0].cells]
+        counts += np.bincount([LABELS.index(k) for k in kinds], minlength=3)
+    assert np.all(counts / counts.sum() >= 0.20), counts

@@ -1,0 +1,103 @@
+"""data=synthetic and data=coco: same samples, caching by parameters, config contract."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import furniseg.data.cache as cache
+from furniseg.core.errors import ConfigError
+from furniseg.core.registry import DATASETS
+from furniseg.data.params import GeneratorParams
+from furniseg.datagen import main as datagen_main
+
+CONF = Path(__file__).resolve().parents[3] / "furniseg" / "conf"
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert (x.id, x.stem, x.file_name) == (y.id, y.stem, y.file_name)
+        assert np.array_equal(x.rgb, y.rgb) and np.array_equal(x.depth, y.depth)
+        assert np.array_equal(x.boxes, y.boxes) and np.array_equal(x.labels, y.labels)
+        assert np.array_equal(x.front_quad, y.front_quad)
+
+
+def test_datagen_then_coco_equals_synthetic(tmp_path, capsys):
+    assert datagen_main([f"out={tmp_path / 'dg'}", "n=3", "seed=1"]) == 0
+    coco = DATASETS.build({"name": "coco", "root": str(tmp_path / "dg")}).load()
+    synth = DATASETS.build(
+        {"name": "synthetic", "n": 3, "seed": 1, "cache_dir": str(tmp_path / "c")}
+    ).load()
+    _same(coco, synth)
+
+
+def test_cache_is_keyed_by_every_parameter_and_reused(tmp_path):
+    ds = DATASETS.build({"name": "synthetic", "n": 2, "seed": 0, "cache_dir": str(tmp_path)})
+    first = ds.load()
+    (folder,) = tmp_path.iterdir()
+    assert folder.name == f"synthetic-{GeneratorParams(n=2, seed=0).cache_key()}"
+    stamp = (folder / "annotations.json").stat().st_mtime_ns
+    _same(first, ds.load())
+    assert (folder / "annotations.json").stat().st_mtime_ns == stamp  # not regenerated
+    DATASETS.build(
+        {"name": "synthetic", "n": 2, "seed": 0, "p_jpeg": 0.0, "cache_dir": str(tmp_path)}
+    ).load()
+    assert len(list(tmp_path.iterdir())) == 2  # a changed knob makes a new set
+    assert GeneratorParams(n=2).cache_key() != GeneratorParams(n=3).cache_key()
+
+
+def test_interrupted_generation_leaves_nothing(tmp_path, monkeypatch):
+    real = cache.generate
+
+    def interrupted(params):
+        it = real(params)
+        yield next(it)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cache, "generate", interrupted)
+    ds = DATASETS.build({"name": "synthetic", "n": 3, "seed": 0, "cache_dir": str(tmp_path)})
+    with pytest.raises(KeyboardInterrupt):
+        ds.load()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_coco_requires_root():
+    with pytest.raises(ConfigError, match="root: required"):
+        DATASETS.build({"name": "coco"}).load()
+
+
+@pytest.mark.parametrize("group", ["data", "test_data"])
+@pytest.mark.parametrize("option", ["synthetic", "coco"])
+def test_yaml_keys_are_plugin_parameters(group, option):
+    cfg = yaml.safe_load((CONF / group / f"{option}.yaml").read_text())
+    plugin = DATASETS.build(cfg)  # raises ConfigError on an unknown key or a wrong type
+    assert plugin.plugin_name == option
+
+
+def test_synthetic_defaults_are_the_generator_defaults():
+    cfg = yaml.safe_load((CONF / "data" / "synthetic.yaml").read_text())
+    assert DATASETS.build(cfg).params() == GeneratorParams()
+
+
+def test_bad_datagen_arguments_exit_2_with_one_line(tmp_path, capsys):
+    for argv in (
+        ["n=4"],
+        [f"out={tmp_path}", "n=abc"],
+        [f"out={tmp_path}", "colour=red"],
+        ["oops"],
+    ):
+        assert datagen_main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("furniseg.datagen: ")
+    r = subprocess.run(
+        [sys.executable, "-m", "furniseg.datagen", f"out={tmp_path}", "n=0"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and r.stderr.strip() == "furniseg.datagen: n: must be >= 1 (got 0)"
