@@ -80,6 +80,8 @@ class TinyProjection(LineDetector):
 
     def detect(self, front: Front, edges: EdgeMap) -> Lines:
         b = edges.binary
+        if not b.any():  # no edges, no lines: the pool stays empty
+            return Lines(np.zeros(0), np.zeros(0))
         return Lines(
             self._peaks(b.mean(axis=1), front.height), self._peaks(b.mean(axis=0), front.width)
         )

@@ -1,0 +1,8 @@
+"""Entry point of ``python -m furniseg.predict`` (exit codes: SPEC)."""
+
+import sys
+
+from furniseg.predict.run import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,190 @@
+"""Predict outputs, written as each image finishes (SPEC: what was computed is kept).
+
+``OUT/elements/<stem>.json``  one record per image: elements (image box, label, the three
+                              label probabilities, confidence where the optimizer gives it,
+                              quad in the original image, box in the rectified frame)
+``OUT/overlays/<stem>.png``   input (with the front quad) | [ground truth] | prediction |
+                              rectified front
+``OUT/predictions_coco.json`` COCO results of every finished image (rewritten each time)
+``OUT/images.json``           the COCO ``images``/``categories`` the results refer to
+``OUT/metrics.json``          datasets only: the SPEC's metrics over the finished images
+
+Every file is written to a temporary name and renamed, so an interrupt never leaves a
+half-written file; a record's presence means its image is done.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from furniseg.core import evaluation as ev
+from furniseg.core import visualize as vis
+from furniseg.core.results import coco_results, element_records
+from furniseg.core.types import CATEGORY_IDS, LABELS, Elements, Prediction
+from furniseg.predict.inputs import Item, Loaded
+
+OVERLAY_MAX_SIDE = 900  # pictures are for looking at; the JSON has the exact numbers
+
+
+def write_atomic(path: Path, data: str | bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    if isinstance(data, str):
+        tmp.write_text(data)
+    else:
+        tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def counts_to_json(c: ev.Counts) -> dict[str, Any]:
+    return {
+        f.name: (v.tolist() if isinstance(v, np.ndarray) else v)
+        for f in dataclasses.fields(c)
+        for v in [getattr(c, f.name)]
+    }
+
+
+def counts_from_json(d: dict[str, Any]) -> ev.Counts:
+    c = ev.Counts()
+    for f in dataclasses.fields(c):
+        if f.name in d:
+            v = d[f.name]
+            setattr(c, f.name, np.asarray(v, dtype=np.int64) if "confusion" in f.name else v)
+    return c
+
+
+def rescale_elements(e: Elements, scale: tuple[float, float]) -> Elements:
+    """Elements found on a downscaled copy, in the original image's pixels."""
+    if scale == (1.0, 1.0):
+        return e
+    sx, sy = scale
+    return dataclasses.replace(
+        e, boxes=e.boxes / np.array([sx, sy, sx, sy]), quads=e.quads / np.array([sx, sy])
+    )
+
+
+def _quad_list(q: np.ndarray | None) -> list[list[float]] | None:
+    return (
+        None if q is None else [[round(float(x), 3), round(float(y), 3)] for x, y in np.asarray(q)]
+    )
+
+
+def overlay_picture(
+    rgb: np.ndarray,
+    e: Elements,
+    pred: Prediction,
+    quad: np.ndarray | None,
+    gt_boxes: np.ndarray | None,
+    gt_labels: np.ndarray | None,
+) -> np.ndarray:
+    s = min(1.0, OVERLAY_MAX_SIDE / max(rgb.shape[:2]))
+    small = rgb if s == 1.0 else cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    inp = np.ascontiguousarray(small.copy())
+    if quad is not None:
+        pts = np.round(np.asarray(quad) * s).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(inp, [pts], True, (230, 30, 200), 2, cv2.LINE_AA)
+    panels, titles = [inp], ["input" + (" + front quad" if quad is not None else "")]
+    if gt_boxes is not None and len(gt_boxes):
+        panels.append(vis.draw_boxes(small, np.asarray(gt_boxes) * s, gt_labels))
+        titles.append("ground truth")
+    panels.append(vis.draw_boxes(small, np.zeros((0, 4)), e.labels, quads=e.quads * s))
+    titles.append(f"prediction ({len(e)})")
+    panels.append(vis.draw_boxes(pred.front.rgb, e.front_boxes, e.labels))
+    titles.append("rectified front")
+    return vis.side_by_side(panels, titles)
+
+
+class Writer:
+    """The output folder of one predict batch."""
+
+    def __init__(self, out: Path, model_id: str, overwrite: bool = False) -> None:
+        self.out = out
+        self.model_id = model_id
+        self.overwrite = overwrite
+        out.mkdir(parents=True, exist_ok=True)
+        for stale in list(out.glob("*.tmp")) + list(out.glob("*/*.tmp")):
+            stale.unlink(missing_ok=True)
+        self.records: dict[str, dict[str, Any]] = {}
+
+    def record_path(self, item: Item) -> Path:
+        return self.out / "elements" / f"{item.stem}.json"
+
+    def done(self, item: Item) -> dict[str, Any] | None:
+        """The record of an image finished by an earlier run with the same model and quad."""
+        if self.overwrite:
+            return None
+        try:
+            rec = json.loads(self.record_path(item).read_text())
+        except (OSError, ValueError):
+            return None
+        same_quad = rec.get("front_quad") == _quad_list(item.front_quad)
+        if rec.get("status") != "ok" or rec.get("model") != self.model_id or not same_quad:
+            return None
+        return rec
+
+    def write(
+        self, item: Item, loaded: Loaded, pred: Prediction, counts: ev.Counts | None
+    ) -> dict[str, Any]:
+        e = rescale_elements(pred.elements, loaded.scale)
+        h, w = loaded.rgb.shape[:2]
+        rec: dict[str, Any] = {
+            "status": "ok",
+            "file": str(item.image),
+            "file_name": item.file_name,
+            "image_id": item.image_id,
+            "width": w,
+            "height": h,
+            "depth_file": str(item.depth) if item.depth is not None else None,
+            "model": self.model_id,
+            "front_quad": _quad_list(item.front_quad),
+            "rectified_size": [pred.front.height, pred.front.width],
+            "n_elements": len(e),
+            "elements": element_records(e),
+            "results": coco_results(e),
+            "timings": {k: round(float(v), 4) for k, v in pred.timings.items()},
+        }
+        if counts is not None:
+            rec["eval"] = counts_to_json(counts)
+        picture = overlay_picture(loaded.rgb, e, pred, item.front_quad, item.boxes, item.labels)
+        ok, png = cv2.imencode(".png", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        if ok:
+            write_atomic(self.out / "overlays" / f"{item.stem}.png", png.tobytes())
+        # the record last: its presence marks the image as done
+        write_atomic(self.record_path(item), json.dumps(rec, indent=1))
+        return rec
+
+    def add(self, item: Item, rec: dict[str, Any]) -> None:
+        self.records[item.stem] = rec
+
+    def flush(self, items: list[Item]) -> None:
+        """Rewrite the COCO results of every finished image, in input order, with the
+        batch's current image ids."""
+        results, images = [], []
+        for it in items:
+            rec = self.records.get(it.stem)
+            if rec is None:
+                continue
+            images.append(
+                {
+                    "id": it.image_id,
+                    "file_name": it.file_name or rec.get("file_name", ""),
+                    "width": rec.get("width"),
+                    "height": rec.get("height"),
+                }
+            )
+            results.extend({**r, "image_id": it.image_id} for r in rec.get("results", []))
+        cats = [{"id": i, "name": n} for i, n in zip(CATEGORY_IDS, LABELS, strict=True)]
+        write_atomic(self.out / "predictions_coco.json", json.dumps(results))
+        write_atomic(
+            self.out / "images.json", json.dumps({"images": images, "categories": cats}, indent=1)
+        )
+
+    def write_metrics(self, metrics: dict[str, float]) -> None:
+        write_atomic(self.out / "metrics.json", json.dumps(metrics, indent=2, sort_keys=True))

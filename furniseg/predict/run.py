@@ -1,0 +1,169 @@
+"""The predict batch: every image is read, checked, segmented and written on its own, so
+one bad file costs one line and the batch goes on (SPEC: exit codes and bad input)."""
+
+from __future__ import annotations
+
+import os
+import statistics
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, TextIO
+
+from furniseg.core import evaluation as ev
+from furniseg.core.errors import InputError
+from furniseg.predict.inputs import Inputs, discover, load
+from furniseg.predict.outputs import Writer, counts_from_json
+from furniseg.predict.reading import MAX_PIXELS, parse_quad
+
+KEYS: dict[str, Any] = {
+    "model": None,  # a model folder or the MLflow run id of a protocol=full run
+    "input": None,  # an image, a folder of images, or a dataset (folder with annotations.json)
+    "depth": "",  # a depth folder (or file, for one image); default: the input's ../depth
+    "out": "",  # output folder; default predictions/<input name>
+    "front": "",  # x1,y1,...,x4,y4: the front quad (TL TR BR BL) in image pixels
+    "overwrite": "false",  # redo images an earlier run already finished
+    "depth_scale": "",  # units per metre of integer depth files (default 1000 = mm)
+    "depth_nan": "error",  # error | zero: NaN/inf in float depth files
+    "max_mp": str(MAX_PIXELS // 1_000_000),  # largest image accepted, in megapixels
+}
+EXIT_INTERRUPTED = 130
+
+
+def _bool(key: str, text: str) -> bool:
+    t = str(text).strip().lower()
+    if t in ("true", "1", "yes", "on"):
+        return True
+    if t in ("false", "0", "no", "off", ""):
+        return False
+    raise InputError(f"{key}={text}: expected true or false")
+
+
+def _float(key: str, text: str, minimum: float = 0.0) -> float:
+    try:
+        v = float(text)
+    except ValueError as exc:
+        raise InputError(f"{key}={text}: expected a number") from exc
+    if not v > minimum:
+        raise InputError(f"{key}={text}: expected a number > {minimum:g}")
+    return v
+
+
+def default_out(input_path: str) -> Path:
+    p = Path(input_path).expanduser().resolve()
+    return Path.cwd() / "predictions" / (p.stem if p.is_file() else p.name)
+
+
+def predict_batch(
+    args: dict[str, Any], out: TextIO | None = None, err: TextIO | None = None
+) -> int:
+    """Run the batch described by the parsed ``key=value`` arguments; the exit code."""
+    from furniseg.core.experiment import score_prediction
+    from furniseg.core.model import load_model
+
+    out, err = out or sys.stdout, err or sys.stderr
+    for key in ("model", "input"):
+        if not args.get(key):
+            raise InputError(
+                f"{key}: required (python -m furniseg.predict model=RUN_ID_OR_DIR input=PATH)"
+            )
+    if args["depth_nan"] not in ("error", "zero"):
+        raise InputError(f"depth_nan={args['depth_nan']}: expected error or zero")
+    overwrite = _bool("overwrite", args["overwrite"])
+    max_pixels = int(_float("max_mp", args["max_mp"]) * 1_000_000)
+    front = parse_quad(args["front"]) if args["front"] else None
+    pipe = load_model(args["model"])
+    inputs: Inputs = discover(args["input"], args["depth"] or None, front)
+    if args["depth_scale"]:
+        scale = _float("depth_scale", args["depth_scale"])
+        for it in inputs.items:
+            it.depth_scale = scale
+    folder = Path(args["out"]).expanduser() if args["out"] else default_out(args["input"])
+    writer = Writer(folder, getattr(pipe, "model_id_", "unknown"), overwrite)
+    if not pipe.use_depth and any(it.depth is not None for it in inputs.items):
+        print("note: the model was trained without depth; depth files are not read", file=out)
+    items = inputs.items
+    n_failed = n_internal = n_skipped = 0
+    total, per_image = ev.Counts(), []
+    try:
+        for k, item in enumerate(items, 1):
+            rec = writer.done(item)
+            if rec is not None:
+                n_skipped += 1
+            else:
+                try:
+                    loaded = load(
+                        item, pipe.use_depth, max_pixels, args["depth_nan"], inputs.has_truth
+                    )
+                    pred = pipe.predict(loaded.sample)
+                    counts = (
+                        score_prediction(loaded.sample, pred, pipe) if inputs.has_truth else None
+                    )
+                    rec = writer.write(item, loaded, pred, counts)
+                except InputError as exc:
+                    n_failed += 1
+                    print(f"error: {str(exc).splitlines()[0]}", file=err, flush=True)
+                    continue
+                except (KeyboardInterrupt, SystemExit):
+                    raise
+                except Exception as exc:  # one image's internal failure must not end the batch
+                    n_internal += 1
+                    print(
+                        f"error: {item.image}: internal error ({type(exc).__name__}: {exc})",
+                        file=err,
+                        flush=True,
+                    )
+                    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                        traceback.print_exc(file=err)
+                    continue
+                print(
+                    f"[{k}/{len(items)}] {item.file_name}: {rec['n_elements']} elements "
+                    f"({rec['timings'].get('total', 0.0):.2f} s)",
+                    file=out,
+                    flush=True,
+                )
+            writer.add(item, rec)
+            writer.flush(items)
+            if "eval" in rec:
+                total += counts_from_json(rec["eval"])
+            per_image.append(float(rec.get("timings", {}).get("total", 0.0)))
+    except KeyboardInterrupt:
+        done = len(writer.records)
+        print(
+            f"interrupted: {done} of {len(items)} images done (kept in {folder}); rerun the same "
+            "command to finish the rest",
+            file=err,
+            flush=True,
+        )
+        return EXIT_INTERRUPTED
+    writer.flush(items)
+    if inputs.has_truth and writer.records:
+        metrics = ev.metrics(total)
+        if per_image:
+            metrics["time/per_image_s"] = float(statistics.median(per_image))
+        writer.write_metrics(metrics)
+        scope = (
+            f" over {len(writer.records)} of {len(items)} images"
+            if len(writer.records) < len(items)
+            else ""
+        )
+        print(f"metrics{scope} (written to {folder / 'metrics.json'}):", file=out)
+        for key in sorted(metrics):
+            print(f"  {key:28s} {metrics[key]:.4f}", file=out)
+    n_bad = n_failed + n_internal
+    skipped = f", {n_skipped} already done" if n_skipped else ""
+    print(
+        f"{len(items) - n_bad} of {len(items)} images segmented{skipped} -> {folder}",
+        file=out,
+        flush=True,
+    )
+    if n_bad:
+        print(f"{n_bad} of {len(items)} images failed", file=err, flush=True)
+    return 1 if n_internal else 2 if n_failed else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from furniseg.core.cli import guarded, parse_kv
+
+    args = parse_kv(list(sys.argv[1:] if argv is None else argv), KEYS, "furniseg.predict")
+    return int(guarded(predict_batch, args))
