@@ -70,7 +70,8 @@ def make_material(kind: str, rng: np.random.Generator, color: tuple | None = Non
         else:
             color = palette[int(rng.integers(len(palette)))]
     jitter = rng.uniform(0.9, 1.1, 3) * rng.uniform(0.85, 1.15)
-    c = np.clip(np.asarray(color) * jitter, 0.02, 1.0).astype(np.float32)
+    # palettes are written as display (sRGB-like) colours; shading happens in linear light
+    c = (np.clip(np.asarray(color) * jitter, 0.02, 1.0) ** 2.2).astype(np.float32)
     return Material(
         kind=kind,
         color=c,

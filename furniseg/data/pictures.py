@@ -29,35 +29,46 @@ def draw_gt(s: Sample, thickness: int = 2) -> np.ndarray:
     return img
 
 
-def depth_colour(depth: np.ndarray | None, shape: tuple[int, int]) -> np.ndarray:
+def depth_colour(
+    depth: np.ndarray | None, shape: tuple[int, int], quad: np.ndarray | None = None
+) -> np.ndarray:
+    """Turbo colour map stretched over the front's depth range (missing readings black)."""
     if depth is None:
         return np.zeros((*shape, 3), np.uint8)
     valid = depth > 0
-    lo, hi = np.percentile(depth[valid], [1, 99]) if valid.any() else (0.0, 1.0)
+    region = valid.copy()
+    if quad is not None:
+        (x0, y0), (x1, y1) = np.floor(quad[0]).astype(int), np.ceil(quad[2]).astype(int)
+        inside = np.zeros_like(valid)
+        inside[max(y0, 0) : y1, max(x0, 0) : x1] = True
+        region &= inside
+    lo, hi = np.percentile(depth[region], [1, 99]) if region.any() else (0.0, 1.0)
     d8 = (np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1) * 255).astype(np.uint8)
     col = cv2.cvtColor(cv2.applyColorMap(d8, cv2.COLORMAP_TURBO), cv2.COLOR_BGR2RGB)
     col[~valid] = 0
     return col
 
 
-def contact_sheet(samples: Sequence[Sample], cols: int = 16, thumb: int = 160) -> np.ndarray:
+def contact_sheet(samples: Sequence[Sample], cols: int = 16, thumb: int = 120) -> np.ndarray:
     th = thumb * 3 // 4
     rows = -(-len(samples) // cols)
     sheet = np.full((rows * th, cols * thumb, 3), 255, np.uint8)
     for k, s in enumerate(samples):
-        img = cv2.resize(draw_gt(s, 4), (thumb, th), interpolation=cv2.INTER_AREA)
+        img = cv2.resize(draw_gt(s, 5), (thumb, th), interpolation=cv2.INTER_AREA)
         r, c = divmod(k, cols)
         sheet[r * th : (r + 1) * th, c * thumb : (c + 1) * thumb] = img
     return sheet
 
 
 def triple(s: Sample) -> np.ndarray:
-    return np.concatenate([s.rgb, depth_colour(s.depth, s.rgb.shape[:2]), draw_gt(s, 2)], axis=1)
+    return np.concatenate(
+        [s.rgb, depth_colour(s.depth, s.rgb.shape[:2], s.front_quad), draw_gt(s, 2)], axis=1
+    )
 
 
 def save_rgb(path: Path, img: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
 
 
 def main(argv: list[str]) -> int:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from furniseg.data.layout import Cell, Layout
-from furniseg.data.materials import Material, finish_material, make_material
+from furniseg.data.materials import WOODS, Material, finish_material, make_material
 from furniseg.data.render import Camera, Light, Quad, Recess, add_box
 
 LABEL_INDEX = {"door": 0, "drawer": 1, "shelf": 2}
@@ -30,14 +30,23 @@ class Scene:
     distance: float
 
 
+def _muted(rng: np.random.Generator, lo: float, hi: float, saturation: float) -> tuple:
+    """A room colour: mostly grey/beige, a little saturation."""
+    grey = rng.uniform(lo, hi)
+    return tuple(np.clip(grey * (1.0 + saturation * rng.uniform(-1, 1, 3)), 0.02, 1.0))
+
+
 def _materials(rng: np.random.Generator) -> list[Material]:
     front = finish_material(rng)
     carcass = front if rng.random() < 0.55 else finish_material(rng)
     front2 = front if rng.random() < 0.8 else finish_material(rng)
     interior = carcass if rng.random() < 0.6 else make_material("plain", rng)
-    wall = make_material("wall", rng, tuple(rng.uniform(0.55, 0.95) * rng.uniform(0.85, 1.0, 3)))
+    wall = make_material("wall", rng, _muted(rng, 0.5, 0.95, 0.15))
     floor_kind = str(rng.choice(["floor_wood", "floor_tile", "carpet"], p=[0.5, 0.3, 0.2]))
-    floor = make_material(floor_kind, rng, tuple(rng.uniform(0.2, 0.8, 3)))
+    if floor_kind == "floor_wood":
+        floor = make_material(floor_kind, rng, WOODS[int(rng.integers(len(WOODS)))])
+    else:
+        floor = make_material(floor_kind, rng, _muted(rng, 0.25, 0.85, 0.25))
     cavity = make_material("dark", rng, tuple(np.full(3, rng.uniform(0.04, 0.15))))
     metal = make_material("metal", rng)
     glass = make_material("glass", rng, tuple(rng.uniform(0.15, 0.45, 3)))
@@ -208,6 +217,11 @@ def build_scene(
     quads.append(Quad(0, X0, (Zc, Zc + D), (Y0, Y0 + H), CARCASS, shade=0.9))
     quads.append(Quad(0, X0 + W, (Zc, Zc + D), (Y0, Y0 + H), CARCASS, shade=0.9))
     quads.append(Quad(1, Y0, (X0, X0 + W), (Zc, Zc + D), CARCASS, grain_t=False))
+    if layout.archetype in ("kitchen", "sideboard", "chest") and rng.random() < 0.5:
+        # a worktop / top slab overhanging the carcass: a strong edge just above the front
+        th, ov = rng.uniform(0.02, 0.04), rng.uniform(0.0, 0.03)
+        top_mat = int(rng.choice([CARCASS, FRONT, OBJ0]))
+        add_box(quads, X0 - ov, X0 + W + ov, Y0 - th, Y0, Zc - layout.front_t - ov, Zc + D, top_mat)
     if layout.base == "plinth":
         setback = rng.uniform(0.0, 0.06)
         quads.append(

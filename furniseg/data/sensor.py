@@ -80,7 +80,11 @@ def camera_rgb(
     yy = ((np.arange(H, dtype=np.float32) - H / 2) / (W / 2)) ** 2
     xx = ((np.arange(W, dtype=np.float32) - W / 2) / (W / 2)) ** 2
     r2 = yy[:, None] + xx[None, :]
-    img *= (1.0 - rng.uniform(0.0, 0.3) * r2)[:, :, None]
+    # vignetting and a smooth illumination falloff across the scene (lamp off to one side)
+    gx, gy = rng.uniform(-0.35, 0.35, 2)
+    ramp = 1.0 + gx * (np.arange(W, dtype=np.float32)[None, :] / W - 0.5)
+    ramp = ramp + gy * (np.arange(H, dtype=np.float32)[:, None] / H - 0.5)
+    img *= ((1.0 - rng.uniform(0.0, 0.3) * r2) * ramp)[:, :, None]
     img = np.clip(img, 0.0, 1.0) ** (1 / 2.2)  # sRGB-like tone curve
     sigma_blur = noise * rng.uniform(0.0, 1.2)
     if sigma_blur > 0.3:
