@@ -30,7 +30,7 @@ from furniseg.core.results import coco_results, element_records
 from furniseg.core.types import CATEGORY_IDS, LABELS, Elements, Prediction
 from furniseg.predict.inputs import Item, Loaded
 
-OVERLAY_MAX_SIDE = 900  # pictures are for looking at; the JSON has the exact numbers
+OVERLAY_MAX_SIDE = 640  # pictures are for looking at; the JSON has the exact numbers
 
 
 def write_atomic(path: Path, data: str | bytes) -> None:

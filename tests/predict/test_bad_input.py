@@ -11,6 +11,8 @@ import cv2
 import numpy as np
 import pytest
 import tinyplug as T
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from furniseg.core.model import load_model
 from furniseg.core.types import Sample
@@ -250,3 +252,17 @@ def test_real_plugins_on_an_image_without_edges(tmp_path, real_model, predict):
     rec = records(tmp_path / "o")["wall"]
     # the real edge detector marks the front's outline, so at most the whole front remains
     assert rec["n_elements"] <= 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.binary(min_size=0, max_size=400), st.sampled_from([".png", ".jpg", ".npy", ".tiff"]))
+def test_random_bytes_are_input_errors_never_crashes(tmp_path_factory, data, ext):
+    from furniseg.core.errors import InputError
+    from furniseg.predict.reading import read_depth, read_image
+
+    f = tmp_path_factory.mktemp("bytes") / f"x{ext}"
+    prefix = {".png": b"\x89PNG\r\n\x1a\n", ".jpg": b"\xff\xd8\xff"}.get(ext, b"")
+    f.write_bytes(prefix + data)
+    for read in (lambda: read_image(f), lambda: read_depth(f, (40, 40))):
+        with pytest.raises(InputError, match=re.escape(str(f))):
+            read()
