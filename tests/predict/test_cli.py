@@ -1,0 +1,157 @@
+"""``python -m furniseg.predict`` as a user runs it: real subprocesses, real signals, and the
+round trip train (protocol=full) -> predict on a separately generated set."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import pytest
+import tinyplug as T
+
+
+def env() -> dict[str, str]:
+    e = {
+        k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "HYDRA_FULL_ERROR")
+    }
+    e.update(MLFLOW_DISABLE_TELEMETRY="true", DO_NOT_TRACK="true", PYTHONUNBUFFERED="1")
+    return e
+
+
+def cli(*args: str, cwd: Path, module: str = "furniseg.predict", timeout: float = 600):
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        env=env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+def picture_folder(d: Path, n: int, first: int = 0) -> Path:
+    d.mkdir(parents=True, exist_ok=True)
+    for i in range(first, first + n):
+        cv2.imwrite(str(d / f"img{i:02d}.png"), T.furniture(i + 80, 240, 320).rgb[..., ::-1])
+    return d
+
+
+def test_exit_codes_and_one_line_per_bad_file(tmp_path, real_model):
+    d = picture_folder(tmp_path / "imgs", 1)
+    (d / "broken.jpg").write_bytes(b"\xff\xd8\xff\xe0 definitely not a jpeg")
+    r = cli(f"model={real_model}", f"input={d}", f"out={tmp_path / 'out'}", cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines() == [
+        f"error: {d / 'broken.jpg'}: the image file is truncated (incomplete download or copy?)",
+        "1 of 2 images failed",
+    ]
+    assert (tmp_path / "out" / "elements" / "img00.json").is_file()
+    r = cli(f"model={tmp_path}", f"input={d}", cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "not a furniseg model" in r.stderr
+    r = cli("--help", cwd=tmp_path)
+    assert r.returncode == 0 and "model=" in r.stdout and "front=" in r.stdout
+
+
+def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_model):
+    n = 8
+    d = picture_folder(tmp_path / "imgs", n)
+    out = tmp_path / "out"
+    args = [
+        sys.executable,
+        "-m",
+        "furniseg.predict",
+        f"model={real_model}",
+        f"input={d}",
+        f"out={out}",
+    ]
+    proc = subprocess.Popen(
+        args, cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if len(list((out / "elements").glob("*.json"))) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "finished before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    done = sorted(p.stem for p in (out / "elements").glob("*.json"))
+    assert 2 <= len(done) < n, "the interrupt should land mid-folder"
+    assert f"interrupted: {len(done)} of {n} images done" in stderr
+    assert not list(out.rglob("*.tmp"))
+    for p in (out / "elements").glob("*.json"):
+        json.loads(p.read_text())  # every kept record is whole
+    coco = json.loads((out / "predictions_coco.json").read_text())
+    images = json.loads((out / "images.json").read_text())["images"]
+    assert sorted(Path(im["file_name"]).stem for im in images) == done
+    assert {r["image_id"] for r in coco} <= {im["id"] for im in images}
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "elements").iterdir()}
+    r = cli(f"model={real_model}", f"input={d}", f"out={out}", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert f"{n} of {n} images segmented, {len(done)} already done" in r.stdout
+    assert len(list((out / "elements").glob("*.json"))) == n
+    assert all((out / "elements" / k).stat().st_mtime_ns == v for k, v in mtimes.items())
+    images = json.loads((out / "images.json").read_text())["images"]
+    assert len(images) == n
+
+
+def _metrics_without_time(m: dict[str, float]) -> dict[str, float]:
+    return {k: v for k, v in m.items() if not k.startswith("time/")}
+
+
+@pytest.mark.slow
+def test_round_trip_train_full_then_predict_a_new_set(tmp_path, monkeypatch):
+    """Train on 12 built-in images with protocol=full, predict a separately generated set
+    by run id, and get exactly the metrics of (a) evaluating that set in-process with the
+    loaded model and (b) the experiment's own evaluation of it (protocol=transfer)."""
+    from furniseg.core import evaluation as ev
+    from furniseg.core.experiment import score_prediction
+    from furniseg.core.model import load_model
+    from furniseg.data.coco import load_dataset
+
+    fast = ["optimizer.steps_per_temp=100", "optimizer.alpha=0.9", "data.n=12"]
+    r = cli("+energy=full", "protocol=full", *fast, cwd=tmp_path, module="furniseg")
+    assert r.returncode == 0, r.stderr[-2000:]
+    run_id = r.stdout.strip().splitlines()[-1].split()[-1]
+    assert len(run_id) == 32
+    r = cli(f"out={tmp_path / 'newset'}", "n=4", "seed=7", cwd=tmp_path, module="furniseg.datagen")
+    assert r.returncode == 0, r.stderr
+    r = cli(
+        f"model={run_id}", f"input={tmp_path / 'newset'}", f"out={tmp_path / 'pred'}", cwd=tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    predicted = json.loads((tmp_path / "pred" / "metrics.json").read_text())
+    assert predicted["structure/recall"] > 0  # a trained model finds something
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    pipe = load_model(run_id)
+    counts = ev.Counts()
+    for s in load_dataset(tmp_path / "newset"):
+        counts += score_prediction(s, pipe.predict(s), pipe)
+    assert _metrics_without_time(predicted) == _metrics_without_time(ev.metrics(counts))
+
+    r = cli(
+        "+energy=full",
+        "protocol=transfer",
+        *fast,
+        "test_data=coco",
+        f"test_data.root={tmp_path / 'newset'}",
+        cwd=tmp_path,
+        module="furniseg",
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    transfer_id = r.stdout.strip().splitlines()[-1].split()[-1]
+    own = json.loads((tmp_path / "runs" / "outputs" / transfer_id / "metrics.json").read_text())
+    for key, value in _metrics_without_time(predicted).items():
+        assert own[key] == pytest.approx(value, abs=1e-12), key
+    model_dir = Path(pipe.model_dir_)
+    assert sum(f.stat().st_size for f in model_dir.iterdir()) < 100 * 2**20
+    assert (model_dir / "model.json").is_file()
