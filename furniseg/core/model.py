@@ -376,6 +376,8 @@ def load_model(path_or_run_id: str | os.PathLike[str]) -> Any:
     if not s:
         raise InputError("model: empty; give a model folder or an MLflow run id")
     p = Path(s).expanduser()
+    if p.is_file() and p.name == MODEL_FILE:
+        p = p.parent
     if p.exists():
         return load_folder(p)
     if RUN_ID_RE.match(s) or s.startswith("runs:/"):

@@ -10,9 +10,10 @@ Policy (documented in the README):
   than :data:`WORK_MAX_SIDE` px are segmented on a downscaled copy (the front is
   segmented at 500 px anyway) and the results mapped back to the original pixels.
 * depth: one channel, same size as the image. 16-bit (or 32-bit) integers are units of
-  ``depth_scale`` per metre (default 1000 = mm); float files (``.npy``, float TIFF, EXR)
-  are metres. ``0`` = no reading. NaN/inf are refused unless ``depth_nan=zero`` (then they
-  become 0 = no reading); negative values, all-zero maps and 8-bit maps are refused.
+  ``depth_scale`` per metre (default 1000 = mm); float files (``.npy``, float TIFF, EXR
+  where the OpenCV build reads it) are metres. ``0`` = no reading. NaN/inf are refused
+  unless ``depth_nan=zero`` (then they become 0 = no reading); negative values, all-zero
+  maps, float maps in millimetres and 8-bit maps are refused.
 """
 
 from __future__ import annotations
@@ -153,6 +154,10 @@ def read_depth(
             raise InputError(
                 f"{path}: cannot decode the depth file ({str(exc).strip().splitlines()[-1]})"
             ) from exc
+        if raw is None and ext == ".exr":
+            raise InputError(
+                f"{path}: this OpenCV build cannot read EXR; save float metres as .npy or float TIFF"
+            )
         if raw is None:
             raise InputError(
                 f"{path}: not a readable depth file (use a 16-bit PNG in mm, or float metres in .npy)"

@@ -69,6 +69,8 @@ def test_layout_prefers_arrays_and_json_to_pickle(saved):
 def test_pipeline_save_delegates(pipe, tmp_path):
     pipe.save(str(tmp_path / "m"))
     assert (tmp_path / "m" / "model.json").is_file()
+    # the model.json itself names the model too
+    assert M.load_model(tmp_path / "m" / "model.json").model_dir_ == str(tmp_path / "m")
 
 
 def _edit_meta(folder: Path, fn) -> None:

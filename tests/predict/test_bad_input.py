@@ -134,6 +134,8 @@ def depth_set(tmp_path):
     problems = {
         "ok_png": (mm, None),
         "ok_npy": (s.depth.astype(np.float32), None),
+        "ok_tiff": (s.depth.astype(np.float32), None),
+        "exr": (b"v/1\x01 not really", "cannot read EXR"),
         "small": (mm[::2, ::2], "depth is 80x60 px, the image is 160x120 px"),
         "eight_bit": ((s.depth * 50).astype(np.uint8), "8-bit depth has no metric range"),
         "colour": (np.dstack([mm] * 3), "expected one channel"),
@@ -149,7 +151,11 @@ def depth_set(tmp_path):
         if arr is None:
             continue
         depth.mkdir(parents=True, exist_ok=True)
-        if arr.dtype in (np.uint8, np.uint16) and "ok_npy" != stem:
+        if isinstance(arr, bytes):
+            (depth / f"{stem}.exr").write_bytes(arr)
+        elif stem == "ok_tiff":
+            assert cv2.imwrite(str(depth / f"{stem}.tiff"), arr)
+        elif arr.dtype in (np.uint8, np.uint16):
             assert cv2.imwrite(str(depth / f"{stem}.png"), arr)
         else:
             np.save(depth / f"{stem}.npy", arr)
@@ -167,9 +173,9 @@ def test_bad_depth_maps(tmp_path, tiny_depth_model, depth_set, predict):
         assert any(stem in ln and problem in ln for ln in lines), (stem, err)
     assert f"{len(bad)} of {len(problems)} images failed" in err
     recs = records(tmp_path / "out")
-    assert set(recs) == {"ok_png", "ok_npy"}
+    assert set(recs) == {"ok_png", "ok_npy", "ok_tiff"}
     # 16-bit millimetres and float metres of the same depth give the same answer
-    assert recs["ok_png"]["elements"] == recs["ok_npy"]["elements"]
+    assert recs["ok_png"]["elements"] == recs["ok_npy"]["elements"] == recs["ok_tiff"]["elements"]
 
 
 def test_nan_depth_as_no_reading_when_asked(tmp_path, tiny_depth_model, depth_set, predict):
@@ -266,3 +272,21 @@ def test_random_bytes_are_input_errors_never_crashes(tmp_path_factory, data, ext
     for read in (lambda: read_image(f), lambda: read_depth(f, (40, 40))):
         with pytest.raises(InputError, match=re.escape(str(f))):
             read()
+
+
+def test_an_internal_error_on_one_image_is_exit_1_and_the_batch_goes_on(tmp_path, predict):
+    from furniseg.core.model import save_model
+    from furniseg.core.pipeline import Pipeline
+
+    cfg = T.tiny_cfg()
+    cfg["edges"]["fail_flat"] = True
+    model = save_model(Pipeline(cfg).fit([T.furniture(i) for i in range(6)]), tmp_path / "m")
+    d = tmp_path / "imgs"
+    write_png(d / "a_flat.png", np.full((120, 160, 3), 90, np.uint8))
+    write_png(d / "b_good.png", good(11))
+    code, out, err = predict(model=model, input=d, out=tmp_path / "o")
+    assert code == 1
+    (line,) = error_lines(err)
+    assert line == f"error: {d / 'a_flat.png'}: internal error (RuntimeError: flat picture)"
+    assert "1 of 2 images failed" in err and "Traceback" not in err
+    assert set(records(tmp_path / "o")) == {"b_good"}

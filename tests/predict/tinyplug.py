@@ -52,8 +52,9 @@ def _register(reg: R.Registry, name: str):
 class TinyGradient(EdgeDetector):
     """Sobel magnitude scaled by the 99th percentile seen in training."""
 
-    def __init__(self, threshold: float = 0.3) -> None:
+    def __init__(self, threshold: float = 0.3, fail_flat: bool = False) -> None:
         self.threshold = threshold
+        self.fail_flat = fail_flat  # a stand-in for a plugin bug, for the exit-code-1 test
 
     def fit(self, fronts: Sequence[Front]) -> TinyGradient:
         mags = [np.percentile(_grad(f.gray), 99) for f in fronts] or [255.0]
@@ -61,6 +62,8 @@ class TinyGradient(EdgeDetector):
         return self
 
     def detect(self, front: Front) -> EdgeMap:
+        if self.fail_flat and front.gray.std() < 1:
+            raise RuntimeError("flat picture")
         g = _grad(front.gray) / getattr(self, "scale_", 255.0)
         s = np.clip(g, 0, 1).astype(np.float32)
         return EdgeMap(strength=s, binary=s > self.threshold)
