@@ -67,7 +67,10 @@ def _place_camera(layout: Layout, cam: Camera, rng: np.random.Generator, dmin: f
     w_px, h_px = cam.f * layout.W / z, cam.f * htot / z
     margin = 6.0
     u_left = rng.uniform(margin, max(margin, cam.width - margin - w_px))
-    v_top = rng.uniform(margin, max(margin, cam.height - margin - h_px))
+    # the camera stands 0.3-2 m above the floor (a tripod or a hand), never below it
+    lo = max(margin, cam.cy + cam.f * (0.3 - htot) / z)
+    hi = min(cam.height - margin - h_px, cam.cy + cam.f * (2.0 - htot) / z)
+    v_top = rng.uniform(lo, hi) if hi > lo else min(lo, cam.height - margin - h_px)
     return z, (u_left - cam.cx) * z / cam.f, (v_top - cam.cy) * z / cam.f
 
 
@@ -146,6 +149,28 @@ def _objects(quads: list[Quad], rec: Recess, k: int, rng: np.random.Generator) -
         x += bw + (rng.uniform(0.0, 0.004) if books else rng.uniform(0.01, 0.06))
 
 
+def _room(
+    quads: list[Quad], rng, layout: Layout, X0: float, Zc: float, y_floor: float, z_wall: float
+) -> None:
+    """Room dressing that is not part of the front: a skirting board, and sometimes a plain
+    neighbouring unit beside the furniture (never in front of it, so it cannot occlude it)."""
+    if rng.random() < 0.5:
+        h = rng.uniform(0.04, 0.12)
+        mat = WALL if rng.random() < 0.5 else OBJ0 + 1
+        add_box(quads, -50.0, 50.0, y_floor - h, y_floor, z_wall - 0.015, z_wall, mat, shade=1.1)
+    if rng.random() < 0.3:
+        wn, hn = rng.uniform(0.3, 1.0), rng.uniform(0.5, 2.2)
+        z0 = Zc + rng.uniform(0.0, 0.15)
+        dn = min(rng.uniform(0.3, 0.6), z_wall - 0.005 - z0)
+        gap = rng.uniform(0.0, 0.3)
+        x0 = X0 - gap - wn if rng.random() < 0.5 else X0 + layout.W + gap
+        mat = int(rng.choice([FRONT, CARCASS, OBJ0 + 2]))
+        add_box(quads, x0, x0 + wn, y_floor - hn, y_floor - 1e-4, z0, z0 + dn, mat)
+        if rng.random() < 0.5:
+            xm = x0 + wn * rng.uniform(0.3, 0.7)
+            quads.append(Quad(2, z0 - 1e-4, (xm, xm + 0.004), (y_floor - hn, y_floor), CAVITY))
+
+
 def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[float]:
     u0, v0 = cam.project(X0 + r[0], Y0 + r[1], z)
     u1, v1 = cam.project(X0 + r[2], Y0 + r[3], z)
@@ -203,6 +228,7 @@ def build_scene(
         quads.append(
             Quad(1, y_floor, (-50.0, 50.0), (0.2, z_wall), FLOOR, receiver=True, grain_t=False)
         )
+        _room(quads, rng, layout, X0, Zc, y_floor, z_wall)
     for s in layout.strips:
         quads.append(
             Quad(
