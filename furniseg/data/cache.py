@@ -44,7 +44,12 @@ def generate_to(
                 old = out.parent / f".{out.name}.old-{os.getpid()}"
                 out.rename(old)
                 shutil.rmtree(old, ignore_errors=True)
-        os.replace(tmp, out)
+        try:
+            os.replace(tmp, out)
+        except OSError:
+            if overwrite or not (out / "annotations.json").is_file():
+                raise
+            shutil.rmtree(tmp, ignore_errors=True)  # lost the race to an identical set
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -143,7 +143,11 @@ def load_dataset(root: str | Path) -> list[Sample]:
     by_image: dict[int, list[dict[str, Any]]] = {}
     for a in doc.get("annotations", []):
         by_image.setdefault(int(a.get("image_id", -1)), []).append(a)
-    image_ids = {int(im.get("id", -1)) for im in doc["images"]}
+    image_ids: set[int] = set()
+    for im in doc["images"]:
+        if int(im.get("id", -1)) in image_ids:
+            raise InputError(f"{ann_path}: image id {im.get('id')} appears twice in images[]")
+        image_ids.add(int(im.get("id", -1)))
     for img_id, anns in by_image.items():
         if img_id not in image_ids:
             raise InputError(

@@ -120,6 +120,12 @@ def test_empty_dataset(copy):
         load_dataset(copy)
 
 
+def test_duplicate_image_id(copy):
+    _edit(copy, lambda d: d["images"][1].update(id=d["images"][0]["id"]))
+    with pytest.raises(InputError, match=r"annotations\.json: image id 1 appears twice"):
+        load_dataset(copy)
+
+
 def test_missing_annotations_and_not_a_folder(tmp_path):
     with pytest.raises(InputError, match="annotations.json: missing"):
         load_dataset(tmp_path)
