@@ -10,9 +10,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from furniseg.core.errors import InputError
 from furniseg.data.coco import write_dataset
 from furniseg.data.generator import generate
 from furniseg.data.params import GeneratorParams
+
+_LAYOUT_ENTRIES = {"annotations.json", "rgb", "depth"}
 
 
 def generate_to(
@@ -21,6 +24,9 @@ def generate_to(
     """Write the set to ``out`` via a temporary sibling folder renamed at the end, so an
     interrupted run never leaves a half-written set behind under the final name."""
     out = Path(out).resolve()
+    if out.exists() and (not out.is_dir() or not set(os.listdir(out)) <= _LAYOUT_ENTRIES):
+        # replacing a folder wipes it: only ever do that to an earlier dataset
+        raise InputError(f"{out}: exists and is not a dataset folder; choose a new or empty folder")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:

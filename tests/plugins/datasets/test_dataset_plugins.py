@@ -67,6 +67,16 @@ def test_interrupted_generation_leaves_nothing(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_datagen_never_wipes_a_folder_that_is_not_a_dataset(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("keep me")
+    assert datagen_main([f"out={tmp_path}", "n=1"]) == 2
+    assert "is not a dataset folder" in capsys.readouterr().err
+    assert (tmp_path / "notes.txt").read_text() == "keep me"
+    assert datagen_main([f"out={tmp_path / 'ds'}", "n=1"]) == 0
+    assert datagen_main([f"out={tmp_path / 'ds'}", "n=2"]) == 0  # an earlier set is replaced
+    assert len(list((tmp_path / "ds" / "rgb").iterdir())) == 2
+
+
 def test_coco_requires_root():
     with pytest.raises(ConfigError, match="root: required"):
         DATASETS.build({"name": "coco"}).load()
