@@ -2,19 +2,35 @@
 
 The experiment and the store are created before any job starts, so parallel jobs never
 race on a fresh database; each job finds the parent's id in the sweep folder (and in the
-environment, for launchers whose workers are forked after the sweep starts).
+environment, for launchers whose workers are forked after the sweep starts). The parent
+is ended FINISHED when every child finished, else FAILED (KILLED when a child was), also
+when the sweep dies half-way (Hydra skips ``on_multirun_end`` then, so an ``atexit`` hook
+ends it).
 """
 
 from __future__ import annotations
 
+import atexit
 import os
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from furniseg.core.tracking import PARENT_ENV, PARENT_FILE, Run, client
+from furniseg.core.tracking import PARENT_ENV, PARENT_FILE, Run, retrying
+
+SWEEP_TAG = "furniseg.sweep"
+
+
+def sweep_overrides(config: DictConfig) -> list[str]:
+    """The sweep as the user asked for it: command-line overrides plus the sweeper's
+    ``params`` (where named sweeps such as ``+experiment=energy_ablation`` put theirs)."""
+    out = [str(o) for o in config.hydra.overrides.task]
+    params = OmegaConf.select(config, "hydra.sweeper.params")
+    if params:
+        out += [f"{k}={v}" for k, v in OmegaConf.to_container(params, resolve=False).items()]
+    return out
 
 
 class SweepCallback(Callback):
@@ -23,21 +39,53 @@ class SweepCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         tr = config.get("tracking") or {}
-        overrides = list(config.hydra.overrides.task)
-        self.run = Run(tr.get("uri"), tr.get("experiment", "furniseg"), name="sweep: " + " ".join(overrides),
-                       tags={"furniseg.sweep": "true", "furniseg.overrides": " ".join(overrides)[:5000]})
+        overrides = sweep_overrides(config)
+        choices = config.hydra.runtime.choices
+        tags = {
+            SWEEP_TAG: "true",
+            "furniseg.overrides": " ".join(overrides)[:5000],
+            "furniseg.launcher": str(choices.get("hydra/launcher", "basic")),
+            "furniseg.sweep_dir": str(Path(str(config.hydra.sweep.dir)).resolve()),
+        }
+        if choices.get("experiment"):
+            tags["furniseg.sweep_preset"] = str(choices.get("experiment"))
+        self.run = Run(
+            tr.get("uri"),
+            tr.get("experiment", "furniseg"),
+            name="sweep: " + " ".join(overrides),
+            tags=tags,
+        )
         sweep_dir = Path(str(config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
         (sweep_dir / PARENT_FILE).write_text(self.run.id)
         os.environ[PARENT_ENV] = self.run.id
+        atexit.register(self._finish)
         print(f"MLflow sweep (parent) run: {self.run.id}")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        if self.run is None:
+        self._finish()
+
+    def _finish(self) -> None:
+        """End the parent from its children's states (idempotent)."""
+        run = self.run
+        if run is None or run.status is not None:
             return
-        cl = client((config.get("tracking") or {}).get("uri"))
-        children = cl.search_runs([self.run.experiment_id], f"tags.mlflow.parentRunId = '{self.run.id}'")
-        failed = [r for r in children if r.info.status != "FINISHED"]
-        self.run.set_tags({"furniseg.children": str(len(children))})
-        self.run.end("FAILED" if failed or not children else "FINISHED")
-        os.environ.pop(PARENT_ENV, None)
+        children = retrying(
+            run.client.search_runs,
+            [run.experiment_id],
+            f"tags.mlflow.parentRunId = '{run.id}'",
+            max_results=50000,
+        )
+        states = [r.info.status for r in children]
+        run.set_tags(
+            {
+                "furniseg.children": str(len(children)),
+                "furniseg.children_finished": str(states.count("FINISHED")),
+            }
+        )
+        if children and all(s == "FINISHED" for s in states):
+            run.end("FINISHED")
+        else:
+            run.end("KILLED" if "KILLED" in states else "FAILED")
+        if os.environ.get(PARENT_ENV) == run.id:
+            os.environ.pop(PARENT_ENV, None)

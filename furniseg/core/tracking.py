@@ -3,23 +3,46 @@
 Uses ``MlflowClient`` (no fluent global state), so several runs can live in one process
 (Hydra's basic launcher runs sweep jobs in the launching process). Metrics go out in
 batches. A run always ends FINISHED, FAILED or KILLED; what was logged stays.
+
+Several sweep jobs may write to one local sqlite file at once. SQLite serialises writers
+and answers ``database is locked`` when a transaction cannot get the write lock (at once,
+when upgrading a read to a write, to avoid a deadlock); every store call is therefore
+retried with jittered exponential backoff, and run creation is made idempotent with a
+per-attempt tag so that a retry after an ambiguous failure never makes a second run.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
+import random
 import subprocess
-from collections.abc import Mapping
+import time
+import uuid
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from furniseg import __version__
 
 PARENT_ENV = "FURNISEG_PARENT_RUN_ID"
 PARENT_FILE = "mlflow_parent_run_id"
+UID_TAG = "furniseg.run_uid"
 _MAX_PARAM = 500
 _BATCH = 900  # MLflow accepts at most 1000 metrics per batch
+_RETRIES = 12  # ~0.05 * 2**k capped at 4 s: about 30 s of waiting in the worst case
+_LOCK_WORDS = (
+    "database is locked",
+    "database table is locked",
+    "database schema has changed",
+    "unable to open database file",
+    "disk i/o error",
+)
+
+T = TypeVar("T")
+log = logging.getLogger("furniseg.tracking")
+retries_done = 0  # transient store errors retried in this process (read by the race test)
 
 
 def quiet_mlflow() -> None:
@@ -30,8 +53,11 @@ def quiet_mlflow() -> None:
 
 
 def tracking_uri(uri: str | None) -> str:
+    """``uri`` if given, else ``MLFLOW_TRACKING_URI``, else ``sqlite:///<cwd>/runs/mlflow.db``."""
     if uri:
         return str(uri)
+    if os.environ.get("MLFLOW_TRACKING_URI"):
+        return os.environ["MLFLOW_TRACKING_URI"]
     runs = Path.cwd() / "runs"
     runs.mkdir(parents=True, exist_ok=True)
     return f"sqlite:///{runs / 'mlflow.db'}"
@@ -41,27 +67,67 @@ def artifact_root() -> str:
     return (Path.cwd() / "runs" / "artifacts").as_uri()
 
 
+def is_transient(exc: BaseException) -> bool:
+    """A lock or busy error of a concurrent sqlite writer (worth retrying)."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        if any(w in str(e).lower() for w in _LOCK_WORDS):
+            return True
+        e = e.__cause__ or e.__context__
+    return False
+
+
+def _backoff(attempt: int, exc: BaseException) -> None:
+    global retries_done
+    retries_done += 1
+    wait = min(4.0, 0.05 * 2**attempt) * (0.5 + random.random())
+    log.info(
+        "tracking store busy (%s); retry %d in %.2f s",
+        str(exc).splitlines()[0][:120],
+        attempt + 1,
+        wait,
+    )
+    time.sleep(wait)
+
+
+def retrying(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """Call ``fn``, retrying transient store errors with jittered exponential backoff."""
+    for attempt in range(_RETRIES):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:
+            if attempt == _RETRIES - 1 or not is_transient(exc):
+                raise
+            _backoff(attempt, exc)
+    raise AssertionError("unreachable")
+
+
 def client(uri: str | None):
+    """An ``MlflowClient``; opening a fresh sqlite store creates its tables, so it is retried."""
     quiet_mlflow()
     from mlflow.tracking import MlflowClient
 
-    return MlflowClient(tracking_uri=tracking_uri(uri))
+    return retrying(MlflowClient, tracking_uri=tracking_uri(uri))
 
 
 def ensure_experiment(cl, name: str) -> str:
     """Get or create the experiment; safe when several processes race to create it."""
     from mlflow.exceptions import MlflowException
 
-    exp = cl.get_experiment_by_name(name)
+    exp = retrying(cl.get_experiment_by_name, name)
     if exp is not None:
         if exp.lifecycle_stage == "deleted":
-            cl.restore_experiment(exp.experiment_id)
+            retrying(cl.restore_experiment, exp.experiment_id)
         return exp.experiment_id
     is_local = cl.tracking_uri.startswith("sqlite:") or cl.tracking_uri.startswith("file:")
     try:
-        return cl.create_experiment(name, artifact_location=artifact_root() if is_local else None)
+        return retrying(
+            cl.create_experiment, name, artifact_location=artifact_root() if is_local else None
+        )
     except MlflowException:
-        exp = cl.get_experiment_by_name(name)
+        exp = retrying(cl.get_experiment_by_name, name)
         if exp is None:
             raise
         return exp.experiment_id
@@ -82,26 +148,78 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
 def git_commit() -> str:
     here = Path(__file__).resolve().parent
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
-                              timeout=5, check=True).stdout.strip() or "unknown"
+        return (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"],
+                cwd=here,
+                capture_output=True,
+                text=True,
+                timeout=5,
+                check=True,
+            ).stdout.strip()
+            or "unknown"
+        )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
+
+
+def hydra_choices() -> dict[str, str]:
+    """The config-group choices of the current Hydra job (``energy: full`` ...), as tags, so
+    that ``furniseg.compare`` can name a run by its preset even when no override set it."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        choices = HydraConfig.get().runtime.choices
+    except (ValueError, ImportError):
+        return {}
+    return {
+        f"furniseg.choice.{k}": str(v)
+        for k, v in choices.items()
+        if v is not None and not str(k).startswith("hydra")
+    }
+
+
+def _create_run(cl, experiment_id: str, tags: dict[str, str]):
+    """``create_run`` that is safe to retry: a run already made by a failed attempt is reused."""
+    uid = tags[UID_TAG]
+    for attempt in range(_RETRIES):
+        try:
+            return cl.create_run(experiment_id, tags=tags)
+        except Exception as exc:
+            if attempt == _RETRIES - 1 or not is_transient(exc):
+                raise
+            _backoff(attempt, exc)
+            found = retrying(cl.search_runs, [experiment_id], f"tags.`{UID_TAG}` = '{uid}'")
+            if found:
+                return found[0]
+    raise AssertionError("unreachable")
 
 
 class Run:
     """A live MLflow run, logged through the client."""
 
-    def __init__(self, uri: str | None, experiment: str, name: str | None = None,
-                 tags: Mapping[str, str] | None = None, parent_id: str | None = None) -> None:
+    def __init__(
+        self,
+        uri: str | None,
+        experiment: str,
+        name: str | None = None,
+        tags: Mapping[str, str] | None = None,
+        parent_id: str | None = None,
+    ) -> None:
         self.client = client(uri)
         self.experiment_id = ensure_experiment(self.client, experiment)
-        all_tags = {"furniseg.version": __version__, "mlflow.source.git.commit": git_commit()}
+        all_tags = {
+            "furniseg.version": __version__,
+            "mlflow.source.git.commit": git_commit(),
+            UID_TAG: uuid.uuid4().hex,
+            **hydra_choices(),
+        }
         if name:
             all_tags["mlflow.runName"] = name
         if parent_id:
             all_tags["mlflow.parentRunId"] = parent_id
         all_tags.update(tags or {})
-        self.run = self.client.create_run(self.experiment_id, tags=all_tags)
+        self.run = _create_run(self.client, self.experiment_id, all_tags)
         self.id: str = self.run.info.run_id
         self.status: str | None = None
 
@@ -110,35 +228,34 @@ class Run:
 
         items = [Param(k, v) for k, v in params.items()]
         for i in range(0, len(items), 100):
-            self.client.log_batch(self.id, params=items[i:i + 100])
+            retrying(self.client.log_batch, self.id, params=items[i : i + 100])
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0, prefix: str = "") -> None:
-        import time
-
         from mlflow.entities import Metric
 
         ts = int(time.time() * 1000)
         items = [Metric(prefix + k, float(v), ts, step) for k, v in metrics.items()]
         for i in range(0, len(items), _BATCH):
-            self.client.log_batch(self.id, metrics=items[i:i + _BATCH])
+            retrying(self.client.log_batch, self.id, metrics=items[i : i + _BATCH])
 
     def set_tags(self, tags: Mapping[str, str]) -> None:
         from mlflow.entities import RunTag
 
-        self.client.log_batch(self.id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
+        retrying(self.client.log_batch, self.id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
 
     def log_artifacts(self, local_dir: str | Path, artifact_path: str | None = None) -> None:
         if Path(local_dir).exists() and any(Path(local_dir).iterdir()):
-            self.client.log_artifacts(self.id, str(local_dir), artifact_path)
+            retrying(self.client.log_artifacts, self.id, str(local_dir), artifact_path)
 
     def end(self, status: str = "FINISHED") -> None:
         if self.status is None:
             self.status = status
-            self.client.set_terminated(self.id, status)
+            retrying(self.client.set_terminated, self.id, status)
 
 
 def sweep_parent_id() -> str | None:
-    """The parent run of the current Hydra sweep job, if any."""
+    """The parent run of the current Hydra sweep job, if any: the id the sweep callback wrote
+    to the sweep folder, else the environment (workers forked after the sweep started)."""
     try:
         from hydra.core.hydra_config import HydraConfig
         from hydra.types import RunMode

@@ -1,0 +1,15 @@
+# @package _global_
+# Depth on and off with the full energy (everything else as configured).
+#   python -m furniseg +experiment=depth
+#   python -m furniseg.compare experiment=depth
+defaults:
+  - /energy: full
+
+tracking:
+  experiment: depth
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      depth: on,off

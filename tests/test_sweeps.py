@@ -1,0 +1,248 @@
+"""Sweeps as MLflow parent/child runs on a local sqlite store, parallel jobs racing on it,
+the named sweep presets, the launchers, and per-image parallelism inside one run."""
+
+from __future__ import annotations
+
+import importlib.util
+import multiprocessing as mp
+from pathlib import Path
+
+import pytest
+
+from furniseg.core.config import compose
+from furniseg.core.tracking import Run, client
+
+PRESETS = ["cover", "overlap", "weight", "full"]
+ALWAYS = (
+    "structure/precision",
+    "structure/recall",
+    "structure/f1",
+    "label/acc_mean",
+    "segmentation/combined",
+    "proposals/recall_initial",
+    "proposals/recall",
+    "proposals/pool_size",
+    "time/per_image_s",
+    "time/train_s",
+    "time/total_s",
+    "sampler/proposals_per_s",
+    "sampler/acceptance",
+)
+
+
+def sweep_runs(uri: str, experiment: str = "furniseg"):
+    """(parents, children) of every sweep in the store, read back through the client."""
+    cl = client(uri)
+    exp = cl.get_experiment_by_name(experiment)
+    assert exp is not None, f"experiment {experiment!r} was not created"
+    runs = cl.search_runs([exp.experiment_id], max_results=1000)
+    parents = [r for r in runs if r.data.tags.get("furniseg.sweep") == "true"]
+    children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
+    return cl, parents, children
+
+
+def check_sweep(uri: str, n_children: int, experiment: str = "furniseg", folds: int = 2):
+    """Exactly one FINISHED parent with exactly n FINISHED children, each with every metric
+    and the per-fold metrics at steps 0..folds-1; no run outside the sweep."""
+    cl, parents, children = sweep_runs(uri, experiment)
+    assert len(parents) == 1, [p.info.run_name for p in parents]
+    parent = parents[0]
+    assert parent.info.status == "FINISHED"
+    assert len(children) == n_children, [c.info.run_name for c in children]
+    assert len({c.info.run_id for c in children}) == n_children
+    assert {c.data.tags["mlflow.parentRunId"] for c in children} == {parent.info.run_id}
+    for c in children:
+        assert c.info.status == "FINISHED", c.info.run_name
+        missing = [k for k in ALWAYS if k not in c.data.metrics]
+        assert not missing, (c.info.run_name, missing)
+        hist = cl.get_metric_history(c.info.run_id, "folds/structure/f1")
+        assert sorted(m.step for m in hist) == list(range(folds))
+    assert parent.data.tags["furniseg.children"] == str(n_children)
+    return cl, parent, children
+
+
+# --- the race on a fresh store, at the level of the tracking code (fast) -------------------
+
+_barrier = None
+
+
+def _init(barrier) -> None:
+    global _barrier
+    _barrier = barrier
+
+
+def _job(args: tuple[str, str, int]) -> tuple[str, int]:
+    """One sweep job as experiment.py logs it: create, params, per-fold and final metrics, end."""
+    uri, parent_id, i = args
+    _barrier.wait()  # all jobs hit the fresh store at the same moment
+    run = Run(uri, "furniseg", name=f"job {i}", tags={"job": str(i)}, parent_id=parent_id)
+    run.log_params({f"p.{k}": str(k) for k in range(150)})
+    for fold in range(2):
+        run.log_metrics(
+            {"structure/f1": 0.1 * fold, "time/train_s": 1.0}, step=fold, prefix="folds/"
+        )
+    run.log_metrics({k: 0.5 for k in ALWAYS})
+    run.set_tags({"done": "yes"})
+    run.end("FINISHED")
+    from furniseg.core import tracking
+
+    return run.id, tracking.retries_done
+
+
+@pytest.mark.parametrize("rounds", [5, pytest.param(20, marks=pytest.mark.slow)])
+def test_parallel_jobs_on_fresh_sqlite_store(tmp_path: Path, rounds: int) -> None:
+    """Several rounds: the launching process makes the parent (and so the experiment), then 4
+    processes create, log and end their runs at once. No lost run, no duplicate, every run
+    complete. Each round starts from an empty store (a copy of one freshly migrated file:
+    making the schema costs seconds; the sweep test below makes it fresh every time)."""
+    import shutil
+
+    template = tmp_path / "template.db"
+    client(f"sqlite:///{template}")
+    ctx = mp.get_context("spawn")  # no sqlite connection inherited across fork
+    barrier = ctx.Barrier(4)
+    with ctx.Pool(4, initializer=_init, initargs=(barrier,)) as pool:
+        for k in range(rounds):
+            (tmp_path / f"round{k}").mkdir()
+            shutil.copy(template, tmp_path / f"round{k}" / "mlflow.db")
+            uri = f"sqlite:///{tmp_path / f'round{k}' / 'mlflow.db'}"
+            parent = Run(uri, "furniseg", name="sweep", tags={"furniseg.sweep": "true"})
+            got = pool.map(_job, [(uri, parent.id, i) for i in range(4)])
+            ids = [g[0] for g in got]
+            retries = max(g[1] for g in got)  # cumulative per worker: shows the locks were real
+            parent.set_tags({"furniseg.children": "4"})
+            parent.end("FINISHED")
+            cl, parents, children = sweep_runs(uri)
+            assert len(parents) == 1 and len(children) == 4, k
+            assert sorted(c.info.run_id for c in children) == sorted(ids)
+            assert sorted(c.data.tags["job"] for c in children) == ["0", "1", "2", "3"]
+            for c in children:
+                assert c.info.status == "FINISHED" and c.data.tags["done"] == "yes"
+                assert len(c.data.params) == 150 and all(m in c.data.metrics for m in ALWAYS)
+    print(f"store retries in the busiest worker over {rounds} rounds: {retries}")
+
+
+# --- the named sweeps compose ---------------------------------------------------------------
+
+
+def test_paper_tables_rows_zip_not_product() -> None:
+    rgb = compose(["+experiment=paper_tables", "row=rgb"])
+    rgbd = compose(["+experiment=paper_tables", "row=rgbd"])
+    assert (rgb["optimizer"]["name"], rgb["depth"]["enabled"]) == ("rjmcmc", False)
+    assert (rgbd["optimizer"]["name"], rgbd["depth"]["enabled"]) == ("rjmcmc", True)
+    assert rgb["tracking"]["experiment"] == "paper_tables" and rgb["energy"] == rgbd["energy"]
+    if (Path(__file__).parents[1] / "furniseg/conf/optimizer/pohlen.yaml").exists():
+        base = compose(["+experiment=paper_tables", "row=baseline"])
+        assert (base["optimizer"]["name"], base["depth"]["enabled"]) == ("pohlen", False)
+
+
+@pytest.mark.parametrize("name", ["energy_ablation", "depth", "paper_tables"])
+def test_named_sweep_presets_compose(name: str) -> None:
+    cfg = compose([f"+experiment={name}"])
+    assert cfg["energy"] is not None and cfg["tracking"]["experiment"] == name
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local", "submitit_slurm", "ray"])
+def test_launcher_configs_name_their_plugin(launcher: str) -> None:
+    from hydra import compose as hcompose
+    from hydra import initialize_config_module
+
+    with initialize_config_module("furniseg.conf", version_base="1.3"):
+        cfg = hcompose(
+            "config",
+            overrides=[f"hydra/launcher={launcher}", "+energy=full"],
+            return_hydra_config=True,
+        )
+    target = cfg.hydra.launcher._target_
+    module = target.rsplit(".", 1)[0]
+    assert module.startswith("hydra_plugins.")
+    if launcher != "ray" or importlib.util.find_spec("hydra_plugins.hydra_ray_launcher"):
+        assert importlib.util.find_spec(module) is not None, target
+
+
+# --- real sweeps through `python -m furniseg -m` --------------------------------------------
+
+
+def sweep_args(quick: list[str], *extra: str) -> list[str]:
+    return ["-m", "+energy=" + ",".join(PRESETS), *quick, *extra]
+
+
+@pytest.mark.slow
+def test_sweep_race_on_fresh_sqlite_20_times(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    """The real 4-job sweep with 2 joblib workers on a fresh local store, 20 times."""
+    for k in range(20):
+        cwd = tmp_path / f"r{k}"
+        cwd.mkdir()
+        proc = furniseg_cli(
+            sweep_args(quick_overrides, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"), cwd
+        )
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        check_sweep(f"sqlite:///{cwd / 'runs' / 'mlflow.db'}", 4)
+
+
+@pytest.mark.slow
+def test_sweep_with_basic_launcher_names_children_by_preset(
+    tmp_path: Path, furniseg_cli, quick_overrides
+) -> None:
+    proc = furniseg_cli(["-m", "+energy=cover,full", *quick_overrides], tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    _, parent, children = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
+    assert sorted(c.data.tags["furniseg.choice.energy"] for c in children) == ["cover", "full"]
+    assert "+energy=cover,full" in parent.data.tags["furniseg.overrides"]
+    sweep_dir = Path(parent.data.tags["furniseg.sweep_dir"])
+    assert (sweep_dir / "mlflow_parent_run_id").read_text() == parent.info.run_id
+
+
+@pytest.mark.slow
+def test_failed_job_ends_parent_failed(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    """A job that dies (here: a dataset folder that does not exist) must not leave the
+    parent RUNNING."""
+    bad = [
+        o if not o.startswith("data.root=") else f"data.root={tmp_path / 'nowhere'}"
+        for o in quick_overrides
+    ]
+    proc = furniseg_cli(["-m", "+energy=cover,full", *bad], tmp_path)
+    assert proc.returncode != 0
+    _, parents, children = sweep_runs(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    assert len(parents) == 1 and parents[0].info.status == "FAILED"
+    assert all(c.info.status != "RUNNING" for c in children)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    importlib.util.find_spec("hydra_plugins.hydra_ray_launcher") is None
+    or importlib.util.find_spec("ray") is None,
+    reason="the [ray] extra (hydra-ray-launcher, ray) is not installed",
+)
+def test_ray_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    proc = furniseg_cli(
+        [
+            "-m",
+            "+energy=cover,full",
+            *quick_overrides,
+            "hydra/launcher=ray",
+            "hydra.launcher.ray.init.num_cpus=2",
+        ],
+        tmp_path,
+        env={"RAY_USAGE_STATS_ENABLED": "0"},
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
+
+
+@pytest.mark.slow
+def test_per_image_jobs_give_the_same_result(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    """n_jobs=2 parallelises images inside a run and changes nothing in the result."""
+    import json
+
+    got = {}
+    for n in (1, 2):
+        cwd = tmp_path / f"n{n}"
+        cwd.mkdir()
+        proc = furniseg_cli(["+energy=full", *quick_overrides, f"n_jobs={n}"], cwd)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        (out,) = (cwd / "runs" / "outputs").iterdir()
+        got[n] = json.loads((out / "metrics.json").read_text())
+    for key in ALWAYS:
+        if not key.startswith(("time/", "sampler/proposals_per_s")):
+            assert got[1][key] == pytest.approx(got[2][key]), key
