@@ -67,7 +67,7 @@ class EnergyContext:
     ratio: np.ndarray  # (N, N) float64
     omega: float  # front area Ω
     max_elements: int = 64
-    _similar: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
+    _similar: dict[float, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_pool(cls, pool: WeightedPool, max_elements: int = 64) -> EnergyContext:
@@ -110,6 +110,20 @@ class EnergyContext:
     def weight(self, entry: int) -> float:
         """p(l | r, I) of an entry (Eq. 8)."""
         return float(self.probs[entry // N_LABELS, entry % N_LABELS])
+
+    def neighbours(self, min_iou: float) -> tuple[np.ndarray, np.ndarray]:
+        """Rectangles with IoU >= ``min_iou`` to each rectangle (itself excluded), as CSR
+        ``(ptr, idx)``: the neighbours of r are ``idx[ptr[r]:ptr[r + 1]]``. Symmetric."""
+        key = -float(min_iou) - 1.0  # shares the cache dict with ``similar`` (tol >= 0)
+        if key not in self._similar:
+            union = self.areas[:, None] + self.areas[None, :] - self.inter
+            iou = np.divide(self.inter, union, out=np.zeros_like(union), where=union > 0)
+            np.fill_diagonal(iou, 0.0)
+            rows, cols = np.nonzero(iou >= min_iou)
+            ptr = np.zeros(self.n_rects + 1, dtype=np.int64)
+            np.add.at(ptr, rows + 1, 1)
+            self._similar[key] = (np.cumsum(ptr), cols.astype(np.int64))
+        return self._similar[key]
 
     def similar(self, tol: float) -> np.ndarray:
         """(N, N) uint8: 1 where two rectangles have the same width and height within
@@ -243,7 +257,7 @@ class EnergyTerm:
         state.cache[self.cache_key] = self.next_cache(ctx, state, move)
         self._cache(ctx, state)
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]] | None:
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]] | None:
         return None
 
 

@@ -20,6 +20,7 @@ for each proposal; the compiled sampler does it on 64-bit adjacency masks in O(K
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def leaf_clusters(widths: np.ndarray, heights: np.ndarray, tol: float) -> list[list[int]]:
@@ -75,3 +76,92 @@ def layout_spread(clusters: list[list[int]], widths: np.ndarray, heights: np.nda
         w, h = widths[c], heights[c]
         total += float(((w - w.mean()) ** 2).sum() + ((h - h.mean()) ** 2).sum())
     return total / len(clusters)
+
+
+# --- compiled twin (used by furniseg.core.sampler's fast kernel) -------------------------
+# A state of k <= 64 elements keeps, per slot, a 64-bit mask of the slots it is linked to.
+# The clusters are found by a breadth-first walk over the masks, O(k + links); both tree
+# terms then read the same cluster list.
+
+ONE = np.uint64(1)
+_DEBRUIJN = np.uint64(0x03F79D71B4CB0A89)
+_DEBRUIJN_INDEX = np.zeros(64, dtype=np.int64)
+for _i in range(64):
+    _DEBRUIJN_INDEX[(((1 << _i) * 0x03F79D71B4CB0A89) & ((1 << 64) - 1)) >> 58] = _i
+
+
+@njit(cache=True)
+def clusters(adj: np.ndarray, k: int, members: np.ndarray, starts: np.ndarray) -> int:
+    """Leaf clusters of the first ``k`` slots: cluster c is ``members[starts[c]:starts[c+1]]``,
+    clusters ordered by their smallest slot (as :func:`leaf_clusters`). Returns M."""
+    visited = np.uint64(0)
+    m = 0
+    tail = 0
+    for s in range(k):
+        if (visited >> np.uint64(s)) & ONE:
+            continue
+        starts[m] = tail
+        m += 1
+        visited |= ONE << np.uint64(s)
+        members[tail] = s
+        head = tail
+        tail += 1
+        while head < tail:
+            nb = adj[members[head]] & ~visited
+            head += 1
+            visited |= nb
+            while nb:
+                low = nb & (~nb + ONE)
+                members[tail] = _DEBRUIJN_INDEX[(low * _DEBRUIJN) >> np.uint64(58)]
+                tail += 1
+                nb ^= low
+    starts[m] = tail
+    return m
+
+
+@njit(cache=True)
+def label_disagreement_fast(members, starts, m, labels):  # noqa: ANN001, ANN201
+    """E_ls of a cluster list (see :func:`label_disagreement`)."""
+    total = 0.0
+    for c in range(m):
+        n = starts[c + 1] - starts[c]
+        if n < 2:
+            continue
+        c0 = 0
+        c1 = 0
+        for q in range(starts[c], starts[c + 1]):
+            lab = labels[members[q]]
+            if lab == 0:
+                c0 += 1
+            elif lab == 1:
+                c1 += 1
+        c2 = n - c0 - c1
+        pairs = n * (n - 1) / 2
+        same = c0 * (c0 - 1) / 2 + c1 * (c1 - 1) / 2 + c2 * (c2 - 1) / 2
+        total += (pairs - same) / pairs
+    return total / m if m > 0 else 0.0
+
+
+@njit(cache=True)
+def layout_spread_fast(members, starts, m, rects, widths, heights, wunit, hunit):  # noqa: ANN001, ANN201
+    """E_lv of a cluster list (see :func:`layout_spread`)."""
+    total = 0.0
+    for c in range(m):
+        a, b = starts[c], starts[c + 1]
+        n = b - a
+        if n < 2:
+            continue
+        mw = 0.0
+        mh = 0.0
+        for q in range(a, b):
+            mw += widths[rects[members[q]]] / wunit
+            mh += heights[rects[members[q]]] / hunit
+        mw /= n
+        mh /= n
+        sw = 0.0
+        sh = 0.0
+        for q in range(a, b):
+            sw += (widths[rects[members[q]]] / wunit - mw) ** 2
+            sh += (heights[rects[members[q]]] / hunit - mh) ** 2
+        total += sw + sh
+    return total / m if m > 0 else 0.0

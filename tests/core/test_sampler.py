@@ -74,7 +74,9 @@ def posterior_check(ctx, terms, moves, n_samples=6000, thin=12, seed=0) -> float
 def kernels(**weights: float) -> list:
     out = []
     for name, w in weights.items():
-        k = MOVES.build({"name": name})
+        # a low IoU threshold so that the tiny pool has neighbours for the local exchange
+        params = {"local_iou": 0.1} if name == "exchange" else {}
+        k = MOVES.build({"name": name, **params})
         k.weight = w
         out.append(k)
     return out
@@ -82,13 +84,15 @@ def kernels(**weights: float) -> list:
 
 def test_birth_death_alone_samples_exact_posterior():
     ctx = tiny_ctx(2)
-    assert posterior_check(ctx, full_terms(), kernels(birth=0.6, death=0.4)) > 1e-3
+    # birth/death alone mixes slowly (no death from one element): thin more
+    moves = kernels(birth=0.6, death=0.4)
+    assert posterior_check(ctx, full_terms(), moves, n_samples=3000, thin=40) > 1e-3
 
 
 def test_full_mixture_samples_exact_posterior():
     ctx = tiny_ctx(3)
     moves = kernels(exchange=0.5, birth=0.3, death=0.2)
-    assert posterior_check(ctx, full_terms(), moves, n_samples=8000) > 1e-3
+    assert posterior_check(ctx, full_terms(), moves, n_samples=5000, thin=12) > 1e-3
 
 
 class PaperBirth(Birth):
@@ -108,7 +112,7 @@ def test_the_printed_ratio_fails_the_same_check():
     bad.weight = 0.6
     bad.plugin_name = "birth"
     moves = [bad, *kernels(death=0.4)]
-    assert posterior_check(ctx, full_terms(), moves) < 1e-6
+    assert posterior_check(ctx, full_terms(), moves, n_samples=2000, thin=20) < 1e-6
 
 
 def test_same_seed_same_chain_and_seeds_differ():

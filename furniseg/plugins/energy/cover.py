@@ -45,5 +45,5 @@ class Cover(EnergyTerm):
     def value(self, ctx: EnergyContext, cache: tuple[float, float]) -> float:
         return 1.0 - (cache[0] - self.overlap_factor * cache[1]) / ctx.omega
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
         return (0, (float(self.overlap_factor),))

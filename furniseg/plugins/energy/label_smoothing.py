@@ -21,5 +21,5 @@ class LabelSmoothing(EnergyTerm):
         clusters = leaf_clusters(ctx.widths[rects], ctx.heights[rects], self.tol)
         return label_disagreement(clusters, state.labels())
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
         return (4, (float(self.tol),))

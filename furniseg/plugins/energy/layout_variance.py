@@ -37,5 +37,5 @@ class LayoutVariance(EnergyTerm):
         uw, uh = self.units(ctx)
         return layout_spread(clusters, w / uw, h / uh)
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
-        return (5, (float(self.tol),))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
+        return (5, (float(self.tol), *self.units(ctx)))

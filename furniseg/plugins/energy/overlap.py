@@ -48,5 +48,5 @@ class Overlap(EnergyTerm):
         pairs = k * (k - 1) / 2
         return (soft / (self.lambda_o * pairs) if pairs > 0 else 0.0) + self.hard_penalty * bad
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
         return (1, (float(self.lambda_o), float(self.hard_threshold), float(self.hard_penalty)))

@@ -36,5 +36,5 @@ class StateSize(EnergyTerm):
         k = int(cache)
         return -k / self._d(ctx) + (self.single_penalty if k == 1 else 0.0)
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
-        return (3, (float(self.divisor or 0.0), float(self.single_penalty)))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
+        return (3, (self._d(ctx), float(self.single_penalty)))

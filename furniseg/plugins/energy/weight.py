@@ -34,5 +34,5 @@ class Weight(EnergyTerm):
         k, s = cache
         return s / k if k > 0 else 0.0
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
+    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
         return (2, ())

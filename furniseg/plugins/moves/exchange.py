@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from furniseg.core.energy import EnergyContext, Move, MoveKernel, SplitMix64, State, draw_free_rect
 from furniseg.core.registry import MOVES
 from furniseg.core.types import N_LABELS
@@ -9,34 +11,54 @@ from furniseg.core.types import N_LABELS
 
 @MOVES.register("exchange")
 class Exchange(MoveKernel):
-    """Replace one element (uniform among the k) by another entry.
+    """Replace one element (uniform among the k) by another entry (Eq. 18-19). Three
+    sub-proposals, chosen with fixed probabilities, each reversible on its own:
 
-    With probability ``p_relabel`` the replacement is the same rectangle with one of the two
-    other labels (uniform); otherwise an entry of a rectangle not in the state (uniform
-    among its 3 (N - k) entries). Both sub-proposals are symmetric -- the reverse picks the
-    new element among the same k slots and the old entry among equally many candidates --
-    so q(S | S*) / q(S* | S) = 1 and the acceptance is the tempered posterior ratio alone
-    (Eq. 19). A uniform swap over ~3N entries would relabel only with probability 2/(3N),
-    which is why relabelling gets its own share.
+    * ``p_relabel``: the same rectangle with one of the two other labels (uniform) --
+      joint label inference; symmetric.
+    * ``p_local``: a rectangle drawn uniformly from the neighbours N(q) of the replaced
+      rectangle q (IoU >= ``local_iou``, a symmetric relation), any label; invalid if it is
+      already in the state. Reverse: pick the same slot, draw q from N(r), so
+      q(S | S*) / q(S* | S) = |N(q)| / |N(r)|. Data-driven: nudges an element onto a
+      better-aligned or split/merged version of itself instead of a random rectangle.
+    * the rest: a free rectangle uniformly (3 (N - k) entries both ways); symmetric.
+
+    A uniform swap over ~3N entries alone would relabel with probability 2/(3N) and would
+    mostly propose rectangles that overlap others (hard penalty), hence the two shares.
+    ``p_relabel = p_local = 0`` is the paper's plain exchange.
     """
 
     reverse = "exchange"
 
-    def __init__(self, p_relabel: float = 0.25) -> None:
+    def __init__(
+        self, p_relabel: float = 0.25, p_local: float = 0.5, local_iou: float = 0.3
+    ) -> None:
         self.p_relabel = p_relabel
+        self.p_local = p_local
+        self.local_iou = local_iou
 
     def propose(self, rng: SplitMix64, ctx: EnergyContext, state: State) -> Move | None:
         k = state.k
         slot = rng.integers(k)
         old = state.entries[slot]
-        if rng.random() < self.p_relabel:
+        u = rng.random()
+        if u < self.p_relabel:
             label = (old % N_LABELS + 1 + rng.integers(N_LABELS - 1)) % N_LABELS
-            return Move(
-                "exchange",
-                slot=slot,
-                add=(old // N_LABELS) * N_LABELS + label,
-                reverse=self.reverse,
-            )
+            add = (old // N_LABELS) * N_LABELS + label
+            return Move("exchange", slot=slot, add=add, reverse=self.reverse)
+        if u < self.p_relabel + self.p_local:
+            ptr, idx = ctx.neighbours(self.local_iou)
+            q = old // N_LABELS
+            n_q = int(ptr[q + 1] - ptr[q])
+            if n_q == 0:
+                return None
+            r = int(idx[ptr[q] + rng.integers(n_q)])
+            if state.slot_of_rect[r] >= 0:
+                return None
+            label = rng.integers(N_LABELS)
+            log_q = math.log(n_q) - math.log(int(ptr[r + 1] - ptr[r]))
+            return Move("exchange", slot=slot, add=r * N_LABELS + label, log_q=log_q,
+                        reverse=self.reverse)  # fmt: skip
         if k >= ctx.n_rects:
             return None
         r = draw_free_rect(rng, ctx, state)
@@ -44,4 +66,4 @@ class Exchange(MoveKernel):
         return Move("exchange", slot=slot, add=r * N_LABELS + label, reverse=self.reverse)
 
     def fast_spec(self) -> tuple[int, tuple[float, ...]]:
-        return (2, (float(self.p_relabel),))
+        return (2, (float(self.p_relabel), float(self.p_local), float(self.local_iou)))

@@ -27,29 +27,37 @@ def default_moves() -> list:
     return build_components(load("moves", "default")["kernels"], MOVES, "moves.kernels")
 
 
-@pytest.mark.parametrize("backend", ["reference", "auto"])
-def test_finds_the_hidden_grid_with_the_full_energy(backend):
+def test_finds_the_hidden_grid_with_the_full_energy():
     pool, truth = grid_pool(0, seed=2)
-    opt = OPTIMIZERS.build(
-        {**load("optimizer", "rjmcmc"), "backend": backend, "alpha": 0.8, "steps_per_temp": 400}
-    )
+    opt = OPTIMIZERS.build(load("optimizer", "rjmcmc"))  # the default schedule
     sel = opt.select(pool, terms_of("full"), default_moves(), seed=0)
     assert sorted(sel.entries.tolist()) == truth.tolist()
+    assert sel.info["backend"] == "fast"
     info = sel.info
-    for key in (
-        "trace",
-        "acceptance",
-        "acceptance_by_move",
-        "proposals",
-        "proposals_per_s",
-        "seconds",
-    ):
+    for key in ("trace", "acceptance", "acceptance_by_move", "proposals", "proposals_per_s",
+                "seconds"):  # fmt: skip
         assert key in info
     assert set(info["acceptance_by_move"]) == {"birth", "death", "exchange"}
-    assert info["proposals"] == len(info["trace"]) * 400
+    assert info["proposals"] == len(info["trace"]) * opt.steps_per_temp
     assert 0 < info["acceptance"] < 1
     assert sel.confidence is not None and sel.confidence.shape == sel.entries.shape
     assert ((0 <= sel.confidence) & (sel.confidence <= 1)).all()
+    assert (
+        sel.energy == pytest.approx(info["trace"].min(), abs=0.5)
+        or sel.energy <= info["trace"].min()
+    )
+
+
+def test_reference_and_fast_backends_select_the_same():
+    pool, _ = grid_pool(2, seed=5)
+    cfg = {**load("optimizer", "rjmcmc"), "alpha": 0.7, "steps_per_temp": 300}
+    fast = OPTIMIZERS.build({**cfg, "backend": "fast"})
+    ref = OPTIMIZERS.build({**cfg, "backend": "reference"})
+    a = fast.select(pool, terms_of("full"), default_moves(), seed=1)
+    b = ref.select(pool, terms_of("full"), default_moves(), seed=1)
+    assert sorted(a.entries.tolist()) == sorted(b.entries.tolist())
+    assert a.energy == pytest.approx(b.energy, abs=1e-9)
+    assert np.allclose(a.info["trace"], b.info["trace"], atol=1e-9)
 
 
 def test_seeded_and_reproducible():

@@ -1,0 +1,125 @@
+"""Sampler throughput and the choice of the default annealing schedule.
+
+    python benchmarks/bench_sampler.py [--n 1000] [--side 20000] [--seeds 4]
+
+1. Throughput on a fixed pool of ``--n`` random weighted rectangles (500x350 front, flat
+   Dirichlet weights) with the full energy: the compiled kernel, the readable reference
+   (incremental deltas) and a reference that recomputes the full energy twice per step,
+   side by side on the *same chain* (same seed, same proposals, same decisions), so the
+   ratio compares equal work. Rates are proposals per CPU second of this process (the
+   machine is shared; wall-clock is printed too).
+2. Schedules: best energy reached and seconds per image for the release's schedule and
+   faster ones, on pools shaped like the proposer's (grid lines plus spurious lines) and on
+   random pools; the gap is to the best energy any schedule found for that pool and seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from furniseg.core import sampler  # noqa: E402
+from furniseg.core.energy import EnergyContext, grid_pool, random_pool  # noqa: E402
+from furniseg.core.pipeline import build_components  # noqa: E402
+from furniseg.core.registry import ENERGY_TERMS, MOVES  # noqa: E402
+
+FULL = {
+    "cover": {}, "overlap": {"lambda_o": 0.15}, "weight": {}, "label_smoothing": {"tol": 10.0},
+    "layout_variance": {"tol": 10.0}, "state_size": {},
+}  # fmt: skip
+MOVES_DEFAULT = {"exchange": {"weight": 0.78}, "birth": {"weight": 0.20}, "death": {"weight": 0.02}}
+SCHEDULES = {  # name: (T0, T_min, alpha, steps per temperature)
+    "release": (100.0, 0.01, 0.995, 1000),
+    "T1_a0.97": (1.0, 0.001, 0.97, 1000),
+    "T1_a0.95": (1.0, 0.001, 0.95, 1000),
+    "T0.3_a0.95": (0.3, 0.001, 0.95, 1000),
+    "T1_a0.9": (1.0, 0.001, 0.90, 1000),
+}
+
+
+def timed(fn, *args, **kwargs):  # noqa: ANN001, ANN201
+    w, c = time.perf_counter(), time.process_time()
+    out = fn(*args, **kwargs)
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
+def throughput(n: int, side: int) -> None:
+    terms = build_components(FULL, ENERGY_TERMS, "energy.terms")
+    moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
+    ctx, w_ctx, _ = timed(EnergyContext.from_pool, random_pool(n, seed=0))
+    print(f"pool: {n} rectangles, context (pairwise intersections) {w_ctx * 1e3:.0f} ms")
+    release = sampler.Schedule(*SCHEDULES["release"]).temperatures()
+    # warm-up: compile (or load the on-disk cache) outside the timings
+    sampler.run_fast(ctx, terms, moves, release[:2], 100, 0, [0])
+    full, w_full, c_full = timed(sampler.run_fast, ctx, terms, moves, release, 1000, 0, [0])
+    print(
+        f"fast, release schedule: {full.proposals:,} proposals in {c_full:.2f} CPU s "
+        f"({w_full:.2f} wall s) = {full.proposals / c_full:,.0f} proposals/s; "
+        f"final K = {len(full.final_entries)}, acceptance "
+        f"{sum(full.accepted.values()) / full.proposals:.3f}"
+    )
+    # side by side on the same chain: the same temperatures and seed, `side` proposals
+    temps = release[-(side // 1000) :]  # the cold end, where the chain spends its time
+    start = full.final_entries  # a realistic state size K
+    rows = []
+    for name, fn, kw in [
+        ("fast (compiled)", sampler.run_fast, {}),
+        ("reference (deltas)", sampler.run_reference, {}),
+        ("reference (full recompute)", sampler.run_reference, {"recompute": True}),
+    ]:
+        res, w, c = timed(fn, ctx, terms, moves, temps, 1000, 1, start, **kw)
+        rows.append((name, res, res.proposals / c, w))
+    base = rows[-1][2]
+    same = all(r[1].accepted == rows[0][1].accepted for r in rows)
+    print(f"\nside by side, {side:,} proposals from K = {len(start)} (same chain: {same})")
+    print("| path | proposals/s (CPU) | wall s | x full recompute |\n|---|---|---|---|")
+    for name, _res, rate, w in rows:
+        print(f"| {name} | {rate:,.0f} | {w:.2f} | {rate / base:.0f}x |")
+
+
+def schedules(n_seeds: int) -> None:
+    terms = build_components(FULL, ENERGY_TERMS, "energy.terms")
+    moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
+    pools = [("grid+lines", grid_pool(4, seed=s)[0]) for s in range(n_seeds)]
+    pools += [("random300", random_pool(300, seed=s)) for s in range(n_seeds)]
+    results: dict[str, list[tuple[str, float, float]]] = {k: [] for k in SCHEDULES}
+    for kind, pool in pools:
+        ctx = EnergyContext.from_pool(pool)
+        energies = {}
+        for name, sch in SCHEDULES.items():
+            temps = sampler.Schedule(*sch).temperatures()
+            res, w, c = timed(sampler.run_fast, ctx, terms, moves, temps, sch[3], 7, [0])
+            energies[name] = (res.best_energy, c)
+        best = min(e for e, _ in energies.values())
+        for name, (e, c) in energies.items():
+            results[name].append((kind, e - best, c))
+    print(f"\nschedules ({n_seeds} pools of each kind; gap = best energy - best of all schedules)")
+    print("| schedule | proposals | CPU s / image | mean gap grid | mean gap random | "
+          "solved (gap < 1e-6) |\n|---|---|---|---|---|---|")  # fmt: skip
+    for name, rows in results.items():
+        n_prop = sampler.Schedule(*SCHEDULES[name]).n_proposals
+        g = [gap for k, gap, _ in rows if k == "grid+lines"]
+        r = [gap for k, gap, _ in rows if k == "random300"]
+        secs = float(np.mean([c for _, _, c in rows]))
+        solved = sum(gap < 1e-6 for _, gap, _ in rows)
+        print(f"| {name} | {n_prop:,} | {secs:.3f} | {np.mean(g):.4f} | {np.mean(r):.4f} | "
+              f"{solved}/{len(rows)} |")  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=1000)
+    ap.add_argument("--side", type=int, default=20000)
+    ap.add_argument("--seeds", type=int, default=4)
+    args = ap.parse_args()
+    throughput(args.n, args.side)
+    schedules(args.seeds)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""The compiled kernel runs the reference chain: same seed, same proposals, same decisions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from furniseg.core import sampler
+from furniseg.core.energy import EnergyContext, State, grid_pool, random_pool, total_energy
+from furniseg.core.registry import ENERGY_TERMS, MOVES
+
+
+def build(specs: list[tuple[str, dict, float]], registry) -> list:
+    out = []
+    for name, params, weight in specs:
+        obj = registry.build({"name": name, **params})
+        obj.weight = weight
+        out.append(obj)
+    return out
+
+
+FULL = [("cover", {}, 1.0), ("overlap", {}, 1.0), ("weight", {}, 1.0),
+        ("label_smoothing", {"tol": 30.0}, 1.0), ("layout_variance", {"tol": 30.0}, 2.0),
+        ("state_size", {}, 1.0)]  # fmt: skip
+VARIANT = [("cover", {"overlap_factor": 1.0}, 1.0), ("overlap", {"hard_penalty": 2.0}, 0.5),
+           ("label_smoothing", {"tol": 10.0}, 1.0), ("layout_variance", {"tol": 60.0, "scale": "tol"}, 0.3),
+           ("state_size", {"divisor": None}, 1.0)]  # fmt: skip
+MOVES_DEFAULT = [("exchange", {"p_relabel": 0.25}, 0.78), ("birth", {}, 0.2), ("death", {}, 0.02)]
+MOVES_BD = [("birth", {}, 0.5), ("death", {}, 0.5), ("exchange", {"p_relabel": 0.5}, 0.3)]
+
+
+@pytest.mark.parametrize("terms,moves,n,seed", [
+    (FULL, MOVES_DEFAULT, 200, 0),
+    (FULL, MOVES_BD, 12, 1),   # tiny pool: births fill it, deaths hit every slot
+    (VARIANT, MOVES_BD, 60, 2),
+    (VARIANT, MOVES_DEFAULT, 300, 3),
+])  # fmt: skip
+def test_fast_path_runs_the_reference_chain(terms, moves, n, seed):
+    ctx = EnergyContext.from_pool(random_pool(n, seed=seed), max_elements=20)
+    t, m = build(terms, ENERGY_TERMS), build(moves, MOVES)
+    temps = sampler.Schedule(2.0, 0.01, 0.7, 400).temperatures()
+    fast = sampler.run_fast(ctx, t, m, temps, 400, seed, [0])
+    ref = sampler.run_reference(ctx, t, m, temps, 400, seed, [0])
+    assert fast.proposed == ref.proposed and fast.accepted == ref.accepted
+    assert np.allclose(fast.trace, ref.trace, atol=1e-9)
+    assert fast.final_entries == ref.final_entries
+    assert sorted(fast.best_entries) == sorted(ref.best_entries)
+    best = State(ctx, fast.best_entries)
+    assert fast.best_energy == pytest.approx(total_energy(ctx, best, t), abs=1e-9)
+    assert fast.trace[-1] == pytest.approx(total_energy(ctx, State(ctx, fast.final_entries), t))
+    assert sum(fast.accepted.values()) > 50
+
+
+def test_fast_path_finds_the_grid_and_is_seeded():
+    pool, truth = grid_pool(0, seed=4)
+    ctx = EnergyContext.from_pool(pool)
+    t, m = build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES)
+    temps = sampler.Schedule(1.0, 0.001, 0.9, 1000).temperatures()
+    a = sampler.run_fast(ctx, t, m, temps, 1000, 11, [0])
+    b = sampler.run_fast(ctx, t, m, temps, 1000, 11, [0])
+    assert sorted(a.best_entries) == truth.tolist()
+    assert a.best_entries == b.best_entries and np.array_equal(a.trace, b.trace)
+
+
+def test_unknown_subclass_runs_on_the_reference():
+    from furniseg.plugins.energy.cover import Cover
+
+    class MyCover(Cover):
+        def total(self, ctx, state):
+            return 2 * super().total(ctx, state)
+
+    assert sampler.fast_supported(build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES))
+    assert not sampler.fast_supported([MyCover()], build(MOVES_DEFAULT, MOVES))
