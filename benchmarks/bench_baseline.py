@@ -1,0 +1,109 @@
+"""The baseline [26] (optimizer=pohlen) against rjMCMC (optimizer=rjmcmc), side by side.
+
+    python benchmarks/bench_baseline.py [--n 40] [--folds 2] [--weighting shape_only]
+                                        [--energy full] [--depth off]
+
+Built-in synthetic dataset, k-fold cross-validation (folds fixed by seed 0, as the
+experiment runner makes them). In each fold both pipelines -- the real ``Pipeline`` from
+``compose(["+energy=...", "optimizer=..."])``, identical but for the optimizer -- are fit on
+the training images and then segment every test image one after the other (interleaved, so
+machine load hits both alike). Prints structure precision/recall/F1, label accuracies and
+``segmentation/combined`` over all test images, the median seconds per image (whole
+pipeline, and selection alone), the speed ratio, and the baseline's bounds on K.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from furniseg.core import evaluation as ev
+from furniseg.core.config import compose
+from furniseg.core.experiment import cv_folds, score_prediction
+from furniseg.core.pipeline import Pipeline
+from furniseg.core.registry import DATASETS
+
+ROWS = (("rjmcmc", "rjMCMC (2017)"), ("pohlen", "baseline [26]"))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=40, help="synthetic images")
+    ap.add_argument("--folds", type=int, default=2)
+    ap.add_argument("--energy", default="full")
+    ap.add_argument("--weighting", default=None, help="weighting option (default: config's)")
+    ap.add_argument("--depth", default="off", choices=["on", "off"])
+    args = ap.parse_args()
+
+    t0 = time.perf_counter()
+    data = DATASETS.build({"name": "synthetic", "n": args.n}).load()
+    print(f"{len(data)} synthetic images loaded in {time.perf_counter() - t0:.1f} s")
+    extra = [f"+energy={args.energy}", f"depth={args.depth}"]
+    if args.weighting:
+        extra.append(f"weighting={args.weighting}")
+    cfgs = {opt: compose([*extra, f"optimizer={opt}"]) for opt, _ in ROWS}
+
+    counts = {opt: ev.Counts() for opt, _ in ROWS}
+    total_s: dict[str, list[float]] = {opt: [] for opt, _ in ROWS}
+    select_s: dict[str, list[float]] = {opt: [] for opt, _ in ROWS}
+    proposals: dict[str, list[int]] = {opt: [] for opt, _ in ROWS}
+    ratios: list[float] = []
+    bounds: list[tuple[int, int, int, int]] = []  # (K_min, K_max, chosen K, true K)
+    for fold, (tr, te) in enumerate(cv_folds(len(data), args.folds, seed=0)):
+        pipes = {opt: Pipeline(cfgs[opt]).fit([data[i] for i in tr]) for opt, _ in ROWS}
+        for i in te:
+            s = data[i]
+            per = {}
+            for opt, _ in ROWS:
+                pred = pipes[opt].predict(s)
+                counts[opt] += score_prediction(s, pred, pipes[opt])
+                per[opt] = pred.timings["total"]
+                total_s[opt].append(pred.timings["total"])
+                select_s[opt].append(pred.timings["selection"])
+                proposals[opt].append(int(pred.selection.info.get("proposals", 0)))
+                if opt == "pohlen" and "k_bounds" in pred.selection.info:
+                    lo, hi = pred.selection.info["k_bounds"]
+                    chosen = int(pred.selection.info.get("chosen_k", len(pred.elements)))
+                    bounds.append((lo, hi, chosen, len(s.boxes)))
+            ratios.append(per["pohlen"] / max(per["rjmcmc"], 1e-9))
+        print(f"fold {fold}: {len(te)} test images done ({time.perf_counter() - t0:.0f} s)")
+
+    keys = [("structure/precision", "prec"), ("structure/recall", "rec"),
+            ("structure/f1", "F1"), ("label/acc_door", "door"), ("label/acc_drawer", "drawer"),
+            ("label/acc_shelf", "shelf"), ("segmentation/combined", "combined")]  # fmt: skip
+    print()
+    print(f"energy={args.energy} depth={args.depth} weighting={cfgs['rjmcmc']['weighting']['name']}"
+          f" folds={args.folds} test images={len(ratios)}")  # fmt: skip
+    head = "| optimizer | " + " | ".join(k for _, k in keys)
+    print(head + " | s/image | selection s/image | proposals/image |")
+    print("|" + " --- |" * (len(keys) + 4))
+    for opt, title in ROWS:
+        m = ev.metrics(counts[opt])
+        vals = " | ".join(f"{100 * m[k]:.1f}" if k in m else "-" for k, _ in keys)
+        print(f"| {title} | {vals} | {statistics.median(total_s[opt]):.3f} | "
+              f"{statistics.median(select_s[opt]):.3f} | {np.mean(proposals[opt]):,.0f} |")  # fmt: skip
+    med = {opt: statistics.median(total_s[opt]) for opt, _ in ROWS}
+    med_sel = {opt: statistics.median(select_s[opt]) for opt, _ in ROWS}
+    print()
+    print(
+        f"speed ratio baseline/rjMCMC, whole pipeline: median of per-image ratios "
+        f"{statistics.median(ratios):.2f}x, ratio of medians {med['pohlen'] / med['rjmcmc']:.2f}x"
+    )
+    print(
+        f"speed ratio, selection alone (ratio of medians): "
+        f"{med_sel['pohlen'] / med_sel['rjmcmc']:.2f}x   (paper: 1.9x)"
+    )
+    if bounds:
+        b = np.array(bounds)
+        inside = np.mean((b[:, 0] <= b[:, 3]) & (b[:, 3] <= b[:, 1]))
+        print(f"baseline bounds: mean K_min {b[:, 0].mean():.1f}, mean K_max {b[:, 1].mean():.1f}, "
+              f"mean chains/image {np.mean(b[:, 1] - b[:, 0] + 1):.1f}, chosen K {b[:, 2].mean():.1f}"
+              f" vs true {b[:, 3].mean():.1f}; true K inside the bounds on {100 * inside:.0f}% of"
+              f" images")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
