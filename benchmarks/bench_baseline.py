@@ -23,10 +23,22 @@ import numpy as np
 from furniseg.core import evaluation as ev
 from furniseg.core.config import compose
 from furniseg.core.experiment import cv_folds, score_prediction
+from furniseg.core.geometry import front_to_image
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS
 
 ROWS = (("rjmcmc", "rjMCMC (2017)"), ("pohlen", "baseline [26]"))
+ABLATIONS = (
+    ("lowest_energy", "baseline, lowest-energy chain instead of the most modular"),
+    ("oracle_k", "baseline, the chain with most true positives (oracle choice of K)"),
+)
+
+
+def chain_counts(sample, pred, entries) -> ev.Counts:  # noqa: ANN001
+    """Counts of one of the baseline's per-K answers, scored like the pipeline's output."""
+    rect = np.asarray(entries, dtype=np.int64) // 3
+    _, boxes = front_to_image(pred.weighted.boxes[rect].reshape(-1, 4), pred.front.H)
+    return ev.evaluate_image(boxes, np.asarray(entries) % 3, sample.boxes, sample.labels)
 
 
 def main() -> None:
@@ -46,7 +58,8 @@ def main() -> None:
         extra.append(f"weighting={args.weighting}")
     cfgs = {opt: compose([*extra, f"optimizer={opt}"]) for opt, _ in ROWS}
 
-    counts = {opt: ev.Counts() for opt, _ in ROWS}
+    counts = {opt: ev.Counts() for opt, _ in ROWS + ABLATIONS}
+    bounds_s: list[float] = []
     total_s: dict[str, list[float]] = {opt: [] for opt, _ in ROWS}
     select_s: dict[str, list[float]] = {opt: [] for opt, _ in ROWS}
     proposals: dict[str, list[int]] = {opt: [] for opt, _ in ROWS}
@@ -68,6 +81,12 @@ def main() -> None:
                     lo, hi = pred.selection.info["k_bounds"]
                     chosen = int(pred.selection.info.get("chosen_k", len(pred.elements)))
                     bounds.append((lo, hi, chosen, len(s.boxes)))
+                    info = pred.selection.info
+                    bounds_s.append(float(info.get("bounds_seconds", 0.0)))
+                    by_k = {k: chain_counts(s, pred, e) for k, e in info["entries_by_k"].items()}
+                    low = min(info["energy_by_k"], key=info["energy_by_k"].__getitem__)
+                    counts["lowest_energy"] += by_k[low]
+                    counts["oracle_k"] += max(by_k.values(), key=lambda c: (c.tp, -c.n_pred))
             ratios.append(per["pohlen"] / max(per["rjmcmc"], 1e-9))
         print(f"fold {fold}: {len(te)} test images done ({time.perf_counter() - t0:.0f} s)")
 
@@ -85,6 +104,10 @@ def main() -> None:
         vals = " | ".join(f"{100 * m[k]:.1f}" if k in m else "-" for k, _ in keys)
         print(f"| {title} | {vals} | {statistics.median(total_s[opt]):.3f} | "
               f"{statistics.median(select_s[opt]):.3f} | {np.mean(proposals[opt]):,.0f} |")  # fmt: skip
+    for key, title in ABLATIONS:
+        m = ev.metrics(counts[key])
+        vals = " | ".join(f"{100 * m[k]:.1f}" if k in m else "-" for k, _ in keys)
+        print(f"| {title} | {vals} | | | |")
     med = {opt: statistics.median(total_s[opt]) for opt, _ in ROWS}
     med_sel = {opt: statistics.median(select_s[opt]) for opt, _ in ROWS}
     print()
@@ -102,7 +125,7 @@ def main() -> None:
         print(f"baseline bounds: mean K_min {b[:, 0].mean():.1f}, mean K_max {b[:, 1].mean():.1f}, "
               f"mean chains/image {np.mean(b[:, 1] - b[:, 0] + 1):.1f}, chosen K {b[:, 2].mean():.1f}"
               f" vs true {b[:, 3].mean():.1f}; true K inside the bounds on {100 * inside:.0f}% of"
-              f" images")  # fmt: skip
+              f" images; bounds + pruning {statistics.median(bounds_s):.3f} s/image (median)")  # fmt: skip
 
 
 if __name__ == "__main__":

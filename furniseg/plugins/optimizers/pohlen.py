@@ -170,6 +170,7 @@ class Pohlen(Optimizer):
         ctx = EnergyContext.from_pool(pool, max_elements=64)
         labels = fixed_labels(pool)
         k_lo, k_hi, packing, keep, cover_share = self.bounds(ctx, seed)
+        bounds_s = time.perf_counter() - t_start
         n_packing = len(packing)
         if self.fixed_k is not None:
             k = int(min(max(int(self.fixed_k), 1), len(pool), ctx.max_elements))
@@ -195,8 +196,12 @@ class Pohlen(Optimizer):
             )
         pick = most_modular(answers)
         best = answers[pick]
-        rects = keep[np.asarray(best.entries, dtype=np.int64) // N_LABELS]
-        entries = rects * N_LABELS + labels[rects]
+
+        def to_pool(sub_entries: list[int]) -> np.ndarray:
+            rects = keep[np.asarray(sub_entries, dtype=np.int64) // N_LABELS]
+            return rects * N_LABELS + labels[rects]
+
+        entries = to_pool(best.entries)
         n_prop = sum(r.proposals for r in results)
         n_acc = sum(sum(r.accepted.values()) for r in results)
         chain_s = sum(r.seconds for r in results)
@@ -208,6 +213,7 @@ class Pohlen(Optimizer):
             "proposals_per_s": n_prop / chain_s if chain_s > 0 else 0.0,
             "seconds": time.perf_counter() - t_start,
             "chain_seconds": chain_s,
+            "bounds_seconds": bounds_s,
             "backend": results[0].backend,
             "k_bounds": (k_lo, k_hi),
             "packing_number": n_packing,
@@ -219,6 +225,7 @@ class Pohlen(Optimizer):
             "modular_share_by_k": {a.k: a.modular_share for a in answers},
             "layout_spread_by_k": {a.k: a.layout_spread for a in answers},
             "feasible_by_k": {a.k: a.feasible for a in answers},
+            "entries_by_k": {a.k: to_pool(a.entries) for a in answers},
             "trace_by_k": {k: r.trace for k, r in zip(ks, results, strict=True)},
             "pool_size": len(pool),
             "pruned_size": len(keep),
