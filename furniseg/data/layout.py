@@ -24,6 +24,7 @@ ARCHETYPES: dict[str, float] = {
     "sideboard": 0.14,
     "grid": 0.13,
     "mixed": 0.12,
+    "nightstand": 0.05,
 }
 
 
@@ -227,6 +228,10 @@ def _fill(b: _Builder, archetype: str, r: Rect, s: Sides) -> None:
                     b.door(*sub, double=False)
                 else:
                     b.drawers(*sub, n=int(rng.integers(1, 3)))
+    elif archetype == "nightstand":  # small bedside units, seen from close up
+        rows = b.split(r, s, 1, b.fracs(int(rng.integers(1, 4)), 0.6))
+        for sub in rows:
+            b.leaf(*sub, p=(0.3, 0.4, 0.3, 0.0))
     else:  # mixed: irregular recursive splits
         _mixed(b, r, s, depth=0)
 
@@ -252,6 +257,7 @@ _SIZES = {  # (W range, H range, D range) in metres
     "sideboard": ((1.0, 2.2), (0.5, 0.9), (0.4, 0.5)),
     "grid": ((0.7, 1.6), (0.7, 1.6), (0.35, 0.4)),
     "mixed": ((0.6, 2.0), (0.6, 2.0), (0.35, 0.55)),
+    "nightstand": ((0.35, 0.6), (0.4, 0.7), (0.35, 0.45)),
 }
 
 

@@ -77,7 +77,7 @@ def main(argv: list[str]) -> int:
 
     args = dict(a.split("=", 1) for a in argv)
     out = Path(args.pop("out", "docs/images"))
-    index = int(args.pop("triple", "5"))
+    index = int(args.pop("triple", "26"))
     samples = list(generate(GeneratorParams.from_strings(args)))
     save_rgb(out / "dataset_contact_sheet.png", contact_sheet(samples))
     save_rgb(out / "dataset_triple.png", triple(samples[min(index, len(samples) - 1)]))

@@ -60,8 +60,11 @@ def _materials(rng: np.random.Generator) -> list[Material]:
 def _place_camera(layout: Layout, cam: Camera, rng: np.random.Generator, dmin: float, dmax: float):
     """Distance and offset so that the furniture fills 45-90% of the frame, off-centre."""
     htot = layout.H + layout.base_h
-    fill = rng.uniform(0.45, 0.9)
-    z = cam.f * max(layout.W / (fill * cam.width), htot / (fill * cam.height))
+    size = max(layout.W / cam.width, htot / cam.height)  # metres per pixel at f = 1
+    if rng.random() < 0.3:  # distance first, then keep the furniture between 30% and 95% fill
+        z = float(np.clip(rng.uniform(dmin, dmax), cam.f * size / 0.95, cam.f * size / 0.3))
+    else:
+        z = cam.f * size / rng.uniform(0.45, 0.9)
     z = float(np.clip(z, dmin, dmax))
     z = max(z, cam.f * max(layout.W / (0.95 * cam.width), htot / (0.95 * cam.height)))
     w_px, h_px = cam.f * layout.W / z, cam.f * htot / z
