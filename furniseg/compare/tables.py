@@ -20,7 +20,7 @@ PAPER_CONFUSION: dict[str, list[list[float | None]]] = {
 
 
 def pct(v: float | None) -> str:
-    return "–" if v is None else f"{100 * v:.1f}"
+    return "–" if v is None or v != v else f"{100 * v:.1f}"  # v != v: NaN
 
 
 def _paper(v: float | None) -> str:
@@ -79,9 +79,10 @@ def table2(rows: Sequence[RunRow]) -> str:
 
 
 def normalise(conf: np.ndarray) -> np.ndarray:
-    """Row-normalised confusion (each true class sums to 1; an empty row stays 0)."""
+    """Row-normalised confusion (each true class sums to 1; a class never detected is NaN)."""
     conf = np.asarray(conf, dtype=float)
-    return conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
+    n = conf.sum(axis=1, keepdims=True)
+    return np.where(n > 0, conf / np.maximum(n, 1), np.nan)
 
 
 def table3(rows: Sequence[RunRow], confusions: dict[str, np.ndarray]) -> str:
