@@ -113,6 +113,10 @@ def merge_boxes(
             & (b[None, :, hi] > b[:, None, hi])  # j really lies beyond i
         )
         i, j = np.nonzero(ok)
+        # most alike first: if a cap cuts the list, the likeliest pairs survive
+        cost = np.abs(size[i] - size[j]) + np.abs(centre[i] - centre[j]) + np.abs(gap[i, j])
+        order = np.argsort(cost, kind="stable")
+        i, j = i[order], j[order]
         if i.size:
             u = np.stack(
                 [
@@ -145,7 +149,7 @@ class SplitMerge(Augmenter):
         merge_size_tol: float = 0.04,
         merge_offset_tol: float = 0.04,
         merge_max_gap: float = 0.08,
-        max_new: int = 0,
+        max_new: int = 1500,
     ) -> None:
         self.split = split
         self.merge = merge

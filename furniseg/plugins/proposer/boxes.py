@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-_BLOCK = 2048  # rows of an IoU block: bounds memory at ~_BLOCK * N floats
+_CELLS = 1 << 21  # IoU entries per block: bounds the temporaries at a few x 16 MB
+
+
+def _block(n: int) -> int:
+    return max(1, _CELLS // max(n, 1))
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -27,8 +31,9 @@ def max_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out = np.zeros(len(a))
     if len(a) == 0 or len(b) == 0:
         return out
-    for s in range(0, len(a), _BLOCK):
-        out[s : s + _BLOCK] = iou_matrix(a[s : s + _BLOCK], b).max(axis=1)
+    blk = _block(len(b))
+    for s in range(0, len(a), blk):
+        out[s : s + blk] = iou_matrix(a[s : s + blk], b).max(axis=1)
     return out
 
 
@@ -42,8 +47,9 @@ def cluster_unique(boxes: np.ndarray, thr: float) -> np.ndarray:
         return np.zeros(0, dtype=np.int64)
     # neighbour lists of the (sparse) "too similar" graph, then one greedy pass
     nbrs: list[np.ndarray] = [np.zeros(0, np.int64)] * n
-    for s in range(0, n, _BLOCK):
-        sim = iou_matrix(boxes[s : s + _BLOCK], boxes) > thr
+    blk = _block(n)
+    for s in range(0, n, blk):
+        sim = iou_matrix(boxes[s : s + blk], boxes) > thr
         rows, cols = np.nonzero(sim)
         if rows.size == 0:
             continue
