@@ -11,7 +11,7 @@ from furniseg.core.errors import ConfigError
 
 # Bump whenever the generator's output changes for the same parameters, so that a cached set
 # made by an older generator is never silently reused.
-GENERATOR_VERSION = "1.2"
+GENERATOR_VERSION = "1.3"
 
 
 @dataclass(frozen=True)

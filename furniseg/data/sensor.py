@@ -44,12 +44,13 @@ def kinect_depth(
     edges and on surfaces the projector pattern does not return from."""
     H, W = z.shape
     theta = np.arccos(np.clip(cos_theta, 0.0, 1.0)).astype(np.float32)
-    # lateral noise: each pixel reads the depth of a jittered neighbour, which roughens edges
+    # lateral noise: each pixel reads the depth at a position jittered by N(0, sigma_L) px,
+    # which moves depth edges by about sigma_L as the sensor's edge-location error does
     sl = lateral_sigma(theta)
     rows = np.arange(H, dtype=np.float32)[:, None]
     cols = np.arange(W, dtype=np.float32)[None, :]
-    ii = np.clip(np.rint(rows + _normal(rng, (H, W)) * sl * 0.5), 0, H - 1).astype(np.intp)
-    jj = np.clip(np.rint(cols + _normal(rng, (H, W)) * sl * 0.5), 0, W - 1).astype(np.intp)
+    ii = np.clip(np.rint(rows + _normal(rng, (H, W)) * sl), 0, H - 1).astype(np.intp)
+    jj = np.clip(np.rint(cols + _normal(rng, (H, W)) * sl), 0, W - 1).astype(np.intp)
     flat = ii * W + jj
     zl, tl = z.ravel()[flat], theta.ravel()[flat]
     out = zl.astype(np.float64) + _normal(rng, (H, W)) * axial_sigma(zl, tl)

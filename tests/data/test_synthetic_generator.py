@@ -123,3 +123,17 @@ def test_label_balance_of_the_default_set():
         kinds = [c.kind for c in layout_for(p, i)[0].cells]
         counts += np.bincount([LABELS.index(k) for k in kinds], minlength=3)
     assert np.all(counts / counts.sum() >= 0.20), counts
+
+
+def test_lateral_noise_moves_depth_edges_by_sigma_l():
+    rng = np.random.default_rng(2)
+    step = np.full((3000, 100), 1.0, np.float32)
+    step[:, 50:] = 2.0
+    noisy = kinect_depth(step, np.ones_like(step), rng, edge_drop=0.0)
+    near = noisy[:, 49]
+    far_share = np.mean(near[near > 0] > 1.5)  # reads across the edge if the jitter is >= 0.5 px
+    from scipy.stats import norm
+
+    want = norm.sf(0.5 / 0.8)  # sigma_L = 0.8 px at a frontal surface
+    assert abs(far_share - want) < 0.03
+    assert np.mean(noisy[:, 45][noisy[:, 45] > 0] > 1.5) < 0.01
