@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import multiprocessing as mp
+import os
 from pathlib import Path
 
 import pytest
@@ -169,8 +170,9 @@ def sweep_args(quick: list[str], *extra: str) -> list[str]:
 
 @pytest.mark.slow
 def test_sweep_race_on_fresh_sqlite_20_times(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
-    """The real 4-job sweep with 2 joblib workers on a fresh local store, 20 times."""
-    for k in range(20):
+    """The real 4-job sweep with 2 joblib workers on a fresh local store, 20 times
+    (FURNISEG_RACE_ROUNDS=N for another count)."""
+    for k in range(int(os.environ.get("FURNISEG_RACE_ROUNDS", "20"))):
         cwd = tmp_path / f"r{k}"
         cwd.mkdir()
         proc = furniseg_cli(
