@@ -65,6 +65,10 @@ def validate(cfg: dict[str, Any]) -> None:
     require_energy(cfg)
     Pipeline(cfg)
     proto = cfg.get("protocol", {})
+    if proto.get("name") == "cv":
+        folds = proto.get("folds")
+        if not isinstance(folds, int) or isinstance(folds, bool) or folds < 2:
+            raise ConfigError(f"protocol.folds: expected an int >= 2, got {folds!r}")
     if proto.get("name") == "transfer" and not cfg.get("test_data"):
         raise ConfigError("protocol=transfer needs test_data (e.g. test_data=coco test_data.root=DIR)")
     if not isinstance(cfg.get("seed"), int):

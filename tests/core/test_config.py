@@ -41,7 +41,7 @@ def _cases():
 def test_every_option_composes_and_builds(group, option):
     prefix = "+" if group in ("energy", "experiment", "row") else ""
     overrides = [f"{prefix}{group}={option}"]
-    if group != "energy":
+    if group not in ("energy", "experiment"):
         overrides.append("+energy=full")
     cfg = compose(overrides)
     if group in PLUGIN_GROUPS:
@@ -51,7 +51,7 @@ def test_every_option_composes_and_builds(group, option):
         for key, val in node.items():
             if key != "name":
                 assert getattr(obj, key) == val, f"{group}/{option}: {key}"
-    if group not in ("data", "test_data", "experiment", "row", "protocol"):
+    if group not in ("data", "test_data", "experiment", "protocol"):
         Pipeline(cfg)
 
 
@@ -96,7 +96,7 @@ def _run(*args):
         (("+energy=full", "protocol.folds=four"), r"protocol\.folds|folds"),
         (("+energy=full", "seedd=1"), r"seedd"),
         (
-            ("+energy=full", "+energy.terms.cover.weight=abc"),
+            ("+energy=full", "energy.terms.cover.weight=abc"),
             r"energy\.terms\.cover\.weight: expected a number",
         ),
     ],
