@@ -1,36 +1,56 @@
 """``weighting=codebook_svm``: the paper's rectangle weighting (§3.1.2, Eq. 1–2).
 
-    p(l | r, I) ∝ p(I | r, l)^[appearance] · p(r | l)^[shape] · p(l)^[prior]
+    log p(l | r, I) = temper · log p(I | r, l) + log p(r | l) + log p(l) + const
 
-* appearance likelihood p(I | r, l) = exp(−error_l / τ), error_l = ‖x − C_l π‖ / √D the
-  residual of Eq. 2's constrained codebook fit of the rectangle's M×M gradient patch x;
+* appearance likelihood p(I | r, l) from the residual error_l = ‖x − C_l π‖ / √D of
+  Eq. 2's constrained codebook fit of the rectangle's M×M gradient patch x: either the
+  release's exp(−error_l / τ) (``calibrate: false``) or, by default, error_l calibrated
+  on held-out residuals together with cheap region cues (see ``appearance``);
 * shape prior p(r | l): probabilistic SVM on relative size and aspect, plus depth cues;
 * label prior p(l): training label frequencies.
 
-τ is the tempering of the appearance factor: with unit-RMS patches, errors of the three
-codebooks differ by a few hundredths, so the release's τ = 0.01 makes the appearance
-factor nearly a hard vote that drowns the other two; τ is a YAML parameter (see the
-README section for the measured choice). Each factor can be switched off for ablations;
-a switched-off factor is reported as uniform and never computed.
+``temper`` is the exponent of the appearance factor: with every factor calibrated on its
+own, the product assumes them independent, which they are not quite (a short wide patch
+has both a drawer-like shape and a drawer-like gradient layout); 1.5 balanced door and
+drawer accuracy best on the built-in data (README section). Each factor can be switched
+off for ablations; a switched-off factor is reported as uniform and never computed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
 from furniseg.core.interfaces import WeightingModel
 from furniseg.core.registry import WEIGHTING
 from furniseg.core.types import N_LABELS, Front, WeightedPool
-from furniseg.plugins.weighting.codebook import learn_codebook, simplex_fit
+from furniseg.plugins.weighting.appearance import AppearanceModel
 from furniseg.plugins.weighting.features import shape_features
-from furniseg.plugins.weighting.patches import gradient_magnitude, gradient_patches
 from furniseg.plugins.weighting.shape_prior import (
     ShapePrior,
     label_prior,
     normalise_log,
     training_set,
+)
+
+_APPEARANCE_PARAMS = (
+    "patch_size",
+    "channels",
+    "words",
+    "sigma",
+    "border",
+    "flip",
+    "sum_to_one",
+    "restarts",
+    "iterations",
+    "max_patches",
+    "tau",
+    "calibrate",
+    "cues",
+    "inner_folds",
+    "seed",
 )
 
 
@@ -42,7 +62,10 @@ class CodebookSVMWeighting(WeightingModel):
     smoothing and ``border`` masked ring (both in patch pixels), ``flip`` adds mirrored
     training patches, ``sum_to_one`` Σπ = 1 (paper) or Σπ ≤ 1 (release), ``restarts`` /
     ``iterations`` of codebook learning, ``max_patches`` per class (subsampled above),
-    ``tau`` appearance temperature, ``svm_c`` the shape SVM's C."""
+    ``tau`` appearance temperature without calibration, ``calibrate`` / ``cues`` /
+    ``inner_folds`` the appearance calibration (``appearance.AppearanceModel``),
+    ``channels`` gradient magnitude (paper) or |∂x|, |∂y| apart, ``temper`` the exponent
+    of the appearance factor, ``svm_c`` the shape SVM's C."""
 
     def __init__(
         self,
@@ -51,15 +74,20 @@ class CodebookSVMWeighting(WeightingModel):
         shape: bool = True,
         prior: bool = True,
         patch_size: int = 32,
+        channels: Literal["magnitude", "oriented"] = "oriented",
         words: tuple[int, ...] = (4, 4, 2),
         sigma: float = 1.3,
-        border: int = 1,
+        border: int = 3,
         flip: bool = True,
         sum_to_one: bool = True,
         restarts: int = 3,
         iterations: int = 100,
         max_patches: int = 3000,
         tau: float = 0.05,
+        calibrate: bool = True,
+        cues: bool = True,
+        inner_folds: int = 3,
+        temper: float = 1.5,
         svm_c: float = 3.0,
         seed: int = 0,
     ) -> None:
@@ -68,6 +96,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.shape = shape
         self.prior = prior
         self.patch_size = patch_size
+        self.channels = channels
         self.words = words
         self.sigma = sigma
         self.border = border
@@ -77,57 +106,12 @@ class CodebookSVMWeighting(WeightingModel):
         self.iterations = iterations
         self.max_patches = max_patches
         self.tau = tau
+        self.calibrate = calibrate
+        self.cues = cues
+        self.inner_folds = inner_folds
+        self.temper = temper
         self.svm_c = svm_c
         self.seed = seed
-
-    # -- appearance ------------------------------------------------------------------
-    def patches(self, front: Front, boxes: np.ndarray) -> np.ndarray:
-        """Eq. 2's f_{r,I}: (N, M·M) unit-RMS gradient patches of the boxes."""
-        grad = gradient_magnitude(front.gray)
-        return gradient_patches(grad, boxes, self.patch_size, self.sigma, self.border)
-
-    def _fit_codebooks(self, fronts: Sequence[Front]) -> None:
-        m = self.patch_size
-        per_class: list[list[np.ndarray]] = [[] for _ in range(N_LABELS)]
-        for f in fronts:
-            if len(f.gt_boxes) == 0:
-                continue
-            x = self.patches(f, f.gt_boxes)
-            if self.flip:  # doors hinge either side: mirrored copies (release)
-                x = np.concatenate([x, x.reshape(-1, m, m)[:, :, ::-1].reshape(len(x), -1)])
-                labels = np.concatenate([f.gt_labels, f.gt_labels])
-            else:
-                labels = np.asarray(f.gt_labels)
-            for lab in range(N_LABELS):
-                per_class[lab].append(x[labels == lab])
-        rng = np.random.default_rng(self.seed)
-        books, present = [], []
-        for lab in range(N_LABELS):
-            x = np.concatenate(per_class[lab]) if per_class[lab] else np.zeros((0, m * m))
-            if len(x) > self.max_patches:
-                x = x[rng.choice(len(x), self.max_patches, replace=False)]
-            j = int(self.words[lab]) if lab < len(self.words) else int(self.words[-1])
-            c, _ = learn_codebook(
-                x, j, self.sum_to_one, self.restarts, self.iterations, seed=self.seed + lab
-            )
-            books.append(c)
-            present.append(len(x) > 0)
-        self.codebooks_ = books
-        self.codebook_present_ = np.asarray(present)
-
-    def appearance_errors(self, x: np.ndarray) -> np.ndarray:
-        """(N, 3) error_l = ‖x − C_l π*‖ / √D for every patch and class, vectorised."""
-        d = x.shape[1]
-        err = np.ones((len(x), N_LABELS))
-        for lab, c in enumerate(self.codebooks_):
-            if self.codebook_present_[lab]:
-                _, resid = simplex_fit(x, c, self.sum_to_one)
-                err[:, lab] = np.sqrt(resid / d)
-        # a class never seen in training is explained worse than any seen one
-        if len(x) and not self.codebook_present_.all() and self.codebook_present_.any():
-            worst = err[:, self.codebook_present_].max(axis=1)
-            err[:, ~self.codebook_present_] = worst[:, None] + 10 * self.tau
-        return err
 
     # -- Eq. 1 -----------------------------------------------------------------------
     def fit(self, fronts: Sequence[Front]) -> CodebookSVMWeighting:
@@ -138,8 +122,10 @@ class CodebookSVMWeighting(WeightingModel):
         if self.shape:
             _, x, ys = training_set(fronts, self.use_depth)
             self.shape_ = ShapePrior(C=self.svm_c).fit(x, ys)
+        self.appearance_ = None
         if self.appearance:
-            self._fit_codebooks(fronts)
+            params = {k: getattr(self, k) for k in _APPEARANCE_PARAMS}
+            self.appearance_ = AppearanceModel(**params).fit(fronts)
         return self
 
     def weigh(self, front: Front, boxes: np.ndarray) -> WeightedPool:
@@ -151,9 +137,9 @@ class CodebookSVMWeighting(WeightingModel):
         logp = np.zeros((n, N_LABELS))
         factors = {"appearance": uniform, "shape": uniform, "prior": uniform}
         if self.appearance and n:
-            log_app = -self.appearance_errors(self.patches(front, boxes)) / self.tau
+            log_app = self.appearance_.log_likelihood(front, boxes)
             factors["appearance"] = normalise_log(log_app)
-            logp += log_app
+            logp += self.temper * log_app
         if self.shape and n:
             depth = front.depth if self.use_depth else None
             factors["shape"] = self.shape_.predict(shape_features(boxes, size, depth))

@@ -80,17 +80,11 @@ def depth_shape_features(
     ii_r = _integral((valid & (depth - z0 > recess_m)).astype(np.float64))
 
     bw, bh = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
-    c0 = np.clip(np.floor(boxes[:, 0] + inner * bw), 0, w - 1).astype(int)
-    c1 = np.clip(np.ceil(boxes[:, 2] - inner * bw), 1, w).astype(int)
-    r0 = np.clip(np.floor(boxes[:, 1] + inner * bh), 0, h - 1).astype(int)
-    r1 = np.clip(np.ceil(boxes[:, 3] - inner * bh), 1, h).astype(int)
-    c1, r1 = np.maximum(c1, c0 + 1), np.maximum(r1, r0 + 1)
-
-    cnt = _box_sums(ii_n, r0, r1, c0, c1)
+    cnt = _inner_sums(ii_n, boxes, inner)[0]
     safe = np.maximum(cnt, 1.0)
-    mean = _box_sums(ii_s, r0, r1, c0, c1) / safe
-    var = np.maximum(_box_sums(ii_q, r0, r1, c0, c1) / safe - mean**2, 0.0)
-    rec = _box_sums(ii_r, r0, r1, c0, c1) / safe
+    mean = _inner_sums(ii_s, boxes, inner)[0] / safe
+    var = np.maximum(_inner_sums(ii_q, boxes, inner)[0] / safe - mean**2, 0.0)
+    rec = _inner_sums(ii_r, boxes, inner)[0] / safe
     has = cnt >= 3  # too few readings: treat as lying on the front plane
     mean, var, rec = np.where(has, mean, 0.0), np.where(has, var, 0.0), np.where(has, rec, 0.0)
 
@@ -106,4 +100,55 @@ def shape_features(
     feats = rgb_shape_features(boxes, front_size)
     if depth is not None:
         feats = np.concatenate([feats, depth_shape_features(boxes, depth)], axis=1)
+    return np.nan_to_num(feats, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+APPEARANCE_CUES = ("brightness", "contrast", "texture", "saturation", "orientation")
+
+
+def _inner_sums(ii: np.ndarray, boxes: np.ndarray, inner: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of an integral image over the inner part of each box, and the pixel counts."""
+    h, w = ii.shape[0] - 1, ii.shape[1] - 1
+    bw, bh = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
+    c0 = np.clip(np.floor(boxes[:, 0] + inner * bw), 0, w - 1).astype(int)
+    c1 = np.maximum(np.clip(np.ceil(boxes[:, 2] - inner * bw), 1, w).astype(int), c0 + 1)
+    r0 = np.clip(np.floor(boxes[:, 1] + inner * bh), 0, h - 1).astype(int)
+    r1 = np.maximum(np.clip(np.ceil(boxes[:, 3] - inner * bh), 1, h).astype(int), r0 + 1)
+    return _box_sums(ii, r0, r1, c0, c1), ((r1 - r0) * (c1 - c0)).astype(np.float64)
+
+
+def appearance_cues(front, boxes: np.ndarray, inner: float = 0.1) -> np.ndarray:
+    """(N, 5) cheap region statistics of each box relative to the whole front: log
+    brightness ratio, log contrast ratio, log gradient-energy ratio, saturation difference
+    and log ratio of horizontal to vertical gradient energy. Ratios to the front's own
+    statistics keep them stable under global gain and lighting changes."""
+    import cv2
+
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    if len(boxes) == 0:
+        return np.zeros((0, len(APPEARANCE_CUES)))
+    gray = front.gray.astype(np.float64) + 1.0
+    g32 = gray.astype(np.float32)
+    gx = np.abs(cv2.Sobel(g32, cv2.CV_32F, 1, 0, ksize=3)).astype(np.float64)
+    gy = np.abs(cv2.Sobel(g32, cv2.CV_32F, 0, 1, ksize=3)).astype(np.float64)
+    hsv = cv2.cvtColor(front.rgb, cv2.COLOR_RGB2HSV)
+    sat = hsv[:, :, 1].astype(np.float64) / 255.0
+    stats = {}
+    for key, img in (("g", gray), ("q", gray * gray), ("x", gx), ("y", gy), ("s", sat)):
+        s, cnt = _inner_sums(_integral(img), boxes, inner)
+        stats[key] = s / cnt
+    var = np.maximum(stats["q"] - stats["g"] ** 2, 0.0)
+    f_mean, f_std = float(gray.mean()), float(gray.std()) + 1.0
+    f_grad = float(gx.mean() + gy.mean()) + 1e-3
+    eps = 1e-3
+    feats = np.stack(
+        [
+            np.log(stats["g"] / f_mean),
+            np.log((np.sqrt(var) + 1.0) / f_std),
+            np.log((stats["x"] + stats["y"] + eps) / f_grad),
+            stats["s"] - float(sat.mean()),
+            np.log((stats["x"] + eps) / (stats["y"] + eps)),
+        ],
+        axis=1,
+    )
     return np.nan_to_num(feats, nan=0.0, posinf=0.0, neginf=0.0)

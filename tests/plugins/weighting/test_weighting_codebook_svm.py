@@ -58,7 +58,7 @@ def test_no_boxes(rgb_model, fronts):
 def test_appearance_scores_own_class_best(rgb_model, fronts):
     errs, labels = [], []
     for f in fronts[18:]:
-        errs.append(rgb_model.appearance_errors(rgb_model.patches(f, f.gt_boxes)))
+        errs.append(rgb_model.appearance_.errors(rgb_model.appearance_.patches(f, f.gt_boxes)))
         labels.append(f.gt_labels)
     errs, labels = np.concatenate(errs), np.concatenate(labels)
     for lab in range(3):
@@ -70,7 +70,14 @@ def test_appearance_scores_own_class_best(rgb_model, fronts):
 
 @pytest.mark.parametrize("switch", ["appearance", "shape", "prior"])
 def test_factor_switches(fronts, switch):
-    cfg = {**SMALL, "appearance": False, "shape": False, "prior": False, switch: True}
+    cfg = {
+        **SMALL,
+        "appearance": False,
+        "shape": False,
+        "prior": False,
+        switch: True,
+        "temper": 1.0,
+    }
     model = WEIGHTING.build(cfg, use_depth=False).fit([without_depth(f) for f in fronts[:12]])
     pool = model.weigh(without_depth(fronts[20]), fronts[20].gt_boxes)
     np.testing.assert_allclose(pool.probs, pool.factors[switch], atol=1e-9)

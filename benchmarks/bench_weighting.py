@@ -1,0 +1,197 @@
+"""Weighting benchmark: oracle label accuracy on the true rectangles, timings, ablations.
+
+    python benchmarks/bench_weighting.py [--quick] [--sizes 24,32,48,100] [--taus ...]
+
+Built-in dataset (``data=synthetic``), 4-fold cross-validation with folds fixed by seed 0.
+Prints, for depth on and off, the per-class oracle accuracy of each factor alone and of
+all three together; fit time per fold; time to score 1,500 proposals per image; the effect
+of the patch size M; robustness to lighting and noise changes of the test images; and
+writes ``docs/images/codewords.png`` (the codewords learnt on the whole dataset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from furniseg.core.geometry import rectify
+from furniseg.core.registry import DATASETS, WEIGHTING
+from furniseg.core.types import LABELS, Front
+
+ROOT = Path(__file__).resolve().parents[1]
+ABLATIONS = {
+    "appearance only": dict(appearance=True, shape=False, prior=False),
+    "shape only": dict(appearance=False, shape=True, prior=False),
+    "prior only": dict(appearance=False, shape=False, prior=True),
+    "all": dict(appearance=True, shape=True, prior=True),
+}
+
+
+def folds(n: int, k: int = 4, seed: int = 0) -> list[np.ndarray]:
+    return np.array_split(np.random.default_rng(seed).permutation(n), k)
+
+
+def perturb(front: Front, rng: np.random.Generator) -> Front:
+    """Another renderer's look: global gain and gamma, a lighting ramp, sensor noise."""
+    img = front.rgb.astype(np.float64) / 255.0
+    h, w = img.shape[:2]
+    ramp = np.linspace(1 - 0.3, 1 + 0.1, w)[None, :, None] if rng.random() < 0.5 else 1.0
+    img = np.clip(img * rng.uniform(0.6, 1.3) * ramp, 0, 1) ** rng.uniform(0.7, 1.5)
+    img = img + rng.normal(0, rng.uniform(0.01, 0.04), img.shape)
+    rgb = (np.clip(img, 0, 1) * 255).astype(np.uint8)
+    return Front(front.sample_id, rgb, front.depth, front.H, front.gt_boxes, front.gt_labels)
+
+
+def random_boxes(front: Front, n: int, rng: np.random.Generator) -> np.ndarray:
+    h, w = front.height, front.width
+    x0 = rng.uniform(0, w - 32, n)
+    y0 = rng.uniform(0, h - 32, n)
+    x1 = np.minimum(x0 + rng.uniform(32, w, n), w)
+    y1 = np.minimum(y0 + rng.uniform(32, h, n), h)
+    return np.stack([x0, y0, x1, y1], axis=1)
+
+
+def oracle_cv(fronts: list[Front], cfg: dict, use_depth: bool, transform=None):
+    """Confusion matrix over all test folds, fit seconds per fold, models."""
+    conf = np.zeros((3, 3), dtype=np.int64)
+    fit_s, models = [], []
+    rng = np.random.default_rng(1)
+    for test_idx in folds(len(fronts)):
+        test = set(test_idx.tolist())
+        train = [f for i, f in enumerate(fronts) if i not in test]
+        model = WEIGHTING.build(cfg, use_depth=use_depth)
+        t = time.perf_counter()
+        model.fit(train)
+        fit_s.append(time.perf_counter() - t)
+        for i in test_idx:
+            f = fronts[i] if transform is None else transform(fronts[i], rng)
+            pred = model.weigh(f, f.gt_boxes).probs.argmax(axis=1)
+            np.add.at(conf, (f.gt_labels, pred), 1)
+        models.append(model)
+    return conf, fit_s, models
+
+
+def per_class(conf: np.ndarray) -> np.ndarray:
+    return np.diag(conf) / np.maximum(conf.sum(axis=1), 1)
+
+
+def row(name: str, conf: np.ndarray, extra: str = "") -> str:
+    acc = per_class(conf)
+    mean = float(acc.mean())
+    return f"| {name} | " + " | ".join(f"{a:.3f}" for a in acc) + f" | {mean:.3f} |{extra}"
+
+
+def header(cols: str = "") -> str:
+    head = "| config | " + " | ".join(LABELS) + " | mean |" + cols
+    return head + "\n" + "|---" * (head.count("|") - 1) + "|"
+
+
+def scoring_time(models, fronts, n_boxes: int = 1500, n_images: int = 10) -> float:
+    rng = np.random.default_rng(2)
+    times = []
+    for f in fronts[:n_images]:
+        boxes = random_boxes(f, n_boxes, rng)
+        t = time.perf_counter()
+        models[0].weigh(f, boxes)
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def save_codewords(model, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = model.patch_size
+    n_cols = max(len(c) for c in model.codebooks_)
+    fig, axes = plt.subplots(3, n_cols, figsize=(1.6 * n_cols, 5.0), squeeze=False)
+    for lab, book in enumerate(model.codebooks_):
+        for j in range(n_cols):
+            ax = axes[lab, j]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if j < len(book):
+                ax.imshow(book[j].reshape(m, m), cmap="magma")
+            else:
+                ax.axis("off")
+            if j == 0:
+                ax.set_ylabel(LABELS[lab])
+    fig.suptitle(f"codewords (M={m}, gradient magnitude)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="only the main tables")
+    ap.add_argument("--sizes", default="24,32,48,100")
+    ap.add_argument("--taus", default="")
+    args = ap.parse_args(argv)
+
+    t0 = time.perf_counter()
+    samples = DATASETS.build({"name": "synthetic"}).load()
+    fronts = {d: [rectify(s, 500, use_depth=d) for s in samples] for d in (True, False)}
+    n_ie = np.bincount(np.concatenate([f.gt_labels for f in fronts[False]]), minlength=3)
+    print(
+        f"{len(samples)} images, IEs per class {dict(zip(LABELS, n_ie.tolist(), strict=True))}, "
+        f"loaded+rectified in {time.perf_counter() - t0:.1f}s\n"
+    )
+
+    base = {"name": "codebook_svm"}
+    for use_depth in (True, False):
+        print(f"## oracle label accuracy, depth {'on' if use_depth else 'off'} (4-fold CV)\n")
+        print(header(" fit s/fold |"))
+        for name, abl in ABLATIONS.items():
+            conf, fit_s, models = oracle_cv(fronts[use_depth], {**base, **abl}, use_depth)
+            print(row(name, conf, f" {np.mean(fit_s):.2f} |"))
+            if name == "all":
+                all_conf, all_models = conf, models
+        conf, fit_s, _ = oracle_cv(fronts[use_depth], {"name": "shape_only"}, use_depth)
+        print(row("shape_only plugin", conf, f" {np.mean(fit_s):.2f} |"))
+        print(f"\nconfusion (rows true, cols predicted; all factors):\n{all_conf}")
+        t = scoring_time(all_models, fronts[use_depth])
+        print(f"scoring 1,500 proposals: {t:.3f} s per image (median of 10)\n")
+        sys.stdout.flush()
+
+    if args.taus:
+        print("## appearance temperature tau (all factors)\n")
+        print(header(" depth |"))
+        for tau in [float(v) for v in args.taus.split(",")]:
+            for use_depth in (False, True):
+                conf, _, _ = oracle_cv(fronts[use_depth], {**base, "tau": tau}, use_depth)
+                print(row(f"tau={tau}", conf, f" {'on' if use_depth else 'off'} |"))
+        print()
+
+    if not args.quick:
+        print("## patch size M (depth off, all factors; sigma and border scaled with M)\n")
+        print(header(" fit s/fold | score s/img |"))
+        for m in [int(v) for v in args.sizes.split(",")]:
+            cfg = {**base, "patch_size": m, "sigma": 4.0 * m / 100, "border": round(4 * m / 100)}
+            conf, fit_s, models = oracle_cv(fronts[False], cfg, False)
+            t = scoring_time(models, fronts[False], n_images=3)
+            print(row(f"M={m}", conf, f" {np.mean(fit_s):.2f} | {t:.3f} |"))
+        print("\n## robustness: test images with other gain/gamma/lighting ramp/noise\n")
+        print(header(" depth |"))
+        for use_depth in (True, False):
+            conf, _, _ = oracle_cv(fronts[use_depth], base, use_depth, transform=perturb)
+            print(row("all, perturbed test", conf, f" {'on' if use_depth else 'off'} |"))
+            conf, _, _ = oracle_cv(
+                fronts[use_depth], {**base, "shape": False, "prior": False}, use_depth, perturb
+            )
+            print(row("appearance only, perturbed", conf, f" {'on' if use_depth else 'off'} |"))
+
+    model = WEIGHTING.build(base, use_depth=False).fit(fronts[False])
+    save_codewords(model, ROOT / "docs" / "images" / "codewords.png")
+    print(f"\nwrote docs/images/codewords.png; total {time.perf_counter() - t0:.0f}s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
