@@ -12,15 +12,23 @@ writes ``docs/images/codewords.png`` (the codewords learnt on the whole dataset)
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# one core, as the targets are stated (and the machine is shared)
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from furniseg.core.geometry import rectify
-from furniseg.core.registry import DATASETS, WEIGHTING
-from furniseg.core.types import LABELS, Front
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from furniseg.core.geometry import rectify  # noqa: E402
+from furniseg.core.registry import DATASETS, WEIGHTING  # noqa: E402
+from furniseg.core.types import LABELS, Front  # noqa: E402
+
+cv2.setNumThreads(1)
 
 ROOT = Path(__file__).resolve().parents[1]
 ABLATIONS = {
@@ -90,15 +98,18 @@ def header(cols: str = "") -> str:
     return head + "\n" + "|---" * (head.count("|") - 1) + "|"
 
 
-def scoring_time(models, fronts, n_boxes: int = 1500, n_images: int = 10) -> float:
+def scoring_time(models, fronts, n_boxes: int = 1500, n_images: int = 10) -> tuple[float, float]:
+    """Median (wall, CPU) seconds to weigh ``n_boxes`` random proposals of one image; CPU
+    time is what one core costs when the machine is shared (wall time then inflates)."""
     rng = np.random.default_rng(2)
-    times = []
+    wall, cpu = [], []
     for f in fronts[:n_images]:
         boxes = random_boxes(f, n_boxes, rng)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         models[0].weigh(f, boxes)
-        times.append(time.perf_counter() - t)
-    return float(np.median(times))
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return float(np.median(wall)), float(np.median(cpu))
 
 
 def save_codewords(model, path: Path) -> None:
@@ -156,8 +167,10 @@ def main(argv: list[str] | None = None) -> int:
         conf, fit_s, _ = oracle_cv(fronts[use_depth], {"name": "shape_only"}, use_depth)
         print(row("shape_only plugin", conf, f" {np.mean(fit_s):.2f} |"))
         print(f"\nconfusion (rows true, cols predicted; all factors):\n{all_conf}")
-        t = scoring_time(all_models, fronts[use_depth])
-        print(f"scoring 1,500 proposals: {t:.3f} s per image (median of 10)\n")
+        wall, cpu = scoring_time(all_models, fronts[use_depth])
+        print(
+            f"scoring 1,500 proposals: {wall:.3f} s wall, {cpu:.3f} s CPU per image (median of 10)\n"
+        )
         sys.stdout.flush()
 
     if args.taus:
@@ -171,12 +184,12 @@ def main(argv: list[str] | None = None) -> int:
 
     if not args.quick:
         print("## patch size M (depth off, all factors; sigma and border scaled with M)\n")
-        print(header(" fit s/fold | score s/img |"))
+        print(header(" fit s/fold | score s/img (CPU) |"))
         for m in [int(v) for v in args.sizes.split(",")]:
             cfg = {**base, "patch_size": m, "sigma": 4.0 * m / 100, "border": round(4 * m / 100)}
             conf, fit_s, models = oracle_cv(fronts[False], cfg, False)
-            t = scoring_time(models, fronts[False], n_images=3)
-            print(row(f"M={m}", conf, f" {np.mean(fit_s):.2f} | {t:.3f} |"))
+            _, cpu = scoring_time(models, fronts[False], n_images=3)
+            print(row(f"M={m}", conf, f" {np.mean(fit_s):.2f} | {cpu:.3f} |"))
         print("\n## robustness: test images with other gain/gamma/lighting ramp/noise\n")
         print(header(" depth |"))
         for use_depth in (True, False):

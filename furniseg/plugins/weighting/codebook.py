@@ -77,12 +77,15 @@ def simplex_fit(
     """Eq. 2's constrained fit of every row of ``x`` (N, D) by ``codebook`` (J, D).
 
     Returns (π (N, J), squared residual ‖x − πC‖² (N,)), vectorised over N."""
-    x = np.asarray(x, dtype=np.float64)
+    x = np.asarray(x)
+    if x.dtype not in (np.float32, np.float64):
+        x = x.astype(np.float64)
     c = np.asarray(codebook, dtype=np.float64)
     n, j = x.shape[0], c.shape[0]
     gram = c @ c.T
-    b = x @ c.T  # (N, J)
-    xx = np.einsum("nd,nd->n", x, x)
+    # the big products stay in the patches' precision; the J-dim QP runs in float64
+    b = (x @ c.T.astype(x.dtype)).astype(np.float64)  # (N, J)
+    xx = np.einsum("nd,nd->n", x, x).astype(np.float64)
     if n == 0:
         return np.zeros((0, j)), np.zeros((0,))
     if j > _MAX_ENUM_J:
@@ -93,20 +96,21 @@ def simplex_fit(
         if not sum_to_one:  # the empty face: π = 0
             best = np.zeros(n)
         for s, a, off in _face_maps(gram, sum_to_one):
-            p = b[:, s] @ a.T + off
+            bs = b[:, s]
+            p = bs @ a.T + off
             feasible = (p >= -1e-12).all(axis=1)
             if not sum_to_one:
                 feasible &= p.sum(axis=1) <= 1.0 + 1e-12
             gs = gram[np.ix_(s, s)]
             # objective minus ‖x‖²: −2 πᵀb + πᵀGπ
-            obj = -2.0 * np.einsum("nk,nk->n", p, b[:, s]) + np.einsum("nk,kl,nl->n", p, gs, p)
+            obj = (((p @ gs) - 2.0 * bs) * p).sum(axis=1)
             better = feasible & (obj < best - 1e-15)
             if better.any():
                 best = np.where(better, obj, best)
                 full = np.zeros((int(better.sum()), j))
                 full[:, s] = np.maximum(p[better], 0.0)
                 pi[better] = full
-    resid = xx - 2.0 * np.einsum("nj,nj->n", pi, b) + np.einsum("nj,jk,nk->n", pi, gram, pi)
+    resid = xx + (((pi @ gram) - 2.0 * b) * pi).sum(axis=1)
     return pi, np.maximum(resid, 0.0)
 
 

@@ -104,11 +104,14 @@ def gradient_patches(
         p = np.moveaxis(p, -1, 1).reshape(n * len(chans), m, m)
     else:
         p = resample_boxes(chans[0], boxes, m)
-    if sigma > 0:
+    if sigma > 0:  # separable blur of every patch as two large matrix products
         g = _gauss_matrix(m, sigma).astype(np.float32)
-        p = np.matmul(np.matmul(g, p), g.T)  # separable blur of every patch in two products
+        k = len(p)
+        p = (p.reshape(k * m, m) @ g.T).reshape(k, m, m)  # along rows of each patch
+        p = (g @ p.transpose(1, 0, 2).reshape(m, k * m)).reshape(m, k, m).transpose(1, 0, 2)
+        p = np.ascontiguousarray(p)
     if border > 0:
         p[:, :border], p[:, -border:], p[:, :, :border], p[:, :, -border:] = 0, 0, 0, 0
-    p = p.reshape(n, -1).astype(np.float64)
-    rms = np.sqrt((p * p).mean(axis=1, keepdims=True))
+    p = p.reshape(n, -1)
+    rms = np.sqrt(np.einsum("nd,nd->n", p, p) / p.shape[1])[:, None]
     return p / np.maximum(rms, 1e-6)

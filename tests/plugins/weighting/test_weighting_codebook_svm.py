@@ -105,3 +105,13 @@ def test_state_round_trip(rgb_model, fronts):
     np.testing.assert_allclose(
         clone.weigh(f, f.gt_boxes).probs, rgb_model.weigh(f, f.gt_boxes).probs
     )
+
+
+def test_release_likelihood_without_calibration(fronts):
+    cfg = {**SMALL, "calibrate": False, "cues": False, "channels": "magnitude", "tau": 0.01}
+    model = WEIGHTING.build(cfg, use_depth=False).fit([without_depth(f) for f in fronts[:12]])
+    f = without_depth(fronts[20])
+    app = model.weigh(f, f.gt_boxes).factors["appearance"]
+    err = model.appearance_.errors(model.appearance_.patches(f, f.gt_boxes))
+    expected = np.exp(-(err - err.min(1, keepdims=True)) / 0.01)
+    np.testing.assert_allclose(app, expected / expected.sum(1, keepdims=True), atol=1e-9)
