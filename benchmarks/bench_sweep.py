@@ -1,7 +1,11 @@
 """Wall time of one 4-job sweep (``+energy=cover,overlap,weight,full``) with the joblib
 launcher and 1 vs 2 workers, each on a fresh local MLflow store, measured in one run.
 
-    python benchmarks/bench_sweep.py [--n 8] [--folds 2] [--repeat 1]
+    python benchmarks/bench_sweep.py [--n 8] [--folds 2] [--repeat 1] [--work quick|default]
+
+``--work quick`` is the test suite's setting (no augmentation, a short annealing schedule:
+a few seconds of work per job, so worker start-up dominates); ``--work default`` runs the
+default pipeline and schedule, where the jobs' own work dominates.
 
 The figures include what a user waits for: process start, the store's creation, the four
 runs (train + segment + log) and the parent run's end. On a machine shared with other work
@@ -59,6 +63,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=8, help="images in the dataset")
     ap.add_argument("--folds", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1, help="sweeps per setting (the best counts)")
+    ap.add_argument("--work", choices=("quick", "default"), default="quick")
     a = ap.parse_args()
     from furniseg.data.cache import generate_to
     from furniseg.data.params import GeneratorParams
@@ -71,7 +76,7 @@ def main() -> None:
             for workers in (1, 2):
                 cwd = root / f"w{workers}_{r}"
                 cwd.mkdir()
-                times[workers].append(sweep(cwd, data, workers, a.folds))
+                times[workers].append(sweep(cwd, data, workers, a.folds, a.work))
     best = {w: min(t) for w, t in times.items()}
     print(
         f"4-job sweep, joblib launcher, {a.n} images, {a.folds} folds, fresh sqlite store, "

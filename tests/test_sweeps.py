@@ -248,3 +248,37 @@ def test_per_image_jobs_give_the_same_result(tmp_path: Path, furniseg_cli, quick
     for key in ALWAYS:
         if not key.startswith(("time/", "sampler/proposals_per_s")):
             assert got[1][key] == pytest.approx(got[2][key]), key
+
+
+@pytest.mark.slow
+def test_store_busy_longer_than_sqlite_timeout_is_retried(tmp_path: Path) -> None:
+    """Another writer holds the sqlite file for longer than the busy wait MLflow sets
+    (20 s): the metrics are still logged (retried), exactly once."""
+    import sqlite3
+    import threading
+
+    from furniseg.core import tracking
+
+    db = tmp_path / "mlflow.db"
+    run = Run(f"sqlite:///{db}", "furniseg", name="busy")
+    locked = threading.Event()
+
+    def hold() -> None:
+        con = sqlite3.connect(db, timeout=30, isolation_level=None)
+        con.execute("BEGIN EXCLUSIVE")
+        locked.set()
+        threading.Event().wait(23)
+        con.execute("COMMIT")
+        con.close()
+
+    t = threading.Thread(target=hold)
+    t.start()
+    locked.wait(10)
+    before = tracking.retries_done
+    run.log_metrics({"structure/f1": 0.5})
+    t.join()
+    assert tracking.retries_done > before
+    run.end()
+    cl = client(f"sqlite:///{db}")
+    assert [m.value for m in cl.get_metric_history(run.id, "structure/f1")] == [0.5]
+    assert cl.get_run(run.id).info.status == "FINISHED"

@@ -37,6 +37,10 @@ class SweepCallback(Callback):
     def __init__(self) -> None:
         self.run: Run | None = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # launchers pickle the callbacks into their workers; the parent run stays here
+        return {**self.__dict__, "run": None}
+
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         tr = config.get("tracking") or {}
         overrides = sweep_overrides(config)

@@ -63,7 +63,14 @@ def tracking_uri(uri: str | None) -> str:
     return f"sqlite:///{runs / 'mlflow.db'}"
 
 
-def artifact_root() -> str:
+def artifact_root(uri: str) -> str | None:
+    """Where a new experiment keeps its artifacts: ``artifacts/`` beside a sqlite file
+    (``<cwd>/runs/artifacts`` for the default store), ``<cwd>/runs/artifacts`` for another
+    database; the server's (or MLflow's) own choice for a tracking server or a file store."""
+    if uri.startswith("sqlite:///"):
+        return (Path(uri[len("sqlite:///") :]).parent / "artifacts").resolve().as_uri()
+    if uri.startswith(("http:", "https:", "file:", "databricks")) or "://" not in uri:
+        return None
     return (Path.cwd() / "runs" / "artifacts").as_uri()
 
 
@@ -121,10 +128,9 @@ def ensure_experiment(cl, name: str) -> str:
         if exp.lifecycle_stage == "deleted":
             retrying(cl.restore_experiment, exp.experiment_id)
         return exp.experiment_id
-    is_local = cl.tracking_uri.startswith("sqlite:") or cl.tracking_uri.startswith("file:")
     try:
         return retrying(
-            cl.create_experiment, name, artifact_location=artifact_root() if is_local else None
+            cl.create_experiment, name, artifact_location=artifact_root(cl.tracking_uri)
         )
     except MlflowException:
         exp = retrying(cl.get_experiment_by_name, name)
