@@ -119,20 +119,23 @@ def save_codewords(model, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     m = model.patch_size
-    n_cols = max(len(c) for c in model.codebooks_)
-    fig, axes = plt.subplots(3, n_cols, figsize=(1.6 * n_cols, 5.0), squeeze=False)
-    for lab, book in enumerate(model.codebooks_):
+    books = model.appearance_.codebooks_
+    n_cols = max(len(c) for c in books)
+    fig, axes = plt.subplots(3, n_cols, figsize=(2.4 * n_cols, 4.6), squeeze=False)
+    for lab, book in enumerate(books):
         for j in range(n_cols):
             ax = axes[lab, j]
             ax.set_xticks([])
             ax.set_yticks([])
             if j < len(book):
-                ax.imshow(book[j].reshape(m, m), cmap="magma")
+                chans = book[j].reshape(-1, m, m)  # oriented: |dx| left, |dy| right
+                ax.imshow(np.concatenate(list(chans), axis=1), cmap="magma")
             else:
                 ax.axis("off")
             if j == 0:
                 ax.set_ylabel(LABELS[lab])
-    fig.suptitle(f"codewords (M={m}, gradient magnitude)")
+    what = "|dx| | |dy|" if model.channels == "oriented" else "gradient magnitude"
+    fig.suptitle(f"codewords (M={m}, {what})")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -144,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="only the main tables")
     ap.add_argument("--sizes", default="24,32,48,100")
     ap.add_argument("--taus", default="")
+    ap.add_argument("--codewords-only", action="store_true", help="only write the picture")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -156,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     base = {"name": "codebook_svm"}
-    for use_depth in (True, False):
+    for use_depth in () if args.codewords_only else (True, False):
         print(f"## oracle label accuracy, depth {'on' if use_depth else 'off'} (4-fold CV)\n")
         print(header(" fit s/fold |"))
         for name, abl in ABLATIONS.items():
@@ -182,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(row(f"tau={tau}", conf, f" {'on' if use_depth else 'off'} |"))
         print()
 
-    if not args.quick:
+    if not (args.quick or args.codewords_only):
         print("## patch size M (depth off, all factors; sigma and border scaled with M)\n")
         print(header(" fit s/fold | score s/img (CPU) |"))
         for m in [int(v) for v in args.sizes.split(",")]:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -101,7 +102,7 @@ def test_depth_on_with_missing_readings(fronts):
 def test_state_round_trip(rgb_model, fronts):
     f = no_depth(fronts[19])
     clone = WEIGHTING.build(SMALL, use_depth=False)
-    clone.set_state(rgb_model.get_state())
+    clone.set_state(pickle.loads(pickle.dumps(rgb_model.get_state())))
     np.testing.assert_allclose(
         clone.weigh(f, f.gt_boxes).probs, rgb_model.weigh(f, f.gt_boxes).probs
     )
