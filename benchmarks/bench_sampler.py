@@ -1,6 +1,6 @@
 """Sampler throughput and the choice of the default annealing schedule.
 
-    python benchmarks/bench_sampler.py [--n 1000] [--side 20000] [--seeds 4]
+    python benchmarks/bench_sampler.py [--n 1000] [--side 5000] [--seeds 4]
 
 1. Throughput on a fixed pool of ``--n`` random weighted rectangles (500x350 front, flat
    Dirichlet weights) with the full energy: the compiled kernel, the readable reference
@@ -51,8 +51,14 @@ def timed(fn, *args, **kwargs):  # noqa: ANN001, ANN201
 def throughput(n: int, side: int) -> None:
     terms = build_components(FULL, ENERGY_TERMS, "energy.terms")
     moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
-    ctx, w_ctx, _ = timed(EnergyContext.from_pool, random_pool(n, seed=0))
-    print(f"pool: {n} rectangles, context (pairwise intersections) {w_ctx * 1e3:.0f} ms")
+    pool = random_pool(n, seed=0)
+    EnergyContext.from_pool(pool).neighbours(0.3)  # warm-up: load the compiled helpers
+    ctx, _, c_ctx = timed(EnergyContext.from_pool, pool)
+    _, _, c_nb = timed(ctx.neighbours, 0.3)
+    print(
+        f"pool: {n} rectangles; per-image tables {c_ctx * 1e3:.0f} ms + neighbours "
+        f"{c_nb * 1e3:.0f} ms CPU"
+    )
     release = sampler.Schedule(*SCHEDULES["release"]).temperatures()
     # warm-up: compile (or load the on-disk cache) outside the timings
     sampler.run_fast(ctx, terms, moves, release[:2], 100, 0, [0])
@@ -62,6 +68,12 @@ def throughput(n: int, side: int) -> None:
         f"({w_full:.2f} wall s) = {full.proposals / c_full:,.0f} proposals/s; "
         f"final K = {len(full.final_entries)}, acceptance "
         f"{sum(full.accepted.values()) / full.proposals:.3f}"
+    )
+    default = sampler.Schedule(1.0, 0.001, 0.97, 1000)
+    sel, w_d, c_d = timed(sampler.run_fast, ctx, terms, moves, default.temperatures(), 1000, 0, [0])
+    print(
+        f"fast, default schedule: {sel.proposals:,} proposals in {c_d:.3f} CPU s "
+        f"({w_d:.3f} wall s) = {sel.proposals / c_d:,.0f} proposals/s"
     )
     # side by side on the same chain: the same temperatures and seed, `side` proposals
     temps = release[-(side // 1000) :]  # the cold end, where the chain spends its time
@@ -114,7 +126,7 @@ def schedules(n_seeds: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=1000)
-    ap.add_argument("--side", type=int, default=20000)
+    ap.add_argument("--side", type=int, default=5000)
     ap.add_argument("--seeds", type=int, default=4)
     args = ap.parse_args()
     throughput(args.n, args.side)

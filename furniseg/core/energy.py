@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from furniseg.core.types import N_LABELS, WeightedPool
 
@@ -63,28 +64,19 @@ class EnergyContext:
     areas: np.ndarray  # (N,)
     widths: np.ndarray
     heights: np.ndarray
-    inter: np.ndarray  # (N, N) float64
-    ratio: np.ndarray  # (N, N) float64
+    inter: np.ndarray  # (N, N) float32 (sums are taken in float64)
+    ratio: np.ndarray  # (N, N) float32
     omega: float  # front area Ω
     max_elements: int = 64
     _similar: dict[float, Any] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_pool(cls, pool: WeightedPool, max_elements: int = 64) -> EnergyContext:
-        boxes = np.asarray(pool.boxes, dtype=np.float64).reshape(-1, 4)
+        boxes = np.ascontiguousarray(pool.boxes, dtype=np.float64).reshape(-1, 4)
         w = np.maximum(boxes[:, 2] - boxes[:, 0], 0.0)
         h = np.maximum(boxes[:, 3] - boxes[:, 1], 0.0)
         areas = w * h
-        ix = np.minimum(boxes[:, None, 2], boxes[None, :, 2]) - np.maximum(
-            boxes[:, None, 0], boxes[None, :, 0]
-        )
-        iy = np.minimum(boxes[:, None, 3], boxes[None, :, 3]) - np.maximum(
-            boxes[:, None, 1], boxes[None, :, 1]
-        )
-        inter = np.clip(ix, 0.0, None) * np.clip(iy, 0.0, None)
-        np.fill_diagonal(inter, 0.0)
-        smaller = np.minimum(areas[:, None], areas[None, :])
-        ratio = np.divide(inter, smaller, out=np.zeros_like(inter), where=smaller > 0)
+        inter, ratio = _pair_tables(boxes, areas)
         fh, fw = pool.front_size
         return cls(
             boxes=boxes,
@@ -116,13 +108,7 @@ class EnergyContext:
         ``(ptr, idx)``: the neighbours of r are ``idx[ptr[r]:ptr[r + 1]]``. Symmetric."""
         key = -float(min_iou) - 1.0  # shares the cache dict with ``similar`` (tol >= 0)
         if key not in self._similar:
-            union = self.areas[:, None] + self.areas[None, :] - self.inter
-            iou = np.divide(self.inter, union, out=np.zeros_like(union), where=union > 0)
-            np.fill_diagonal(iou, 0.0)
-            rows, cols = np.nonzero(iou >= min_iou)
-            ptr = np.zeros(self.n_rects + 1, dtype=np.int64)
-            np.add.at(ptr, rows + 1, 1)
-            self._similar[key] = (np.cumsum(ptr), cols.astype(np.int64))
+            self._similar[key] = _neighbour_lists(self.inter, self.areas, float(min_iou))
         return self._similar[key]
 
     def similar(self, tol: float) -> np.ndarray:
@@ -130,12 +116,65 @@ class EnergyContext:
         ``tol`` px -- the link of the modularity tree (``furniseg.core.modularity``)."""
         key = float(tol)
         if key not in self._similar:
-            dw = np.abs(self.widths[:, None] - self.widths[None, :])
-            dh = np.abs(self.heights[:, None] - self.heights[None, :])
-            sim = ((dw <= key) & (dh <= key)).astype(np.uint8)
-            np.fill_diagonal(sim, 0)
-            self._similar[key] = sim
+            self._similar[key] = _similar_shapes(self.widths, self.heights, key)
         return self._similar[key]
+
+
+# Per-image tables in one compiled pass each: the numpy broadcast version allocated a dozen
+# N x N temporaries and cost ~0.2 s at N = 1,750 proposals.
+
+
+@njit(cache=True)
+def _pair_tables(boxes: np.ndarray, areas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = boxes.shape[0]
+    inter = np.zeros((n, n), dtype=np.float32)  # float32: half the memory of 3,000+ pools
+    ratio = np.zeros((n, n), dtype=np.float32)
+    for i in range(n):
+        for j in range(i + 1, n):
+            ix = min(boxes[i, 2], boxes[j, 2]) - max(boxes[i, 0], boxes[j, 0])
+            iy = min(boxes[i, 3], boxes[j, 3]) - max(boxes[i, 1], boxes[j, 1])
+            if ix > 0 and iy > 0:
+                a = ix * iy
+                inter[i, j] = a
+                inter[j, i] = a
+                smaller = min(areas[i], areas[j])
+                if smaller > 0:
+                    ratio[i, j] = a / smaller
+                    ratio[j, i] = a / smaller
+    return inter, ratio
+
+
+@njit(cache=True)
+def _neighbour_lists(inter: np.ndarray, areas: np.ndarray, min_iou: float):  # noqa: ANN202
+    n = inter.shape[0]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        for j in range(n):
+            union = areas[i] + areas[j] - inter[i, j]
+            if j != i and union > 0 and inter[i, j] / union >= min_iou:
+                ptr[i + 1] += 1
+    for i in range(n):
+        ptr[i + 1] += ptr[i]
+    idx = np.zeros(ptr[n], dtype=np.int64)
+    for i in range(n):
+        q = ptr[i]
+        for j in range(n):
+            union = areas[i] + areas[j] - inter[i, j]
+            if j != i and union > 0 and inter[i, j] / union >= min_iou:
+                idx[q] = j
+                q += 1
+    return ptr, idx
+
+
+@njit(cache=True)
+def _similar_shapes(widths: np.ndarray, heights: np.ndarray, tol: float) -> np.ndarray:
+    n = widths.shape[0]
+    sim = np.zeros((n, n), dtype=np.uint8)
+    for i in range(n):
+        for j in range(n):
+            if i != j and abs(widths[i] - widths[j]) <= tol and abs(heights[i] - heights[j]) <= tol:
+                sim[i, j] = 1
+    return sim
 
 
 @dataclass
@@ -304,7 +343,9 @@ def pair_change(
         vals = mat[r, rects]
         if skip >= 0:
             vals = np.delete(vals, skip)
-        return float((vals > above).sum()) if above is not None else float(vals.sum())
+        return (
+            float((vals > above).sum()) if above is not None else float(vals.sum(dtype=np.float64))
+        )
 
     if move.kind == "birth":
         return row(move.add // N_LABELS, -1)
@@ -325,7 +366,7 @@ def pair_sum(
     sub = mat[np.ix_(rects, rects)]
     iu = np.triu_indices(len(rects), 1)
     vals = sub[iu]
-    return float((vals > above).sum()) if above is not None else float(vals.sum())
+    return float((vals > above).sum()) if above is not None else float(vals.sum(dtype=np.float64))
 
 
 def random_pool(
