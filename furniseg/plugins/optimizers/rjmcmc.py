@@ -23,6 +23,8 @@ class RJMCMC(Optimizer):
     ``backend``: ``fast`` (compiled kernel), ``reference`` (Python), ``auto`` (fast when
     every term and move has a compiled twin). ``late_fraction``: the last share of
     temperature steps whose states give each selected element's confidence.
+    ``max_elements`` caps the state size (at most 64: the compiled modularity tree keeps
+    one 64-bit link mask per element); births beyond it are impossible moves.
     """
 
     def __init__(

@@ -98,3 +98,17 @@ def test_every_energy_preset_builds_and_says_what_it_is():
     for p in presets:
         assert (CONF / "energy" / f"{p}.yaml").read_text().startswith("#")
         assert terms_of(p)
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_empty_and_single_rectangle_pools(n):
+    from furniseg.core.types import WeightedPool
+
+    pool = WeightedPool(
+        boxes=np.array([[0.0, 0.0, 50.0, 40.0]])[:n], probs=np.array([[0.2, 0.7, 0.1]])[:n],
+        front_size=(40, 50),
+    )  # fmt: skip
+    opt = OPTIMIZERS.build({"name": "rjmcmc", "alpha": 0.5, "steps_per_temp": 50})
+    sel = opt.select(pool, terms_of("full"), default_moves(), seed=0)
+    assert sel.entries.tolist() == ([] if n == 0 else [1])  # the one rectangle, best label
+    assert "proposals_per_s" in sel.info and "acceptance_by_move" in sel.info
