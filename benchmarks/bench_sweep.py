@@ -25,7 +25,16 @@ from pathlib import Path
 PRESETS = "cover,overlap,weight,full"
 
 
-def sweep(cwd: Path, data: Path, workers: int, folds: int) -> float:
+QUICK = [
+    "augment=none",
+    "optimizer.T_min=0.1",
+    "optimizer.alpha=0.5",
+    "optimizer.steps_per_temp=100",
+    "artifacts.overlays=2",
+]
+
+
+def sweep(cwd: Path, data: Path, workers: int, folds: int, work: str) -> float:
     args = [
         sys.executable,
         "-m",
@@ -35,11 +44,7 @@ def sweep(cwd: Path, data: Path, workers: int, folds: int) -> float:
         "data=coco",
         f"data.root={data}",
         f"protocol.folds={folds}",
-        "augment=none",
-        "optimizer.T_min=0.1",
-        "optimizer.alpha=0.5",
-        "optimizer.steps_per_temp=100",
-        "artifacts.overlays=2",
+        *(QUICK if work == "quick" else []),
         "hydra/launcher=joblib",
         f"hydra.launcher.n_jobs={workers}",
     ]
@@ -79,7 +84,7 @@ def main() -> None:
                 times[workers].append(sweep(cwd, data, workers, a.folds, a.work))
     best = {w: min(t) for w, t in times.items()}
     print(
-        f"4-job sweep, joblib launcher, {a.n} images, {a.folds} folds, fresh sqlite store, "
+        f"4-job sweep, joblib launcher, {a.n} images, {a.folds} folds, work={a.work}, fresh store, "
         f"{os.cpu_count()} cores, best of {a.repeat}"
     )
     print(f"{'workers':>8} {'wall s':>8}")

@@ -282,3 +282,22 @@ def test_store_busy_longer_than_sqlite_timeout_is_retried(tmp_path: Path) -> Non
     cl = client(f"sqlite:///{db}")
     assert [m.value for m in cl.get_metric_history(run.id, "structure/f1")] == [0.5]
     assert cl.get_run(run.id).info.status == "FINISHED"
+
+
+@pytest.mark.slow
+def test_energy_ablation_preset_runs_every_energy_and_prints_tables(
+    tmp_path: Path, furniseg_cli, quick_overrides
+) -> None:
+    from furniseg.core.config import group_options
+
+    presets = group_options("energy")
+    proc = furniseg_cli(
+        ["+experiment=energy_ablation", *quick_overrides, "hydra/launcher=joblib"], tmp_path
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    _, parent, children = check_sweep(
+        f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", len(presets), experiment="energy_ablation"
+    )
+    assert sorted(c.data.tags["furniseg.choice.energy"] for c in children) == presets
+    assert parent.data.tags["furniseg.sweep_preset"] == "energy_ablation"
+    assert "### Fig. 6" in proc.stdout and "| energy=full | full |" in proc.stdout

@@ -34,8 +34,13 @@ def sweep_overrides(config: DictConfig) -> list[str]:
 
 
 class SweepCallback(Callback):
-    def __init__(self) -> None:
+    """``compare: true`` (set by the named sweeps) prints ``furniseg.compare``'s tables for
+    the sweep when it has ended."""
+
+    def __init__(self, compare: bool = False) -> None:
         self.run: Run | None = None
+        self.compare = compare
+        self.uri: str | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         # launchers pickle the callbacks into their workers; the parent run stays here
@@ -53,8 +58,9 @@ class SweepCallback(Callback):
         }
         if choices.get("experiment"):
             tags["furniseg.sweep_preset"] = str(choices.get("experiment"))
+        self.uri = tr.get("uri")
         self.run = Run(
-            tr.get("uri"),
+            self.uri,
             tr.get("experiment", "furniseg"),
             name="sweep: " + " ".join(overrides),
             tags=tags,
@@ -68,6 +74,13 @@ class SweepCallback(Callback):
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         self._finish()
+        if self.compare and self.run is not None and self.run.status == "FINISHED":
+            from furniseg.compare import compare
+
+            try:
+                print(compare(parent=self.run.id, tracking_uri=self.uri).markdown)
+            except Exception as exc:  # the sweep itself succeeded; say why there is no table
+                print(f"furniseg.compare failed: {str(exc).splitlines()[0] if str(exc) else exc}")
 
     def _finish(self) -> None:
         """End the parent from its children's states (idempotent)."""

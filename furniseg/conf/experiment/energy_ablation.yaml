@@ -11,6 +11,9 @@ tracking:
 
 hydra:
   mode: MULTIRUN
+  callbacks:
+    mlflow_sweep:
+      compare: true     # print furniseg.compare's tables when the sweep has ended
   sweeper:
     params:
       energy: glob(*)

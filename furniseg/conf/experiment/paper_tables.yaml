@@ -14,6 +14,9 @@ tracking:
 
 hydra:
   mode: MULTIRUN
+  callbacks:
+    mlflow_sweep:
+      compare: true     # print furniseg.compare's tables when the sweep has ended
   sweeper:
     params:
       row: baseline,rgb,rgbd
