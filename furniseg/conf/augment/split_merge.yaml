@@ -12,4 +12,4 @@ split_peak_radius: 3       # px: peaks closer than this are one
 merge_size_tol: 0.04       # height (side by side) / width (stacked) difference (release: 20 px)
 merge_offset_tol: 0.04     # centre offset across the merge direction (release: 20 px)
 merge_max_gap: 0.08        # gap (or overlap) between the two (release: 40 px)
-max_new: 1500              # cap on added rectangles (0 = none)
+max_new: 500               # cap on added rectangles (0 = none)

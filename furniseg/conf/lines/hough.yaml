@@ -2,7 +2,7 @@
 name: hough
 threshold_start: 30.0   # votes; raised by threshold_step until <= max_lines H+V lines remain
 threshold_step: 10.0
-max_lines: 30
+max_lines: 40           # release: 30; 40 measured +0.06 recall (bench_proposals)
 merge_tol: 3.0          # px: weaker lines this close to a stronger one are dropped (release: 1.5)
 score: run              # run: longest gap-tolerant run of edge pixels; count: plain Hough votes
 max_gap: 3              # px of gap bridged inside a run

@@ -149,7 +149,7 @@ class SplitMerge(Augmenter):
         merge_size_tol: float = 0.04,
         merge_offset_tol: float = 0.04,
         merge_max_gap: float = 0.08,
-        max_new: int = 1500,
+        max_new: int = 500,
     ) -> None:
         self.split = split
         self.merge = merge

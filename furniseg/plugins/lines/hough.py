@@ -76,7 +76,7 @@ class HoughLines(LineDetector):
         self,
         threshold_start: float = 30.0,
         threshold_step: float = 10.0,
-        max_lines: int = 30,
+        max_lines: int = 40,
         merge_tol: float = 3.0,
         score: Literal["count", "run"] = "run",
         max_gap: int = 3,

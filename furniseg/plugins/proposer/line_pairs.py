@@ -87,12 +87,12 @@ class LinePairs(Proposer):
 
     def __init__(
         self,
-        rdt: int = 3,
+        rdt: int = 4,
         min_spacing: float = 5.0,
         min_size: float = 0.064,
-        min_border_fraction: float = 1.0,
+        min_border_fraction: float = 0.8,
         cluster_iou: float = 0.95,
-        max_proposals: int = 0,
+        max_proposals: int = 1000,
     ) -> None:
         self.rdt = rdt
         self.min_spacing = min_spacing
