@@ -301,3 +301,14 @@ def test_energy_ablation_preset_runs_every_energy_and_prints_tables(
     assert sorted(c.data.tags["furniseg.choice.energy"] for c in children) == presets
     assert parent.data.tags["furniseg.sweep_preset"] == "energy_ablation"
     assert "### Fig. 6" in proc.stdout and "| energy=full | full |" in proc.stdout
+
+
+@pytest.mark.slow
+def test_submitit_local_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    """The SLURM code path (submitit) with local processes instead of a cluster."""
+    proc = furniseg_cli(
+        ["-m", "+energy=cover,full", *quick_overrides, "hydra/launcher=submitit_local"], tmp_path
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    _, parent, _ = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
+    assert parent.data.tags["furniseg.launcher"] == "submitit_local"
