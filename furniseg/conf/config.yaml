@@ -5,11 +5,11 @@ defaults:
   - test_data: null      # used by protocol=transfer, e.g. test_data=coco test_data.root=DIR
   - protocol: cv
   - depth: "off"
-  - edges: canny
+  - edges: forest
   - lines: hough
   - proposer: line_pairs
   - augment: split_merge
-  - weighting: shape_only
+  - weighting: codebook_svm
   - moves: default
   - optimizer: rjmcmc
   - tracking: local
