@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import sys
+import warnings
 
 import hydra
 from omegaconf import DictConfig
 
 from furniseg.core.cli import fail, guarded
+
+# launcher YAMLs share their names with the launcher plugins' own schemas; the merge is intended
+warnings.filterwarnings("ignore", message=r"(?s).*validated against ConfigStore schema")
 
 
 def _precheck(argv: list[str]) -> None:
