@@ -3,12 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-
-_CELLS = 1 << 21  # IoU entries per block: bounds the temporaries at a few x 16 MB
-
-
-def _block(n: int) -> int:
-    return max(1, _CELLS // max(n, 1))
+from numba import njit
 
 
 def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -24,43 +19,65 @@ def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(union > 0, inter / np.maximum(union, 1e-12), 0.0)
 
 
-def max_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For each box of ``a``, its largest IoU with any box of ``b`` (0 if ``b`` is empty)."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    out = np.zeros(len(a))
-    if len(a) == 0 or len(b) == 0:
-        return out
-    blk = _block(len(b))
-    for s in range(0, len(a), blk):
-        out[s : s + blk] = iou_matrix(a[s : s + blk], b).max(axis=1)
+@njit(cache=True)
+def _iou1(a: np.ndarray, b: np.ndarray) -> float:
+    iw = min(a[2], b[2]) - max(a[0], b[0])
+    ih = min(a[3], b[3]) - max(a[1], b[1])
+    if iw <= 0.0 or ih <= 0.0:
+        return 0.0
+    inter = iw * ih
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return inter / union if union > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _max_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.zeros(a.shape[0])
+    for i in range(a.shape[0]):
+        m = 0.0
+        for j in range(b.shape[0]):
+            v = _iou1(a[i], b[j])
+            if v > m:
+                m = v
+        out[i] = m
     return out
+
+
+@njit(cache=True)
+def _cluster(boxes: np.ndarray, thr: float) -> np.ndarray:
+    n = boxes.shape[0]
+    kept = np.empty(n, np.int64)
+    k = 0
+    for i in range(n):
+        ok = True
+        for t in range(k):
+            if _iou1(boxes[i], boxes[kept[t]]) > thr:
+                ok = False
+                break
+        if ok:
+            kept[k] = i
+            k += 1
+    return kept[:k]
+
+
+def max_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """For each box of ``a``, its largest IoU with any box of ``b`` (0 if ``b`` is empty).
+    A compiled double loop: no (n, m) temporaries, which dominated the augmentation's time."""
+    a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 4)
+    b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 4)
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros(len(a))
+    return _max_iou(a, b)
 
 
 def cluster_unique(boxes: np.ndarray, thr: float) -> np.ndarray:
     """Indices of cluster representatives: walk the boxes in the given order and keep a
     box unless its IoU with an already kept one exceeds ``thr`` (paper: IoU > 0.95 -> one
     representative per cluster). The caller orders boxes best first."""
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    n = len(boxes)
-    if n == 0:
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    if len(boxes) == 0:
         return np.zeros(0, dtype=np.int64)
-    # neighbour lists of the (sparse) "too similar" graph, then one greedy pass
-    nbrs: list[np.ndarray] = [np.zeros(0, np.int64)] * n
-    blk = _block(n)
-    for s in range(0, n, blk):
-        sim = iou_matrix(boxes[s : s + blk], boxes) > thr
-        rows, cols = np.nonzero(sim)
-        if rows.size == 0:
-            continue
-        split = np.searchsorted(rows, np.arange(1, sim.shape[0]))
-        for r, c in enumerate(np.split(cols, split)):
-            nbrs[s + r] = c[c < s + r]  # only earlier boxes can suppress this one
-    kept = np.zeros(n, dtype=bool)
-    for i in range(n):
-        if not kept[nbrs[i]].any():
-            kept[i] = True
-    return np.flatnonzero(kept)
+    return _cluster(boxes, float(thr))
 
 
 def add_novel(pool: np.ndarray, new: np.ndarray, thr: float) -> np.ndarray:
