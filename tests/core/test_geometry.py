@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "predict"))
@@ -163,9 +163,44 @@ images = st.builds(
 )
 
 
+def corner_margin(q: np.ndarray) -> float:
+    """How far the quad's interior angles stay from 0 and 180 degrees (collinear corners)."""
+    a, b = np.roll(q, 1, axis=0) - q, np.roll(q, -1, axis=0) - q
+    cos = (a * b).sum(1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
+    ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    return float(np.minimum(ang, 180 - ang).min())
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="check_quad accepts quads with (nearly) collinear corners, "
+    "whose homography is degenerate (found by the property test below)",
+)
+@pytest.mark.parametrize(
+    "quad",
+    [
+        [[1, 0], [0, 0], [-5.4e-142, 1], [0, 32]],  # a needle: two corners almost on one line
+        [[1.2e-38, 0], [3, 0], [0, 11], [0, 1]],  # a triangle: BR, BL and TL on the line x = 0
+    ],
+)
+def test_quad_with_collinear_corners_is_refused(quad):
+    quad = np.array(quad, float)
+    rgb = np.zeros((72, 96, 3), np.uint8)
+    try:
+        f = rectify(Sample(id=0, stem="r", rgb=rgb, front_quad=quad), long_side=16)
+    except InputError:
+        return
+    corners = transform_points(quad, f.H)
+    np.testing.assert_allclose(
+        corners, [[0, 0], [f.width, 0], [f.width, f.height], [0, f.height]], atol=1e-3
+    )
+
+
 @settings(max_examples=60, deadline=None)
 @given(images, quads(), st.integers(16, 120))
 def test_rectify_random_images_and_quads(rgb, quad, long_side):
+    # (nearly) collinear corners: see the xfail test above
+    assume(corner_margin(quad) > 2.0)
     s = Sample(id=0, stem="r", rgb=rgb, front_quad=quad)
     try:
         f = rectify(s, long_side=long_side)
@@ -224,6 +259,11 @@ def real_pipe() -> Pipeline:
             "optimizer.steps_per_temp=20",
             "optimizer.alpha=0.6",
             "front.long_side=96",
+            "edges=canny",
+            "weighting=shape_only",
+            # a noise picture fills the pool to its cap; small caps keep each example short
+            "proposer.max_proposals=150",
+            "augment.max_new=50",
         ]
     )
     return Pipeline(cfg).fit([T.furniture(i, 72, 96) for i in range(12)])

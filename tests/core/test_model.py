@@ -186,6 +186,8 @@ def test_real_plugins_round_trip(tmp_path):
             "depth=on",
             "optimizer.steps_per_temp=20",
             "optimizer.alpha=0.7",
+            "edges=canny",
+            "weighting=shape_only",
             "front.long_side=200",
         ]
     )

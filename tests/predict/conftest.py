@@ -18,6 +18,10 @@ REAL_OVERRIDES = [
     "optimizer.steps_per_temp=30",
     "optimizer.alpha=0.8",
     "front.long_side=250",
+    # fast, deterministic plugins for the many short runs; the slow round trip in
+    # test_cli.py trains the configured defaults
+    "edges=canny",
+    "weighting=shape_only",
 ]
 
 
