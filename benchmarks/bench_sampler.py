@@ -24,14 +24,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from furniseg.core import sampler  # noqa: E402
+from furniseg.core.config import compose  # noqa: E402
 from furniseg.core.energy import EnergyContext, grid_pool, random_pool  # noqa: E402
 from furniseg.core.pipeline import build_components  # noqa: E402
 from furniseg.core.registry import ENERGY_TERMS, MOVES  # noqa: E402
 
-FULL = {
-    "cover": {}, "overlap": {"lambda_o": 0.15}, "weight": {}, "label_smoothing": {"tol": 10.0},
-    "layout_variance": {"tol": 10.0}, "state_size": {},
-}  # fmt: skip
+# the configured full energy (conf/energy/full.yaml), so the figures are the default's
+FULL = compose(["+energy=full"])["energy"]["terms"]
 MOVES_DEFAULT = {"exchange": {"weight": 0.78}, "birth": {"weight": 0.20}, "death": {"weight": 0.02}}
 SCHEDULES = {  # name: (T0, T_min, alpha, steps per temperature)
     "release": (100.0, 0.01, 0.995, 1000),

@@ -12,8 +12,9 @@ class StateSize(EnergyTerm):
 
     The paper's D is the pool size N (``divisor: null``), which makes the term vanish for
     pools of hundreds of rectangles; the release uses D = 10 and adds 0.25 to one-element
-    states (its constant +1 is dropped: constants do not change the chain). Defaults are
-    the release's.
+    states (its constant +1 is dropped: constants do not change the chain). A negative
+    D turns the reward into a small cost +K/|D| per element. Defaults are the release's;
+    ``conf/energy/full.yaml`` holds the setting measured on real pools (README section).
     """
 
     def __init__(self, divisor: float | None = 10.0, single_penalty: float = 0.25) -> None:
