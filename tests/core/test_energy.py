@@ -16,6 +16,7 @@ TERM_VARIANTS = [
     ("weight", {}),
     ("state_size", {}),
     ("state_size", {"divisor": None, "single_penalty": 0.0}),
+    ("state_size", {"divisor": -100.0}),  # conf/energy/full.yaml: a cost per element
     ("label_smoothing", {"tol": 25.0}),
     ("layout_variance", {"tol": 25.0}),
     ("layout_variance", {"tol": 25.0, "scale": "tol"}),

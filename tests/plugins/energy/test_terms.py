@@ -74,6 +74,14 @@ def test_state_size_prefers_more_elements(ctx):
     assert e(ctx, paper, 0, 3) == pytest.approx(-2 / 8)
 
 
+def test_state_size_negative_divisor_costs_each_element_but_still_avoids_one(ctx):
+    t = term("state_size", divisor=-100.0)  # the configured full energy
+    assert e(ctx, t, 0, 3) == pytest.approx(2 / 100)
+    assert e(ctx, t, 0, 3, 6) > e(ctx, t, 0, 3)  # one more element costs 0.01
+    assert e(ctx, t, 0) == pytest.approx(1 / 100 + 0.25)  # K = 1 still penalised
+    assert e(ctx, t, 0) > e(ctx, t, 0, 3)
+
+
 def test_modularity_tree_groups_same_shapes_transitively():
     w = np.array([60.0, 60.0, 65.0, 200.0, 72.0])
     h = np.array([30.0, 30.0, 30.0, 30.0, 30.0])
