@@ -13,6 +13,7 @@ from furniseg.core.errors import InputError
 from furniseg.core.types import Front, Sample
 
 _HALF = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 0.5], [0.0, 0.0, 1.0]])
+_MIN_CORNER_DEG = 5.0
 _MINUS_HALF = np.array([[1.0, 0.0, -0.5], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]])
 
 
@@ -67,6 +68,18 @@ def check_quad(quad: np.ndarray, width: int, height: int, where: str = "front qu
         raise InputError(f"{where}: corners {q.tolist()} are self-intersecting or not convex (order TL TR BR BL)")
     if cv2.contourArea(q.astype(np.float32)) < 16:
         raise InputError(f"{where}: the quad {q.tolist()} is degenerate (area < 16 px)")
+    # nearly collinear corners make the homography ill-conditioned (corners no longer map
+    # onto the rectangle); a real front seen in perspective is far from that
+    sides = np.linalg.norm(edges, axis=1)
+    if sides.min() < 2.0:
+        raise InputError(f"{where}: the quad {q.tolist()} has a side shorter than 2 px")
+    prev = -np.roll(edges, 1, axis=0)
+    cos = np.einsum("ij,ij->i", edges, prev) / (sides * np.roll(sides, 1))
+    angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    if angles.min() < _MIN_CORNER_DEG or angles.max() > 180.0 - _MIN_CORNER_DEG:
+        raise InputError(f"{where}: the quad {q.tolist()} has a corner angle of "
+                         f"{angles.min():.1f} deg; corners must be between {_MIN_CORNER_DEG:g} and "
+                         f"{180 - _MIN_CORNER_DEG:g} deg")
     return q
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "predict"))
@@ -171,11 +171,6 @@ def corner_margin(q: np.ndarray) -> float:
     return float(np.minimum(ang, 180 - ang).min())
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="check_quad accepts quads with (nearly) collinear corners, "
-    "whose homography is degenerate (found by the property test below)",
-)
 @pytest.mark.parametrize(
     "quad",
     [
@@ -199,8 +194,7 @@ def test_quad_with_collinear_corners_is_refused(quad):
 @settings(max_examples=60, deadline=None)
 @given(images, quads(), st.integers(16, 120))
 def test_rectify_random_images_and_quads(rgb, quad, long_side):
-    # (nearly) collinear corners: see the xfail test above
-    assume(corner_margin(quad) > 2.0)
+    # (nearly) collinear corners are refused by check_quad (see the test above)
     s = Sample(id=0, stem="r", rgb=rgb, front_quad=quad)
     try:
         f = rectify(s, long_side=long_side)
