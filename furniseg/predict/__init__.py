@@ -2,7 +2,7 @@
 [front=x1,y1,...,x4,y4] [overwrite=false]``: segment your own images with a trained model.
 
 PATH is one image, a folder of images (depth matched by stem), or a dataset in the SPEC's
-layout (then the predictions are also evaluated). See ``furniseg/predict/README_SECTION.md``.
+layout (then the predictions are also evaluated). See ``docs/predict.md``.
 """
 
 from furniseg.predict.run import KEYS, main, predict_batch
