@@ -21,6 +21,7 @@ import numpy as np
 from furniseg.core.interfaces import Augmenter
 from furniseg.core.registry import AUGMENTERS
 from furniseg.core.types import EdgeMap, Front, ProposalPool
+from furniseg.plugins.edges.ridge import ridge_mask
 from furniseg.plugins.proposer.boxes import add_novel
 
 
@@ -55,6 +56,25 @@ def histogram_peaks(hist: np.ndarray, thr: float, radius: int) -> np.ndarray:
     return cand
 
 
+def _pieces(
+    lo: float, hi: float, cuts: np.ndarray, min_piece: float, intervals: bool
+) -> list[tuple[float, float]]:
+    """Pieces of [lo, hi] cut at ``cuts``. ``intervals=False``: both sides of each cut
+    (the paper). ``intervals=True``: every span between two cuts (or the ends), so a
+    stack of n drawers inside one box yields every drawer, not only the outer ones."""
+    f = (cuts - lo) / max(hi - lo, 1e-9)
+    cuts = cuts[(f >= min_piece) & (f <= 1 - min_piece)]
+    if not intervals:
+        return [(lo, float(c)) for c in cuts] + [(float(c), hi) for c in cuts]
+    ends = np.concatenate([[lo], np.sort(cuts), [hi]])
+    out = []
+    for i in range(len(ends)):
+        for j in range(i + 1, len(ends)):
+            if (i, j) != (0, len(ends) - 1) and ends[j] - ends[i] >= min_piece * (hi - lo):
+                out.append((float(ends[i]), float(ends[j])))
+    return out
+
+
 def split_boxes(
     boxes: np.ndarray,
     binary: np.ndarray,
@@ -64,6 +84,7 @@ def split_boxes(
     margin: int,
     tol: int,
     radius: int,
+    intervals: bool = False,
 ) -> np.ndarray:
     """Both pieces of every cut at an edge-histogram peak of every box (see module doc)."""
     h, w = binary.shape
@@ -77,17 +98,13 @@ def split_boxes(
             continue
         # horizontal cuts: rows r0..r1-1 scored by their share of columns c0..c1-1 on an edge
         hist_r = (rows[r0:r1, c1] - rows[r0:r1, c0]) / float(c1 - c0)
-        for r in histogram_peaks(hist_r, thr, radius) + r0:
-            y = r + 0.5
-            f = (y - y0) / (y1 - y0)
-            if min_piece <= f <= 1 - min_piece:
-                out += [[x0, y0, x1, y], [x0, y, x1, y1]]
+        ys = histogram_peaks(hist_r, thr, radius) + r0 + 0.5
+        for a, b in _pieces(y0, y1, ys, min_piece, intervals):
+            out.append([x0, a, x1, b])
         hist_c = (cols[c0:c1, r1] - cols[c0:c1, r0]) / float(r1 - r0)
-        for c in histogram_peaks(hist_c, thr, radius) + c0:
-            x = c + 0.5
-            f = (x - x0) / (x1 - x0)
-            if min_piece <= f <= 1 - min_piece:
-                out += [[x0, y0, x, y1], [x, y0, x1, y1]]
+        xs = histogram_peaks(hist_c, thr, radius) + c0 + 0.5
+        for a, b in _pieces(x0, x1, xs, min_piece, intervals):
+            out.append([a, y0, b, y1])
     return np.array(out, dtype=np.float64).reshape(-1, 4)
 
 
@@ -150,6 +167,10 @@ class SplitMerge(Augmenter):
         merge_offset_tol: float = 0.04,
         merge_max_gap: float = 0.08,
         max_new: int = 500,
+        split_intervals: bool = False,
+        split_ridge: bool = True,
+        ridge_sigma: float = 2.0,
+        ridge_k: float = 5.0,
     ) -> None:
         self.split = split
         self.merge = merge
@@ -164,6 +185,10 @@ class SplitMerge(Augmenter):
         self.merge_offset_tol = merge_offset_tol
         self.merge_max_gap = merge_max_gap
         self.max_new = max_new
+        self.split_intervals = split_intervals
+        self.split_ridge = split_ridge
+        self.ridge_sigma = ridge_sigma
+        self.ridge_k = ridge_k
 
     def augment(self, front: Front, edges: EdgeMap, pool: ProposalPool) -> ProposalPool:
         binary = edges.binary
@@ -175,15 +200,21 @@ class SplitMerge(Augmenter):
             if not getattr(self, step):
                 continue
             if step == "split":
+                # the gap between two same-coloured IEs is a thin line, not a step: the
+                # local search inside a box also counts ridge pixels (edges/ridge.py)
+                mask = binary
+                if self.split_ridge and front is not None:
+                    mask = binary | ridge_mask(front.gray, self.ridge_sigma, self.ridge_k)
                 new = split_boxes(
                     base,
-                    binary,
+                    mask,
                     self.split_min_area,
                     self.split_min_fraction,
                     self.split_min_piece,
                     self.split_margin,
                     self.split_tol,
                     self.split_peak_radius,
+                    self.split_intervals,
                 )
             else:
                 # the whole front merges with nothing; keep it out of the pair search

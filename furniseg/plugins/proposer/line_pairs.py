@@ -90,7 +90,7 @@ class LinePairs(Proposer):
         rdt: int = 4,
         min_spacing: float = 5.0,
         min_size: float = 0.064,
-        min_border_fraction: float = 0.8,
+        min_border_fraction: float = 0.7,
         cluster_iou: float = 0.95,
         max_proposals: int = 1000,
     ) -> None:
