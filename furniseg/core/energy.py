@@ -80,7 +80,7 @@ class EnergyContext:
         fh, fw = pool.front_size
         return cls(
             boxes=boxes,
-            probs=np.asarray(pool.probs, dtype=np.float64).reshape(-1, N_LABELS),
+            probs=entry_weights(pool),
             front_size=(int(fh), int(fw)),
             areas=areas,
             widths=w,
@@ -327,9 +327,23 @@ def total_energy(ctx: EnergyContext, state: State, terms: list[EnergyTerm]) -> f
     return float(sum(t.weight * t.total(ctx, state) for t in terms))
 
 
+def entry_weights(pool: WeightedPool) -> np.ndarray:
+    """(N, 3) weights the energy reads (Eq. 8): p(l | r, I), times the rectangle's
+    objectness when the weighting provides one. p(l | r, I) is normalised over the labels,
+    so a fragment of a door is as confidently "door" as the door itself; objectness is the
+    one factor that says whether r is a whole element at all. Reference and compiled paths
+    both read ``ctx.probs``, so scaling here keeps them in agreement."""
+    probs = np.asarray(pool.probs, dtype=np.float64).reshape(-1, N_LABELS)
+    obj = getattr(pool, "objectness", None)
+    if obj is None:
+        return probs
+    obj = np.clip(np.asarray(obj, dtype=np.float64).reshape(-1), 0.0, 1.0)
+    return probs * obj[:, None]
+
+
 def best_entry(pool: WeightedPool) -> int:
     """The single best-weighted entry: the start state of the chain."""
-    return int(np.argmax(np.asarray(pool.probs, dtype=np.float64).reshape(-1)))
+    return int(np.argmax(entry_weights(pool).reshape(-1)))
 
 
 def pair_change(

@@ -138,6 +138,9 @@ class WeightedPool:
     probs: np.ndarray  # (N, 3) rows sum to 1
     front_size: tuple[int, int]  # (h, w) of the front frame
     factors: dict[str, np.ndarray] = field(default_factory=dict)  # per-factor (N, 3), diagnostics
+    # (N,) in [0, 1]: how much the rectangle looks like one whole element (edge support on
+    # its sides, no full-length line across it); None = all ones. Scales the entry weights.
+    objectness: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.boxes.shape[0])

@@ -21,4 +21,5 @@ inner_folds: 3       # inner folds of the held-out residuals
 tau: 0.05            # only with calibrate: false: p(I|r,l) = exp(-error/tau) (release 0.01)
 temper: 1.5          # exponent of the appearance factor in the product
 svm_c: 3.0
+objectness: true     # scale entry weights by the whole-element cue (edge support, no crossing line)
 seed: 0

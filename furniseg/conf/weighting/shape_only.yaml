@@ -3,3 +3,4 @@
 name: shape_only
 prior: true     # multiply in the training label frequencies p(l)
 svm_c: 3.0      # C of the RBF SVM (balanced class weights, Platt-calibrated)
+objectness: true  # scale entry weights by the whole-element cue (edge support, no crossing line)

@@ -28,6 +28,7 @@ from furniseg.core.registry import WEIGHTING
 from furniseg.core.types import N_LABELS, Front, WeightedPool
 from furniseg.plugins.weighting.appearance import AppearanceModel
 from furniseg.plugins.weighting.features import shape_features
+from furniseg.plugins.weighting.objectness import ObjectnessModel
 from furniseg.plugins.weighting.shape_prior import (
     ShapePrior,
     label_prior,
@@ -65,7 +66,8 @@ class CodebookSVMWeighting(WeightingModel):
     ``tau`` appearance temperature without calibration, ``calibrate`` / ``cues`` /
     ``inner_folds`` the appearance calibration (``appearance.AppearanceModel``),
     ``channels`` gradient magnitude (paper) or |∂x|, |∂y| apart, ``temper`` the exponent
-    of the appearance factor, ``svm_c`` the shape SVM's C."""
+    of the appearance factor, ``svm_c`` the shape SVM's C, ``objectness`` the per-rectangle
+    whole-element cue that scales the entry weights (``objectness``)."""
 
     def __init__(
         self,
@@ -89,6 +91,7 @@ class CodebookSVMWeighting(WeightingModel):
         inner_folds: int = 3,
         temper: float = 1.5,
         svm_c: float = 3.0,
+        objectness: bool = True,
         seed: int = 0,
     ) -> None:
         self.use_depth = use_depth
@@ -111,6 +114,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.inner_folds = inner_folds
         self.temper = temper
         self.svm_c = svm_c
+        self.objectness = objectness
         self.seed = seed
 
     # -- Eq. 1 -----------------------------------------------------------------------
@@ -126,6 +130,9 @@ class CodebookSVMWeighting(WeightingModel):
         if self.appearance:
             params = {k: getattr(self, k) for k in _APPEARANCE_PARAMS}
             self.appearance_ = AppearanceModel(**params).fit(fronts)
+        self.objectness_ = None
+        if self.objectness:
+            self.objectness_ = ObjectnessModel(self.use_depth, self.seed).fit(fronts)
         return self
 
     def weigh(self, front: Front, boxes: np.ndarray) -> WeightedPool:
@@ -147,6 +154,10 @@ class CodebookSVMWeighting(WeightingModel):
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()
             logp += np.log(self.label_prior_)
+        obj = None
+        if getattr(self, "objectness_", None) is not None:
+            obj = self.objectness_.predict(front, boxes)
         return WeightedPool(
-            boxes=boxes, probs=normalise_log(logp), front_size=size, factors=factors
-        )
+            boxes=boxes, probs=normalise_log(logp), front_size=size, factors=factors,
+            objectness=obj,
+        )  # fmt: skip
