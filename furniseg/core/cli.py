@@ -38,7 +38,10 @@ def parse_kv(argv: list[str], allowed: dict[str, Any], prog: str) -> dict[str, A
     out = dict(allowed)
     for arg in argv:
         if arg in ("-h", "--help"):
-            print(f"usage: python -m {prog} " + " ".join(f"{k}={'VALUE' if v is None else v}" for k, v in allowed.items()))
+            print(
+                f"usage: python -m {prog} "
+                + " ".join(f"{k}={'VALUE' if v is None else v}" for k, v in allowed.items())
+            )
             sys.exit(0)
         if "=" not in arg:
             fail(f"{prog}: expected key=value, got {arg!r}; keys: {', '.join(allowed)}")

@@ -70,7 +70,9 @@ def validate(cfg: dict[str, Any]) -> None:
         if not isinstance(folds, int) or isinstance(folds, bool) or folds < 2:
             raise ConfigError(f"protocol.folds: expected an int >= 2, got {folds!r}")
     if proto.get("name") == "transfer" and not cfg.get("test_data"):
-        raise ConfigError("protocol=transfer needs test_data (e.g. test_data=coco test_data.root=DIR)")
+        raise ConfigError(
+            "protocol=transfer needs test_data (e.g. test_data=coco test_data.root=DIR)"
+        )
     if not isinstance(cfg.get("seed"), int):
         raise ConfigError(f"seed: expected an int, got {cfg.get('seed')!r}")
     if not isinstance(cfg.get("n_jobs"), int) or cfg["n_jobs"] == 0:

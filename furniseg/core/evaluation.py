@@ -22,7 +22,9 @@ from furniseg.core.types import LABELS, N_LABELS
 IOU_THRESHOLD = 0.65
 
 
-def match(pred_boxes: np.ndarray, gt_boxes: np.ndarray, thr: float = IOU_THRESHOLD) -> tuple[np.ndarray, np.ndarray]:
+def match(
+    pred_boxes: np.ndarray, gt_boxes: np.ndarray, thr: float = IOU_THRESHOLD
+) -> tuple[np.ndarray, np.ndarray]:
     """One-to-one matches (pred_idx, gt_idx) with IoU > thr, as many as possible."""
     iou = box_iou(pred_boxes, gt_boxes)
     if iou.size == 0:
@@ -49,8 +51,12 @@ class Counts:
     n_pred: int = 0
     n_gt: int = 0
     tp: int = 0
-    confusion: np.ndarray = field(default_factory=lambda: np.zeros((N_LABELS, N_LABELS), dtype=np.int64))
-    oracle_confusion: np.ndarray = field(default_factory=lambda: np.zeros((N_LABELS, N_LABELS), dtype=np.int64))
+    confusion: np.ndarray = field(
+        default_factory=lambda: np.zeros((N_LABELS, N_LABELS), dtype=np.int64)
+    )
+    oracle_confusion: np.ndarray = field(
+        default_factory=lambda: np.zeros((N_LABELS, N_LABELS), dtype=np.int64)
+    )
     prop_initial_hits: int = 0
     prop_hits: int = 0
     pool_sizes: list[int] = field(default_factory=list)
@@ -60,8 +66,17 @@ class Counts:
     edge_gt: int = 0
 
     def __iadd__(self, other: Counts) -> Counts:
-        for name in ("n_pred", "n_gt", "tp", "prop_initial_hits", "prop_hits",
-                     "edge_tp_pred", "edge_pred", "edge_tp_gt", "edge_gt"):
+        for name in (
+            "n_pred",
+            "n_gt",
+            "tp",
+            "prop_initial_hits",
+            "prop_hits",
+            "edge_tp_pred",
+            "edge_pred",
+            "edge_tp_gt",
+            "edge_gt",
+        ):
             setattr(self, name, getattr(self, name) + getattr(other, name))
         self.confusion = self.confusion + other.confusion
         self.oracle_confusion = self.oracle_confusion + other.oracle_confusion
@@ -79,14 +94,20 @@ def evaluate_image(
     """Structure and label counts of one image (boxes in one common frame)."""
     pi, gi = match(pred_boxes, gt_boxes, thr)
     c = Counts(n_pred=len(pred_boxes), n_gt=len(gt_boxes), tp=len(pi))
-    np.add.at(c.confusion, (np.asarray(gt_labels, dtype=np.int64)[gi], np.asarray(pred_labels, dtype=np.int64)[pi]), 1)
+    np.add.at(
+        c.confusion,
+        (np.asarray(gt_labels, dtype=np.int64)[gi], np.asarray(pred_labels, dtype=np.int64)[pi]),
+        1,
+    )
     return c
 
 
 def oracle_counts(true_labels: np.ndarray, predicted: np.ndarray) -> np.ndarray:
     """Confusion (true x predicted) of a weighting model's argmax on the true rectangles."""
     conf = np.zeros((N_LABELS, N_LABELS), dtype=np.int64)
-    np.add.at(conf, (np.asarray(true_labels, dtype=np.int64), np.asarray(predicted, dtype=np.int64)), 1)
+    np.add.at(
+        conf, (np.asarray(true_labels, dtype=np.int64), np.asarray(predicted, dtype=np.int64)), 1
+    )
     return conf
 
 
@@ -108,8 +129,12 @@ def edge_counts(binary: np.ndarray, gt_boxes: np.ndarray, tol: int = 2) -> Count
     k = np.ones((2 * tol + 1, 2 * tol + 1), np.uint8)
     near_gt = cv2.dilate(gt.astype(np.uint8), k).astype(bool)
     near_pred = cv2.dilate(binary.astype(np.uint8), k).astype(bool)
-    return Counts(edge_tp_pred=int((binary & near_gt).sum()), edge_pred=int(binary.sum()),
-                  edge_tp_gt=int((gt & near_pred).sum()), edge_gt=int(gt.sum()))
+    return Counts(
+        edge_tp_pred=int((binary & near_gt).sum()),
+        edge_pred=int(binary.sum()),
+        edge_tp_gt=int((gt & near_pred).sum()),
+        edge_gt=int(gt.sum()),
+    )
 
 
 def edge_f1(binary: np.ndarray, gt_boxes: np.ndarray, tol: int = 2) -> float:
@@ -134,7 +159,9 @@ def metrics(c: Counts) -> dict[str, float]:
     recall = _ratio(c.tp, c.n_gt, 1.0 if c.n_pred == 0 else 0.0)
     out["structure/precision"] = precision
     out["structure/recall"] = recall
-    out["structure/f1"] = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    out["structure/f1"] = (
+        2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
+    )
     accs = []
     for i, name in enumerate(LABELS):
         n = int(c.confusion[i].sum())

@@ -38,10 +38,14 @@ def cv_folds(n: int, k: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
     if k < 2:
         raise ConfigError(f"protocol.folds: need at least 2 folds, got {k}")
     if n < k:
-        raise ConfigError(f"protocol.folds: {k} folds need at least {k} images, the dataset has {n}")
+        raise ConfigError(
+            f"protocol.folds: {k} folds need at least {k} images, the dataset has {n}"
+        )
     perm = np.random.default_rng(seed).permutation(n)
     parts = np.array_split(perm, k)
-    return [(np.sort(np.concatenate(parts[:i] + parts[i + 1:])), np.sort(parts[i])) for i in range(k)]
+    return [
+        (np.sort(np.concatenate(parts[:i] + parts[i + 1 :])), np.sort(parts[i])) for i in range(k)
+    ]
 
 
 def splits(cfg: Mapping[str, Any]) -> Iterator[tuple[list[Sample], list[Sample]]]:
@@ -91,22 +95,33 @@ class Recorder:
 
     def add(self, fold: int, sample: Sample, pred: Prediction) -> None:
         e = pred.elements
-        rec = {"fold": fold, "image_id": sample.id, "file_name": sample.file_name,
-               "results": coco_results(e), "elements": element_records(e),
-               "timings": pred.timings}
+        rec = {
+            "fold": fold,
+            "image_id": sample.id,
+            "file_name": sample.file_name,
+            "results": coco_results(e),
+            "elements": element_records(e),
+            "timings": pred.timings,
+        }
         self.pred_file.write(json.dumps(rec) + "\n")
         self.pred_file.flush()
         self.per_image_s.append(pred.timings.get("total", 0.0))
         info = pred.selection.info
         if "proposals_per_s" in info:
-            self.sampler.append((float(info["proposals_per_s"]), float(info.get("acceptance", 0.0))))
+            self.sampler.append(
+                (float(info["proposals_per_s"]), float(info.get("acceptance", 0.0)))
+            )
         if self.fold_pictures < self.n_pictures:
             self.fold_pictures += 1
             stem = f"fold{fold}_{sample.stem}"
-            vis.save_png(self.out / "overlays" / f"{stem}.png",
-                         vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels))
-            vis.save_png(self.out / "proposals" / f"{stem}.png",
-                         vis.pool_picture(pred.front.rgb, pred.edges.strength, pred.pool.boxes))
+            vis.save_png(
+                self.out / "overlays" / f"{stem}.png",
+                vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels),
+            )
+            vis.save_png(
+                self.out / "proposals" / f"{stem}.png",
+                vis.pool_picture(pred.front.rgb, pred.edges.strength, pred.pool.boxes),
+            )
             if len(self.traces) < self.n_traces * (fold + 1) and "trace" in info:
                 self.traces.append((stem, list(map(float, info["trace"]))))
 
@@ -122,11 +137,22 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
     t_start = time.perf_counter()
     tr = cfg.get("tracking", {}) or {}
     overrides = hydra_overrides()
-    run = Run(tr.get("uri"), tr.get("experiment", "furniseg"), name=" ".join(overrides) or "default",
-              tags={"furniseg.overrides": " ".join(overrides)[:5000], "furniseg.protocol": cfg["protocol"]["name"]},
-              parent_id=sweep_parent_id())
+    run = Run(
+        tr.get("uri"),
+        tr.get("experiment", "furniseg"),
+        name=" ".join(overrides) or "default",
+        tags={
+            "furniseg.overrides": " ".join(overrides)[:5000],
+            "furniseg.protocol": cfg["protocol"]["name"],
+        },
+        parent_id=sweep_parent_id(),
+    )
     out = Path.cwd() / "runs" / "outputs" / run.id
-    rec = Recorder(out, int(cfg.get("artifacts", {}).get("overlays", 6)), int(cfg.get("artifacts", {}).get("traces", 3)))
+    rec = Recorder(
+        out,
+        int(cfg.get("artifacts", {}).get("overlays", 6)),
+        int(cfg.get("artifacts", {}).get("traces", 3)),
+    )
     status = "FAILED"
     try:
         run.log_params(flatten(cfg))
@@ -166,7 +192,9 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
         rec.new_fold()
         fold_counts = ev.Counts()
         preds = predict_many(pipe, test, n_jobs)
-        for sample, pred in progress(zip(test, preds, strict=True), total=len(test), desc=f"fold {fold}"):
+        for sample, pred in progress(
+            zip(test, preds, strict=True), total=len(test), desc=f"fold {fold}"
+        ):
             rec.add(fold, sample, pred)
             fold_counts += score_prediction(sample, pred, pipe)
         fm = ev.metrics(fold_counts) if test else {}
@@ -185,7 +213,11 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
     if all_counts.n_gt:
         vis.confusion_png(rec.out / "confusion.png", all_counts.confusion, "labels of detected IEs")
     if all_counts.oracle_confusion.sum():
-        vis.confusion_png(rec.out / "confusion_oracle.png", all_counts.oracle_confusion, "oracle (true rectangles)")
+        vis.confusion_png(
+            rec.out / "confusion_oracle.png",
+            all_counts.oracle_confusion,
+            "oracle (true rectangles)",
+        )
     if cfg["protocol"].get("name") == "full" and last_pipe is not None:
         from furniseg.core.model import save_model
 

@@ -60,12 +60,22 @@ def check_quad(quad: np.ndarray, width: int, height: int, where: str = "front qu
     q = np.asarray(quad, dtype=np.float64)
     if q.shape != (4, 2) or not np.all(np.isfinite(q)):
         raise InputError(f"{where}: expected 4 finite [x, y] corners (TL TR BR BL), got {quad!r}")
-    if (q[:, 0] < -1).any() or (q[:, 0] > width + 1).any() or (q[:, 1] < -1).any() or (q[:, 1] > height + 1).any():
+    if (
+        (q[:, 0] < -1).any()
+        or (q[:, 0] > width + 1).any()
+        or (q[:, 1] < -1).any()
+        or (q[:, 1] > height + 1).any()
+    ):
         raise InputError(f"{where}: corners {q.tolist()} lie outside the {width}x{height} image")
     edges = np.roll(q, -1, axis=0) - q
-    cross = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    cross = (
+        edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1]
+        - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    )
     if not (np.all(cross > 0) or np.all(cross < 0)):
-        raise InputError(f"{where}: corners {q.tolist()} are self-intersecting or not convex (order TL TR BR BL)")
+        raise InputError(
+            f"{where}: corners {q.tolist()} are self-intersecting or not convex (order TL TR BR BL)"
+        )
     if cv2.contourArea(q.astype(np.float32)) < 16:
         raise InputError(f"{where}: the quad {q.tolist()} is degenerate (area < 16 px)")
     # nearly collinear corners make the homography ill-conditioned (corners no longer map
@@ -77,9 +87,11 @@ def check_quad(quad: np.ndarray, width: int, height: int, where: str = "front qu
     cos = np.einsum("ij,ij->i", edges, prev) / (sides * np.roll(sides, 1))
     angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     if angles.min() < _MIN_CORNER_DEG or angles.max() > 180.0 - _MIN_CORNER_DEG:
-        raise InputError(f"{where}: the quad {q.tolist()} has a corner angle of "
-                         f"{angles.min():.1f} deg; corners must be between {_MIN_CORNER_DEG:g} and "
-                         f"{180 - _MIN_CORNER_DEG:g} deg")
+        raise InputError(
+            f"{where}: the quad {q.tolist()} has a corner angle of "
+            f"{angles.min():.1f} deg; corners must be between {_MIN_CORNER_DEG:g} and "
+            f"{180 - _MIN_CORNER_DEG:g} deg"
+        )
     return q
 
 
@@ -97,24 +109,45 @@ def rectify(sample: Sample, long_side: int = 500, use_depth: bool = False) -> Fr
     quad = sample.front_quad
     if quad is None:
         quad = whole_image_quad(sample.width, sample.height)
-    quad = check_quad(quad, sample.width, sample.height, where=f"{sample.file_name or sample.stem}: front_quad")
+    quad = check_quad(
+        quad, sample.width, sample.height, where=f"{sample.file_name or sample.stem}: front_quad"
+    )
     fh, fw = front_size(quad, long_side)
     dst = np.array([[0, 0], [fw, 0], [fw, fh], [0, fh]], dtype=np.float64)
-    H = cv2.getPerspectiveTransform(quad.astype(np.float32), dst.astype(np.float32)).astype(np.float64)
+    H = cv2.getPerspectiveTransform(quad.astype(np.float32), dst.astype(np.float32)).astype(
+        np.float64
+    )
     M = _MINUS_HALF @ H @ _HALF  # continuous -> OpenCV pixel-centre convention
-    rgb = cv2.warpPerspective(sample.rgb, M, (fw, fh), flags=cv2.INTER_AREA if fw < sample.width else cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_REPLICATE)
+    rgb = cv2.warpPerspective(
+        sample.rgb,
+        M,
+        (fw, fh),
+        flags=cv2.INTER_AREA if fw < sample.width else cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
     depth = None
     if use_depth and sample.depth is not None:
         # nearest keeps "no reading" (0) from bleeding into valid depth
-        depth = cv2.warpPerspective(sample.depth.astype(np.float32), M, (fw, fh), flags=cv2.INTER_NEAREST,
-                                    borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+        depth = cv2.warpPerspective(
+            sample.depth.astype(np.float32),
+            M,
+            (fw, fh),
+            flags=cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0.0,
+        )
     gt = transform_boxes(sample.boxes, H)
     if len(gt):
         gt[:, [0, 2]] = np.clip(gt[:, [0, 2]], 0, fw)
         gt[:, [1, 3]] = np.clip(gt[:, [1, 3]], 0, fh)
-    return Front(sample_id=sample.id, rgb=rgb, depth=depth, H=H, gt_boxes=gt,
-                 gt_labels=np.asarray(sample.labels, dtype=np.int64).copy())
+    return Front(
+        sample_id=sample.id,
+        rgb=rgb,
+        depth=depth,
+        H=H,
+        gt_boxes=gt,
+        gt_labels=np.asarray(sample.labels, dtype=np.int64).copy(),
+    )
 
 
 def box_corners(boxes: np.ndarray) -> np.ndarray:

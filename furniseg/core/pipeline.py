@@ -28,8 +28,9 @@ STAGES: tuple[tuple[str, R.Registry], ...] = (
 )
 
 
-def build_components(node: Mapping[str, Any] | None, registry: R.Registry, where: str,
-                     **context: Any) -> list[Any]:
+def build_components(
+    node: Mapping[str, Any] | None, registry: R.Registry, where: str, **context: Any
+) -> list[Any]:
     """Build a named collection (energy terms, moves): ``{key: {weight: w, **params}}``.
     The key is the plugin name unless the entry has its own ``name``; ``weight`` is set
     on the built object (term weight, or a move's share of the mixture)."""
@@ -67,12 +68,18 @@ class Pipeline:
         self.plugins: dict[str, Any] = {}
         for key, reg in STAGES:
             if key not in cfg:
-                raise ConfigError(f"{key}: missing config group; choose one of: {', '.join(reg.names())}")
+                raise ConfigError(
+                    f"{key}: missing config group; choose one of: {', '.join(reg.names())}"
+                )
             self.plugins[key] = reg.build(cfg[key], where=key, use_depth=self.use_depth)
         energy = cfg["energy"]
         if not isinstance(energy, Mapping) or set(energy) - {"terms"}:
-            raise ConfigError(f"energy: expected a preset with only 'terms', got keys {sorted(energy)}")
-        self.terms = build_components(energy.get("terms"), R.ENERGY_TERMS, "energy.terms", use_depth=self.use_depth)
+            raise ConfigError(
+                f"energy: expected a preset with only 'terms', got keys {sorted(energy)}"
+            )
+        self.terms = build_components(
+            energy.get("terms"), R.ENERGY_TERMS, "energy.terms", use_depth=self.use_depth
+        )
         if not self.terms:
             raise ConfigError("energy.terms: the preset has no energy terms")
         moves = cfg.get("moves") or {}
@@ -108,8 +115,14 @@ class Pipeline:
         front = self.front(sample)
         return self.predict_front(front, sample.id, seed=seed, timings=t, t0=t0)
 
-    def predict_front(self, front: Front, sample_id: int, seed: int | None = None,
-                      timings: dict[str, float] | None = None, t0: float | None = None) -> Prediction:
+    def predict_front(
+        self,
+        front: Front,
+        sample_id: int,
+        seed: int | None = None,
+        timings: dict[str, float] | None = None,
+        t0: float | None = None,
+    ) -> Prediction:
         t = timings if timings is not None else {}
         t0 = time.perf_counter() if t0 is None else t0
         p = self.plugins
@@ -140,12 +153,25 @@ class Pipeline:
         probs = weighted.probs[rect].reshape(-1, N_LABELS)
         quads, boxes = front_to_image(fboxes, front.H)
         elements = Elements(
-            sample_id=sample_id, boxes=boxes, labels=labels, probs=probs,
+            sample_id=sample_id,
+            boxes=boxes,
+            labels=labels,
+            probs=probs,
             scores=probs[np.arange(len(labels)), labels] if len(labels) else np.zeros(0),
-            quads=quads, front_boxes=fboxes, confidence=selection.confidence,
+            quads=quads,
+            front_boxes=fboxes,
+            confidence=selection.confidence,
         )
-        return Prediction(elements=elements, front=front, edges=edges, lines=lines, pool=pool,
-                          weighted=weighted, selection=selection, timings=t)
+        return Prediction(
+            elements=elements,
+            front=front,
+            edges=edges,
+            lines=lines,
+            pool=pool,
+            weighted=weighted,
+            selection=selection,
+            timings=t,
+        )
 
     def save(self, path: str) -> None:
         """Write the fitted pipeline (config + every plugin's learned state) to a folder."""

@@ -49,7 +49,9 @@ def load_plugins() -> None:
         try:
             ep.load()
         except Exception as exc:  # a broken third-party plugin must not hide the others
-            raise ConfigError(f"plugin entry point {ep.name!r} ({ep.value}) failed to load: {exc}") from exc
+            raise ConfigError(
+                f"plugin entry point {ep.name!r} ({ep.value}) failed to load: {exc}"
+            ) from exc
 
 
 class Registry:
@@ -63,7 +65,9 @@ class Registry:
         def deco(cls: type) -> type:
             key = name or getattr(cls, "name", None) or cls.__name__.lower()
             if key in self._items and self._items[key] is not cls:
-                raise KeyError(f"{self.kind} plugin {key!r} is already registered ({self._items[key]})")
+                raise KeyError(
+                    f"{self.kind} plugin {key!r} is already registered ({self._items[key]})"
+                )
             self._items[key] = cls
             cls.plugin_name = key  # type: ignore[attr-defined]
             return cls
@@ -120,7 +124,9 @@ def check_params(cls: type, params: Mapping[str, Any], where: str) -> None:
             )
         hint = hints.get(key)
         if hint is not None and not _matches(val, hint):
-            raise ConfigError(f"{where}.{key}: expected {_hint_name(hint)}, got {val!r} ({type(val).__name__})")
+            raise ConfigError(
+                f"{where}.{key}: expected {_hint_name(hint)}, got {val!r} ({type(val).__name__})"
+            )
 
 
 def _matches(val: Any, hint: Any) -> bool:
@@ -174,5 +180,15 @@ OPTIMIZERS = Registry("optimizer")
 
 REGISTRIES: dict[str, Registry] = {
     r.kind: r
-    for r in (DATASETS, EDGES, LINES, PROPOSERS, AUGMENTERS, WEIGHTING, ENERGY_TERMS, MOVES, OPTIMIZERS)
+    for r in (
+        DATASETS,
+        EDGES,
+        LINES,
+        PROPOSERS,
+        AUGMENTERS,
+        WEIGHTING,
+        ENERGY_TERMS,
+        MOVES,
+        OPTIMIZERS,
+    )
 }

@@ -30,11 +30,13 @@ def coco_results(e: Elements) -> list[dict[str, Any]]:
     xywh = xyxy_to_xywh(e.boxes)
     out = []
     for i, rec in enumerate(element_records(e)):
-        out.append({
-            "image_id": int(e.sample_id),
-            "category_id": CATEGORY_IDS[int(e.labels[i])],
-            "bbox": [round(float(v), 2) for v in xywh[i]],
-            "score": round(float(e.scores[i]), 4),
-            **{k: v for k, v in rec.items() if k != "bbox_xyxy"},
-        })
+        out.append(
+            {
+                "image_id": int(e.sample_id),
+                "category_id": CATEGORY_IDS[int(e.labels[i])],
+                "bbox": [round(float(v), 2) for v in xywh[i]],
+                "score": round(float(e.scores[i]), 4),
+                **{k: v for k, v in rec.items() if k != "bbox_xyxy"},
+            }
+        )
     return out

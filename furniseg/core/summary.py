@@ -10,8 +10,15 @@ PAPER = {
     "paper 2017, RGB": (63.5, 68.7, 66.0, 76.4, 77.6, 40.9, 45.5),
     "paper 2017, RGB-D": (73.5, 79.9, 76.6, 99.3, 96.2, 98.8, 78.3),
 }
-KEYS = ("structure/precision", "structure/recall", "structure/f1", "label/acc_door",
-        "label/acc_drawer", "label/acc_shelf", "segmentation/combined")
+KEYS = (
+    "structure/precision",
+    "structure/recall",
+    "structure/f1",
+    "label/acc_door",
+    "label/acc_drawer",
+    "label/acc_shelf",
+    "segmentation/combined",
+)
 HEAD = ("precision", "recall", "F1", "door", "drawer", "shelf", "combined")
 
 
@@ -27,8 +34,19 @@ def summary_table(m: Mapping[str, float], cfg: Mapping[str, Any], run_id: str) -
     lines.append(name.ljust(width) + " ".join(f"{_fmt(m.get(k)):>9}" for k in KEYS))
     for label, row in PAPER.items():
         lines.append(label.ljust(width) + " ".join(f"{v:9.1f}" for v in row))
-    extra = [f"{k}={m[k]:.3f}" for k in ("proposals/recall_initial", "proposals/recall", "proposals/pool_size",
-                                         "edges/f1", "time/per_image_s", "time/train_s", "time/total_s") if k in m]
+    extra = [
+        f"{k}={m[k]:.3f}"
+        for k in (
+            "proposals/recall_initial",
+            "proposals/recall",
+            "proposals/pool_size",
+            "edges/f1",
+            "time/per_image_s",
+            "time/train_s",
+            "time/total_s",
+        )
+        if k in m
+    ]
     lines.append("  ".join(extra))
     lines.append(f"MLflow run: {run_id}")
     return "\n".join(lines)

@@ -14,22 +14,39 @@ from furniseg.core.types import LABELS
 COLORS: tuple[tuple[int, int, int], ...] = ((40, 110, 230), (245, 140, 20), (40, 180, 80))
 
 
-def draw_boxes(rgb: np.ndarray, boxes: np.ndarray, labels: np.ndarray | None = None,
-               quads: np.ndarray | None = None, thickness: int = 2,
-               color: tuple[int, int, int] | None = None) -> np.ndarray:
+def draw_boxes(
+    rgb: np.ndarray,
+    boxes: np.ndarray,
+    labels: np.ndarray | None = None,
+    quads: np.ndarray | None = None,
+    thickness: int = 2,
+    color: tuple[int, int, int] | None = None,
+) -> np.ndarray:
     out = np.ascontiguousarray(rgb.copy())
     if out.ndim == 2:
         out = cv2.cvtColor(out, cv2.COLOR_GRAY2RGB)
     n = len(boxes) if quads is None else len(quads)
     for i in range(n):
-        c = color if color is not None else COLORS[int(labels[i]) % 3] if labels is not None else (255, 0, 0)
+        c = (
+            color
+            if color is not None
+            else COLORS[int(labels[i]) % 3]
+            if labels is not None
+            else (255, 0, 0)
+        )
         if quads is not None:
             pts = np.round(quads[i]).astype(np.int32).reshape(-1, 1, 2)
             cv2.polylines(out, [pts], True, c, thickness, cv2.LINE_AA)
         else:
             x0, y0, x1, y1 = boxes[i]
-            cv2.rectangle(out, (int(round(x0)), int(round(y0))), (int(round(x1)) - 1, int(round(y1)) - 1),
-                          c, thickness, cv2.LINE_AA)
+            cv2.rectangle(
+                out,
+                (int(round(x0)), int(round(y0))),
+                (int(round(x1)) - 1, int(round(y1)) - 1),
+                c,
+                thickness,
+                cv2.LINE_AA,
+            )
     return out
 
 
@@ -44,7 +61,9 @@ def legend(width: int) -> np.ndarray:
     x = 4
     for name, c in zip(LABELS, COLORS, strict=True):
         cv2.rectangle(strip, (x, 5), (x + 12, 17), c, -1)
-        cv2.putText(strip, name, (x + 16, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            strip, name, (x + 16, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA
+        )
         x += 80
     return strip
 
@@ -63,16 +82,27 @@ def side_by_side(panels: Sequence[np.ndarray], titles: Sequence[str]) -> np.ndar
     return np.vstack([img, legend(img.shape[1])])
 
 
-def overlay(rgb: np.ndarray, gt_boxes: np.ndarray, gt_labels: np.ndarray, pred_quads: np.ndarray,
-            pred_labels: np.ndarray) -> np.ndarray:
+def overlay(
+    rgb: np.ndarray,
+    gt_boxes: np.ndarray,
+    gt_labels: np.ndarray,
+    pred_quads: np.ndarray,
+    pred_labels: np.ndarray,
+) -> np.ndarray:
     """Input | ground truth | prediction, in image pixels."""
     return side_by_side(
-        [rgb, draw_boxes(rgb, gt_boxes, gt_labels), draw_boxes(rgb, np.zeros((0, 4)), pred_labels, quads=pred_quads)],
+        [
+            rgb,
+            draw_boxes(rgb, gt_boxes, gt_labels),
+            draw_boxes(rgb, np.zeros((0, 4)), pred_labels, quads=pred_quads),
+        ],
         ["input", "ground truth", "prediction"],
     )
 
 
-def pool_picture(front_rgb: np.ndarray, edges: np.ndarray, boxes: np.ndarray, max_boxes: int = 400) -> np.ndarray:
+def pool_picture(
+    front_rgb: np.ndarray, edges: np.ndarray, boxes: np.ndarray, max_boxes: int = 400
+) -> np.ndarray:
     """Edge map | proposal pool drawn thin over the front."""
     e = (np.clip(edges, 0, 1) * 255).astype(np.uint8)
     pool = draw_boxes(front_rgb // 2 + 64, boxes[:max_boxes], thickness=1, color=(220, 30, 30))
@@ -100,8 +130,15 @@ def confusion_png(path: str | Path, conf: np.ndarray, title: str) -> None:
     ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
     for i in range(conf.shape[0]):
         for j in range(conf.shape[1]):
-            ax.text(j, i, f"{int(conf[i, j])}", ha="center", va="center",
-                    color="white" if norm[i, j] > 0.5 else "black", fontsize=9)
+            ax.text(
+                j,
+                i,
+                f"{int(conf[i, j])}",
+                ha="center",
+                va="center",
+                color="white" if norm[i, j] > 0.5 else "black",
+                fontsize=9,
+            )
     ax.set_xticks(range(3), LABELS)
     ax.set_yticks(range(3), LABELS)
     ax.set_xlabel("predicted")
