@@ -242,20 +242,11 @@ def fast_supported(terms: list[EnergyTerm], moves: list[MoveKernel]) -> bool:
     return len(ious) <= 1
 
 
-def run_fast(
-    ctx: EnergyContext,
-    terms: list[EnergyTerm],
-    moves: list[MoveKernel],
-    temperatures: np.ndarray,
-    steps_per_temp: int,
-    seed: int,
-    start: list[int],
-    late_fraction: float = 0.1,
-) -> ChainResult:
-    """The same chain as :func:`run_reference`, in one compiled kernel."""
-    if not fast_supported(terms, moves):
-        raise ConfigError("optimizer.backend=fast: a term or move has no compiled twin")
-    cum, log_mix, names = mixture(moves)
+def pack_terms(
+    ctx: EnergyContext, terms: list[EnergyTerm]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Term codes, weights, parameters and modularity link matrices for the compiled kernel
+    (shared by :func:`run_fast` and the fixed-K chain of the baseline)."""
     n_t = len(terms)
     codes = np.zeros(n_t, dtype=np.int64)
     weights = np.array([float(t.weight) for t in terms])
@@ -275,6 +266,24 @@ def run_fast(
         if tols
         else np.zeros((1, 1, 1), dtype=np.uint8)
     )
+    return codes, weights, params, sims
+
+
+def run_fast(
+    ctx: EnergyContext,
+    terms: list[EnergyTerm],
+    moves: list[MoveKernel],
+    temperatures: np.ndarray,
+    steps_per_temp: int,
+    seed: int,
+    start: list[int],
+    late_fraction: float = 0.1,
+) -> ChainResult:
+    """The same chain as :func:`run_reference`, in one compiled kernel."""
+    if not fast_supported(terms, moves):
+        raise ConfigError("optimizer.backend=fast: a term or move has no compiled twin")
+    cum, log_mix, names = mixture(moves)
+    codes, weights, params, sims = pack_terms(ctx, terms)
     m_codes = np.array([m.fast_spec()[0] for m in moves], dtype=np.int64)
     m_par = np.zeros((len(moves), 3))
     for i, m in enumerate(moves):

@@ -106,25 +106,6 @@ def run_reference(
     return res
 
 
-def _specs(ctx: EnergyContext, terms: Sequence[EnergyTerm]) -> tuple[np.ndarray, ...]:
-    """Term codes, weights, parameters and link matrices, as ``sampler.run_fast`` packs them."""
-    codes = np.zeros(len(terms), dtype=np.int64)
-    params = np.zeros((len(terms), 4))
-    tols: list[float] = []
-    for i, t in enumerate(terms):
-        code, par = t.fast_spec(ctx)
-        codes[i] = code
-        par = list(par)
-        if code in (4, 5):  # modularity tree: first parameter tol -> index of its link matrix
-            if par[0] not in tols:
-                tols.append(par[0])
-            par[0] = float(tols.index(par[0]))
-        params[i, : len(par)] = par
-    sims = np.stack([ctx.similar(t) for t in tols]) if tols else np.zeros((1, 1, 1), np.uint8)
-    weights = np.array([float(t.weight) for t in terms])
-    return codes, weights, params, sims
-
-
 def run_fast(
     ctx: EnergyContext,
     terms: Sequence[EnergyTerm],
@@ -135,7 +116,7 @@ def run_fast(
     start: Sequence[int],
 ) -> sampler.ChainResult:
     """The same chain as :func:`run_reference`, compiled."""
-    codes, weights, params, sims = _specs(ctx, terms)
+    codes, weights, params, sims = sampler.pack_terms(ctx, terms)
     k = len(start)
     trace = np.zeros(len(temperatures))
     best = np.zeros(k, dtype=np.int64)
