@@ -27,30 +27,15 @@ import numpy as np
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, MoveKernel, SplitMix64, State
 from furniseg.core.errors import ConfigError
-from furniseg.core.sampler_kernel import (  # re-exported: pohlen_chain builds on them
-    _candidate_links,
-    _chain,
-    _pair_change,
-    _rand,
-    _randint,
-    _row,
-    _term_value,
-    _tree_value,
-)
+from furniseg.core.sampler_kernel import _chain
 
 __all__ = [
+    "Annealing",
     "ChainResult",
     "Schedule",
-    "_candidate_links",
-    "_chain",
-    "_pair_change",
-    "_rand",
-    "_randint",
-    "_row",
-    "_term_value",
-    "_tree_value",
     "fast_supported",
     "mixture",
+    "pack_terms",
     "pick",
     "run_fast",
     "run_reference",
@@ -60,12 +45,16 @@ __all__ = [
 
 @dataclass
 class Schedule:
-    """Geometric cooling: T_i = T0 α^i while T_i ≥ T_min, ``steps_per_temp`` proposals each."""
+    """Geometric cooling: T_i = T0 α^i while T_i ≥ T_min, ``steps_per_temp`` proposals each.
+
+    ``patience`` > 0 is the standard frozen stop of annealing: a chain ends once its best
+    energy has not fallen for that many consecutive temperatures (0 = run them all)."""
 
     T0: float
     T_min: float
     alpha: float
     steps_per_temp: int
+    patience: int = 0
 
     def temperatures(self) -> np.ndarray:
         if not (self.T0 > 0 and self.T_min > 0 and 0 < self.alpha < 1):
@@ -78,7 +67,24 @@ class Schedule:
 
     @property
     def n_proposals(self) -> int:
+        """Proposals of the whole schedule (an upper bound when ``patience`` is on)."""
         return len(self.temperatures()) * int(self.steps_per_temp)
+
+
+class Annealing:
+    """The schedule of an optimizer that anneals (``rjmcmc``, ``pohlen``): both read it from
+    the same attributes, so that their speed comparison runs like for like."""
+
+    T0: float
+    T_min: float
+    alpha: float
+    steps_per_temp: int
+    patience: int
+
+    def schedule(self) -> Schedule:
+        return Schedule(
+            self.T0, self.T_min, self.alpha, int(self.steps_per_temp), int(self.patience)
+        )
 
 
 @dataclass
@@ -93,6 +99,7 @@ class ChainResult:
     late_counts: dict[int, int] = field(default_factory=dict)  # entry -> late samples holding it
     n_late: int = 0
     backend: str = "reference"
+    temps_run: int = -1  # temperatures actually run (< len(trace) after a frozen stop)
 
     @property
     def proposals(self) -> int:
@@ -111,6 +118,7 @@ class ChainResult:
             "proposals_per_s": n / self.seconds if self.seconds > 0 else 0.0,
             "seconds": self.seconds,
             "backend": self.backend,
+            "temperatures_run": self.temps_run if self.temps_run >= 0 else len(self.trace),
         }
 
 
@@ -193,8 +201,11 @@ def run_reference(
     start: list[int],
     late_fraction: float = 0.1,
     recompute: bool = False,
+    patience: int = 0,
 ) -> ChainResult:
-    """The readable chain. ``recompute`` prices a proposal as total(S*) - total(S)."""
+    """The readable chain. ``recompute`` prices a proposal as total(S*) - total(S).
+    ``patience``: the frozen stop of :class:`Schedule`; the temperatures it skips keep the
+    frozen state (trace and late counts as if it had stayed put)."""
     cum, log_mix, names = mixture(moves)
     rng = SplitMix64(seed)
     state = State(ctx, start)
@@ -206,19 +217,28 @@ def run_reference(
     late_from = int(math.floor(len(temperatures) * (1.0 - late_fraction)))
     late: dict[int, int] = {}
     t_start = time.perf_counter()
-    for ti, temp in enumerate(temperatures):
+    n_temps, ti, still, temps_run = len(temperatures), 0, 0, 0
+    while ti < n_temps:
+        best_before = best_e
         for _ in range(steps_per_temp):
-            j, ok, d_e = step(rng, ctx, state, terms, moves, cum, log_mix, temp, recompute)
+            j, ok, d_e = step(
+                rng, ctx, state, terms, moves, cum, log_mix, temperatures[ti], recompute
+            )
             proposed[names[j]] += 1
             if ok:
                 accepted[names[j]] += 1
                 energy += d_e
                 if energy < best_e:
                     best, best_e = list(state.entries), energy
-        trace[ti] = energy
-        if ti >= late_from:
-            for e in state.entries:
-                late[e] = late.get(e, 0) + 1
+        still = still + 1 if best_e >= best_before else 0
+        last = n_temps if 0 < patience <= still else ti + 1
+        temps_run = ti + 1
+        for tj in range(ti, last):
+            trace[tj] = energy
+            if tj >= late_from:
+                for e in state.entries:
+                    late[e] = late.get(e, 0) + 1
+        ti = last
     return ChainResult(
         best_entries=best,
         best_energy=best_e,
@@ -230,6 +250,7 @@ def run_reference(
         late_counts=late,
         n_late=len(temperatures) - late_from,
         backend="reference-recompute" if recompute else "reference",
+        temps_run=temps_run,
     )
 
 
@@ -269,6 +290,13 @@ def pack_terms(
     return codes, weights, params, sims
 
 
+def kernel_tables(ctx: EnergyContext, sims: np.ndarray) -> tuple:
+    """The per-image tables of the compiled kernel, in the order of its functions'
+    arguments (``sampler_kernel.init_caches``)."""
+    return (ctx.ratio, ctx.inter, ctx.areas, ctx.widths, ctx.heights, ctx.probs.reshape(-1),
+            float(ctx.omega), sims)  # fmt: skip
+
+
 def run_fast(
     ctx: EnergyContext,
     terms: list[EnergyTerm],
@@ -278,6 +306,7 @@ def run_fast(
     seed: int,
     start: list[int],
     late_fraction: float = 0.1,
+    patience: int = 0,
 ) -> ChainResult:
     """The same chain as :func:`run_reference`, in one compiled kernel."""
     if not fast_supported(terms, moves):
@@ -301,14 +330,14 @@ def run_fast(
     late = np.zeros(ctx.n_entries, dtype=np.int64)
     proposed = np.zeros(len(moves), dtype=np.int64)
     accepted = np.zeros(len(moves), dtype=np.int64)
-    out_k = np.zeros(2, dtype=np.int64)
+    out_k = np.zeros(3, dtype=np.int64)
     t0 = time.perf_counter()
     best_e = _chain(
-        ctx.ratio, ctx.inter, ctx.areas, ctx.widths, ctx.heights, ctx.probs.reshape(-1),
-        ctx.omega, sims, codes, weights, params, m_codes, cum, log_mix, m_par, nb_ptr, nb_idx,
-        np.asarray(temperatures, dtype=np.float64), int(steps_per_temp),
+        *kernel_tables(ctx, sims), codes, weights, params, m_codes, cum, log_mix, m_par,
+        nb_ptr, nb_idx, np.asarray(temperatures, dtype=np.float64), int(steps_per_temp),
         np.uint64(int(seed) & ((1 << 64) - 1)), np.asarray(start, dtype=np.int64),
-        ctx.max_elements, late_from, trace, best, final, late, proposed, accepted, out_k,
+        ctx.max_elements, late_from, int(patience), trace, best, final, late, proposed,
+        accepted, out_k,
     )  # fmt: skip
     seconds = time.perf_counter() - t0
     late_counts = {int(e): int(c) for e in np.flatnonzero(late) for c in [late[e]]}
@@ -323,4 +352,5 @@ def run_fast(
         late_counts=late_counts,
         n_late=n_temps - late_from,
         backend="fast",
+        temps_run=int(out_k[2]),
     )

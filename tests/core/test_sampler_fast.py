@@ -71,3 +71,28 @@ def test_unknown_subclass_runs_on_the_reference():
 
     assert sampler.fast_supported(build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES))
     assert not sampler.fast_supported([MyCover()], build(MOVES_DEFAULT, MOVES))
+
+
+def test_frozen_stop_ends_the_chain_and_is_off_when_configured_off():
+    """patience > 0: the chain stops once its best energy has not fallen for that many
+    temperatures; the skipped temperatures keep the frozen state. Reference = compiled."""
+    pool, truth = grid_pool(0, seed=4)
+    ctx = EnergyContext.from_pool(pool)
+    t, m = build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES)
+    temps = sampler.Schedule(1.0, 0.001, 0.9, 300).temperatures()
+    full = sampler.run_fast(ctx, t, m, temps, 300, 3, [0])
+    off = sampler.run_fast(ctx, t, m, temps, 300, 3, [0], patience=0)
+    assert full.temps_run == off.temps_run == len(temps)
+    assert off.proposals == full.proposals == len(temps) * 300
+    stop = sampler.run_fast(ctx, t, m, temps, 300, 3, [0], patience=10)
+    ref = sampler.run_reference(ctx, t, m, temps, 300, 3, [0], patience=10)
+    assert 10 <= stop.temps_run < len(temps)
+    assert stop.proposals == stop.temps_run * 300 < full.proposals
+    assert ref.temps_run == stop.temps_run and ref.proposed == stop.proposed
+    assert ref.final_entries == stop.final_entries and np.allclose(ref.trace, stop.trace)
+    assert ref.late_counts == stop.late_counts and stop.n_late == full.n_late
+    assert np.all(stop.trace[stop.temps_run - 1 :] == stop.trace[-1])  # frozen state kept
+    assert sorted(stop.best_entries) == sorted(full.best_entries) == truth.tolist()
+    # the same prefix: the stopped chain is the full chain cut short
+    assert np.array_equal(stop.trace[: stop.temps_run], full.trace[: stop.temps_run])
+    assert stop.info()["temperatures_run"] == stop.temps_run

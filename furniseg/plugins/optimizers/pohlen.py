@@ -89,7 +89,7 @@ def most_modular(answers: Sequence[ChainAnswer]) -> int:
 
 
 @OPTIMIZERS.register("pohlen")
-class Pohlen(Optimizer):
+class Pohlen(sampler.Annealing, Optimizer):
     """Fixed-dimension simulated annealing between shape-only bounds, most modular answer.
 
     1. Packing number K_max on the whole pool, the pruning step around the packing, cover
@@ -99,8 +99,8 @@ class Pohlen(Optimizer):
     2. For every K in [K_min, K_max]: one annealing chain over the pruned pool, exchange
        moves only, the energy ``terms`` passed in (the ones ``rjmcmc`` gets), geometric
        cooling T0 -> T_min by ``alpha`` with ``steps_per_temp`` proposals per temperature
-       (defaults = ``optimizer=rjmcmc``'s, so one chain costs one rjMCMC run). It starts
-       from the K largest packing rectangles.
+       and the frozen stop ``patience`` (defaults = ``optimizer=rjmcmc``'s, so one chain
+       costs one rjMCMC run). It starts from the K largest packing rectangles.
     3. The answer is :func:`most_modular` among the chains' best states.
 
     Labels are not inferred jointly: each rectangle keeps :func:`fixed_labels` (argmax of
@@ -115,6 +115,7 @@ class Pohlen(Optimizer):
         T_min: float = 0.001,
         alpha: float = 0.97,
         steps_per_temp: int = 1000,
+        patience: int = 0,
         overlap_threshold: float = 0.15,
         cover_fraction: float = 0.9,
         iou: float = 0.45,
@@ -130,6 +131,7 @@ class Pohlen(Optimizer):
         self.T_min = T_min
         self.alpha = alpha
         self.steps_per_temp = steps_per_temp
+        self.patience = patience
         self.overlap_threshold = overlap_threshold
         self.cover_fraction = cover_fraction
         self.iou = iou
@@ -140,9 +142,6 @@ class Pohlen(Optimizer):
         self.k_max = k_max
         self.fixed_k = fixed_k
         self.backend = backend
-
-    def schedule(self) -> sampler.Schedule:
-        return sampler.Schedule(self.T0, self.T_min, self.alpha, int(self.steps_per_temp))
 
     def bounds(
         self, ctx: EnergyContext, seed: int = 0
@@ -189,7 +188,8 @@ class Pohlen(Optimizer):
         answers, results = [], []
         for k in ks:
             res = run_chain(sub, terms, sub_labels, temps, int(self.steps_per_temp),
-                            _chain_seed(seed, k), order[:k].tolist(), self.backend)  # fmt: skip
+                            _chain_seed(seed, k), order[:k].tolist(), self.backend,
+                            int(self.patience))  # fmt: skip
             results.append(res)
             answers.append(
                 score_state(sub, res.best_entries, terms, self.tree_tol, self.overlap_threshold)

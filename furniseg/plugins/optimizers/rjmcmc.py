@@ -15,11 +15,12 @@ from furniseg.core.types import Selection, WeightedPool
 
 
 @OPTIMIZERS.register("rjmcmc")
-class RJMCMC(Optimizer):
+class RJMCMC(sampler.Annealing, Optimizer):
     """Anneal one reversible-jump chain over (rectangle, label) entries of the pool.
 
     Starts from the single best-weighted entry, cools geometrically (T0 -> T_min by
-    ``alpha``, ``steps_per_temp`` proposals per temperature) and returns the best state seen.
+    ``alpha``, ``steps_per_temp`` proposals per temperature; ``patience`` > 0 stops once the
+    best energy has not fallen for that many temperatures) and returns the best state seen.
     ``backend``: ``fast`` (compiled kernel), ``reference`` (Python), ``auto`` (fast when
     every term and move has a compiled twin). ``late_fraction``: the last share of
     temperature steps whose states give each selected element's confidence.
@@ -33,6 +34,7 @@ class RJMCMC(Optimizer):
         T_min: float = 0.001,
         alpha: float = 0.97,
         steps_per_temp: int = 1000,
+        patience: int = 0,
         max_elements: int = 64,
         late_fraction: float = 0.1,
         backend: Literal["auto", "fast", "reference"] = "auto",
@@ -41,12 +43,10 @@ class RJMCMC(Optimizer):
         self.T_min = T_min
         self.alpha = alpha
         self.steps_per_temp = steps_per_temp
+        self.patience = patience
         self.max_elements = max_elements
         self.late_fraction = late_fraction
         self.backend = backend
-
-    def schedule(self) -> sampler.Schedule:
-        return sampler.Schedule(self.T0, self.T_min, self.alpha, int(self.steps_per_temp))
 
     def select(
         self, pool: WeightedPool, terms: Sequence[Any], moves: Sequence[Any], seed: int
@@ -78,6 +78,7 @@ class RJMCMC(Optimizer):
             int(seed),
             start,
             late_fraction=self.late_fraction,
+            patience=int(self.patience),
         )
         entries = np.asarray(res.best_entries, dtype=np.int64)
         best = State(ctx, res.best_entries)

@@ -191,3 +191,23 @@ def test_yaml_keys_are_parameters_and_the_pipeline_builds_it():
     assert set(cfg) <= set(init_parameters(cls))
     pipe = Pipeline(compose(["+energy=full", "optimizer=pohlen"]))
     assert type(pipe.optimizer) is cls and pipe.optimizer.fixed_k is None
+
+
+def test_frozen_stop_is_shared_with_rjmcmc_and_reference_equals_compiled():
+    from furniseg.core import sampler
+
+    pool, _ = grid_pool(3, seed=3)
+    ctx = EnergyContext.from_pool(pool)
+    labels = fixed_labels(pool)
+    temps = sampler.Schedule(1.0, 0.001, 0.8, 100).temperatures()
+    start = [0, 7, 20]
+    full = pohlen_chain.run_fast(ctx, terms_of("full"), labels, temps, 100, 11, start)
+    fast = pohlen_chain.run_fast(ctx, terms_of("full"), labels, temps, 100, 11, start, 3)
+    ref = pohlen_chain.run_reference(ctx, terms_of("full"), labels, temps, 100, 11, start, 3)
+    assert full.temps_run == len(temps) and 3 <= fast.temps_run < len(temps)
+    assert ref.temps_run == fast.temps_run and ref.accepted == fast.accepted
+    assert ref.best_entries == fast.best_entries and np.allclose(ref.trace, fast.trace)
+    assert fast.proposals == fast.temps_run * 100
+    assert build(patience=4).schedule() == sampler.Schedule(1.0, 0.001, 0.8, 200, 4)
+    rj = OPTIMIZERS.build({"name": "rjmcmc", "alpha": 0.8, "steps_per_temp": 200, "patience": 4})
+    assert rj.schedule() == build(patience=4).schedule()
