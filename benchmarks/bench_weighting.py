@@ -44,14 +44,22 @@ def folds(n: int, k: int = 4, seed: int = 0) -> list[np.ndarray]:
 
 
 def perturb(front: Front, rng: np.random.Generator) -> Front:
-    """Another renderer's look: global gain and gamma, a lighting ramp, sensor noise."""
+    """Another renderer's and sensor's look: global gain and gamma, a lighting ramp, blur,
+    sensor noise; with depth, extra axial noise (a far Kinect) and dropouts."""
     img = front.rgb.astype(np.float64) / 255.0
     h, w = img.shape[:2]
     ramp = np.linspace(1 - 0.3, 1 + 0.1, w)[None, :, None] if rng.random() < 0.5 else 1.0
     img = np.clip(img * rng.uniform(0.6, 1.3) * ramp, 0, 1) ** rng.uniform(0.7, 1.5)
+    sigma = rng.uniform(0.0, 1.5)
+    if sigma > 0.3:
+        img = cv2.GaussianBlur(img, (0, 0), sigma)
     img = img + rng.normal(0, rng.uniform(0.01, 0.04), img.shape)
     rgb = (np.clip(img, 0, 1) * 255).astype(np.uint8)
-    return Front(front.sample_id, rgb, front.depth, front.H, front.gt_boxes, front.gt_labels)
+    depth = front.depth
+    if depth is not None:
+        depth = depth + rng.normal(0, rng.uniform(0.0, 0.004), depth.shape).astype(np.float32)
+        depth[(rng.random(depth.shape) < rng.uniform(0.0, 0.1)) | (front.depth <= 0)] = 0.0
+    return Front(front.sample_id, rgb, depth, front.H, front.gt_boxes, front.gt_labels)
 
 
 def random_boxes(front: Front, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -142,12 +150,28 @@ def save_codewords(model, path: Path) -> None:
     plt.close(fig)
 
 
+def robustness(fronts: dict, base: dict) -> None:
+    """Models trained on clean images, tested on perturbed ones (``perturb``)."""
+    print("## robustness: test images with other gain/gamma/lighting ramp/blur/noise\n")
+    print(header(" depth |"))
+    for use_depth in (True, False):
+        conf, _, _ = oracle_cv(fronts[use_depth], base, use_depth, transform=perturb)
+        print(row("all, perturbed test", conf, f" {'on' if use_depth else 'off'} |"))
+        conf, _, _ = oracle_cv(
+            fronts[use_depth], {**base, "shape": False, "prior": False}, use_depth, perturb
+        )
+        print(row("appearance only, perturbed", conf, f" {'on' if use_depth else 'off'} |"))
+        sys.stdout.flush()
+    print()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="only the main tables")
     ap.add_argument("--sizes", default="24,32,48,100")
     ap.add_argument("--taus", default="")
     ap.add_argument("--codewords-only", action="store_true", help="only write the picture")
+    ap.add_argument("--perturb", action="store_true", help="with --quick: add the robustness table")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -186,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
                 print(row(f"tau={tau}", conf, f" {'on' if use_depth else 'off'} |"))
         print()
 
+    if not (args.quick or args.codewords_only) or args.perturb:
+        robustness(fronts, base)
+
     if not (args.quick or args.codewords_only):
         print("## patch size M (depth off, all factors; sigma and border scaled with M)\n")
         print(header(" fit s/fold | score s/img (CPU) |"))
@@ -194,15 +221,6 @@ def main(argv: list[str] | None = None) -> int:
             conf, fit_s, models = oracle_cv(fronts[False], cfg, False)
             _, cpu = scoring_time(models, fronts[False], n_images=3)
             print(row(f"M={m}", conf, f" {np.mean(fit_s):.2f} | {cpu:.3f} |"))
-        print("\n## robustness: test images with other gain/gamma/lighting ramp/noise\n")
-        print(header(" depth |"))
-        for use_depth in (True, False):
-            conf, _, _ = oracle_cv(fronts[use_depth], base, use_depth, transform=perturb)
-            print(row("all, perturbed test", conf, f" {'on' if use_depth else 'off'} |"))
-            conf, _, _ = oracle_cv(
-                fronts[use_depth], {**base, "shape": False, "prior": False}, use_depth, perturb
-            )
-            print(row("appearance only, perturbed", conf, f" {'on' if use_depth else 'off'} |"))
 
     model = WEIGHTING.build(base, use_depth=False).fit(fronts[False])
     save_codewords(model, ROOT / "docs" / "images" / "codewords.png")

@@ -17,6 +17,7 @@ iterations: 100
 max_patches: 3000    # per class, training patches subsampled above this
 calibrate: true      # map held-out codebook residuals to likelihoods (logistic regression)
 cues: true           # add brightness/contrast/texture/colour/handle-layout cues to it
+handles: true        # handle cue: compact blobs (RGB, appearance) and protrusions (depth, shape prior)
 inner_folds: 3       # inner folds of the held-out residuals
 tau: 0.05            # only with calibrate: false: p(I|r,l) = exp(-error/tau) (release 0.01)
 temper: 1.5          # exponent of the appearance factor in the product

@@ -22,6 +22,7 @@ from sklearn.preprocessing import StandardScaler
 from furniseg.core.types import N_LABELS, Front
 from furniseg.plugins.weighting.codebook import learn_codebook, simplex_fit
 from furniseg.plugins.weighting.features import appearance_cues
+from furniseg.plugins.weighting.handles import rgb_handle_cues
 from furniseg.plugins.weighting.patches import gradient_channels, gradient_patches
 
 
@@ -139,7 +140,10 @@ class AppearanceModel:
     def _cues(self, front: Front, boxes: np.ndarray, x: np.ndarray) -> np.ndarray | None:
         if not self.p["cues"]:
             return None
-        return np.concatenate([appearance_cues(front, boxes), self.layout_cues(x)], axis=1)
+        parts = [appearance_cues(front, boxes), self.layout_cues(x)]
+        if self.p.get("handles", False):
+            parts.append(rgb_handle_cues(front.gray, boxes))
+        return np.concatenate(parts, axis=1)
 
     @staticmethod
     def _design(err: np.ndarray, cues: np.ndarray | None) -> np.ndarray:

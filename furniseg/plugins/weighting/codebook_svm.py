@@ -6,7 +6,8 @@
   Eq. 2's constrained codebook fit of the rectangle's M×M gradient patch x: either the
   release's exp(−error_l / τ) (``calibrate: false``) or, by default, error_l calibrated
   on held-out residuals together with cheap region cues (see ``appearance``);
-* shape prior p(r | l): probabilistic SVM on relative size and aspect, plus depth cues;
+* shape prior p(r | l): probabilistic SVM on relative size and aspect, plus depth cues
+  (with ``handles`` also where protruding handles sit in the rectangle);
 * label prior p(l): training label frequencies.
 
 ``temper`` is the exponent of the appearance factor: with every factor calibrated on its
@@ -50,6 +51,7 @@ _APPEARANCE_PARAMS = (
     "tau",
     "calibrate",
     "cues",
+    "handles",
     "inner_folds",
     "seed",
 )
@@ -65,7 +67,10 @@ class CodebookSVMWeighting(WeightingModel):
     ``iterations`` of codebook learning, ``max_patches`` per class (subsampled above),
     ``tau`` appearance temperature without calibration, ``calibrate`` / ``cues`` /
     ``inner_folds`` the appearance calibration (``appearance.AppearanceModel``),
-    ``channels`` gradient magnitude (paper) or |∂x|, |∂y| apart, ``temper`` the exponent
+    ``channels`` gradient magnitude (paper) or |∂x|, |∂y| apart, ``handles`` the handle
+    cue (``handles``: where compact blobs sit in the rectangle, in the appearance
+    calibration; with depth also where protrusions sit, in the shape prior, beside the
+    paper's other depth features), ``temper`` the exponent
     of the appearance factor, ``svm_c`` the shape SVM's C, ``objectness`` the per-rectangle
     whole-element cue that scales the entry weights (``objectness``)."""
 
@@ -88,6 +93,7 @@ class CodebookSVMWeighting(WeightingModel):
         tau: float = 0.05,
         calibrate: bool = True,
         cues: bool = True,
+        handles: bool = True,
         inner_folds: int = 3,
         temper: float = 1.5,
         svm_c: float = 3.0,
@@ -111,6 +117,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.tau = tau
         self.calibrate = calibrate
         self.cues = cues
+        self.handles = handles
         self.inner_folds = inner_folds
         self.temper = temper
         self.svm_c = svm_c
@@ -124,7 +131,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.label_prior_ = label_prior(np.concatenate(y) if y else np.zeros(0, dtype=np.int64))
         self.shape_ = None
         if self.shape:
-            _, x, ys = training_set(fronts, self.use_depth)
+            _, x, ys = training_set(fronts, self.use_depth, self.handles)
             self.shape_ = ShapePrior(C=self.svm_c).fit(x, ys)
         self.appearance_ = None
         if self.appearance:
@@ -149,7 +156,7 @@ class CodebookSVMWeighting(WeightingModel):
             logp += self.temper * log_app
         if self.shape and n:
             depth = front.depth if self.use_depth else None
-            factors["shape"] = self.shape_.predict(shape_features(boxes, size, depth))
+            factors["shape"] = self.shape_.predict(shape_features(boxes, size, depth, self.handles))
             logp += np.log(factors["shape"])
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()

@@ -94,12 +94,21 @@ def depth_shape_features(
 
 
 def shape_features(
-    boxes: np.ndarray, front_size: tuple[int, int], depth: np.ndarray | None
+    boxes: np.ndarray,
+    front_size: tuple[int, int],
+    depth: np.ndarray | None,
+    handles: bool = False,
 ) -> np.ndarray:
-    """Shape-prior features: RGB ones, plus depth ones when ``depth`` is given."""
+    """Shape-prior features: RGB ones, plus depth ones when ``depth`` is given (with
+    ``handles`` also where protruding handles sit, ``handles.depth_handle_cues``)."""
     feats = rgb_shape_features(boxes, front_size)
     if depth is not None:
-        feats = np.concatenate([feats, depth_shape_features(boxes, depth)], axis=1)
+        parts = [feats, depth_shape_features(boxes, depth)]
+        if handles:
+            from furniseg.plugins.weighting.handles import depth_handle_cues
+
+            parts.append(depth_handle_cues(depth, boxes))
+        feats = np.concatenate(parts, axis=1)
     return np.nan_to_num(feats, nan=0.0, posinf=0.0, neginf=0.0)
 
 

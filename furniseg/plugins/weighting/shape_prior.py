@@ -17,6 +17,7 @@ from sklearn.svm import SVC
 
 from furniseg.core.types import N_LABELS, Front
 from furniseg.plugins.weighting.features import shape_features
+from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
 EPS = 1e-4
 
@@ -29,7 +30,7 @@ def label_prior(labels: np.ndarray, smoothing: float = 1.0) -> np.ndarray:
 
 
 def training_set(
-    fronts: Sequence[Front], use_depth: bool
+    fronts: Sequence[Front], use_depth: bool, handles: bool = False
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
     """Shape features and labels of every ground-truth rectangle of ``fronts``."""
     feats, labels = [], []
@@ -37,9 +38,9 @@ def training_set(
         if len(f.gt_boxes) == 0:
             continue
         depth = f.depth if use_depth else None
-        feats.append(shape_features(f.gt_boxes, (f.height, f.width), depth))
+        feats.append(shape_features(f.gt_boxes, (f.height, f.width), depth, handles))
         labels.append(np.asarray(f.gt_labels, dtype=int))
-    n_feat = 4 + (6 if use_depth else 0)
+    n_feat = 4 + ((6 + (len(HANDLE_FEATURES) if handles else 0)) if use_depth else 0)
     x = np.concatenate(feats) if feats else np.zeros((0, n_feat))
     y = np.concatenate(labels) if labels else np.zeros((0,), dtype=int)
     return feats, x, y

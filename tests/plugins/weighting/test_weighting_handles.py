@@ -1,0 +1,99 @@
+"""Handle cue: a protruding knob or a dark bar is found at the right place in its rectangle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from furniseg.plugins.weighting.handles import (
+    HANDLE_FEATURES,
+    depth_handle_cues,
+    depth_handle_mass,
+    handle_features,
+    rgb_handle_cues,
+)
+
+OFF = HANDLE_FEATURES.index("off_centre")
+MASS = HANDLE_FEATURES.index("log_mass")
+BALANCE = HANDLE_FEATURES.index("balance")
+HEIGHT = HANDLE_FEATURES.index("height")
+
+# a door (tall, knob near its right edge) and a drawer (wide, knob centred in its upper half)
+DOOR = np.array([20.0, 20.0, 180.0, 330.0])
+DRAWER = np.array([200.0, 20.0, 480.0, 120.0])
+
+
+def _kinect_front(rng, z=1.5, sigma=None, holes=0.05, h=350, w=500) -> np.ndarray:
+    """A flat front at ``z`` m with Kinect-like axial noise and dropouts, and two knobs
+    protruding 3 cm: the door's near its opening edge at mid-height, the drawer's centred."""
+    sigma = 0.0012 + 0.0019 * (z - 0.4) ** 2 if sigma is None else sigma
+    depth = np.full((h, w), z, dtype=np.float32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    for cx, cy in ((165, 175), (340, 55)):
+        depth[(xx - cx) ** 2 + (yy - cy) ** 2 <= 8**2] -= 0.03
+    depth += rng.normal(0, sigma, depth.shape).astype(np.float32)
+    depth[rng.random(depth.shape) < holes] = 0.0
+    return depth
+
+
+@pytest.mark.parametrize("z", [1.0, 1.5, 2.0])
+def test_depth_knob_found_at_its_place(z):
+    depth = _kinect_front(np.random.default_rng(0), z=z)
+    f = depth_handle_cues(depth, np.stack([DOOR, DRAWER]))
+    assert f[0, MASS] > 0 and f[1, MASS] > 0  # both knobs seen through the noise
+    assert f[0, OFF] > 0.1  # door: near a vertical side (offset from centre > 0.35)
+    assert f[1, OFF] < -0.15  # drawer: centred
+    assert f[1, HEIGHT] < 0  # drawer: upper half
+    assert abs(f[0, HEIGHT]) < 0.15  # door: mid-height
+
+
+def test_flat_noisy_front_has_no_handles():
+    rng = np.random.default_rng(1)
+    depth = np.full((350, 500), 2.0, dtype=np.float32) + rng.normal(0, 0.006, (350, 500))
+    depth[rng.random(depth.shape) < 0.1] = 0.0
+    mass = depth_handle_mass(depth.astype(np.float32))
+    assert mass.mean() < 1e-4  # noise and dropouts do not fake knobs
+    f = depth_handle_cues(depth.astype(np.float32), np.stack([DOOR, DRAWER]))
+    np.testing.assert_array_equal(f, 0.0)  # "no evidence" is exactly neutral
+
+
+def test_missing_depth_gives_finite_neutral_cues():
+    boxes = np.stack([DOOR, DRAWER, [0.0, 0.0, 500.0, 350.0]])
+    for depth in (np.zeros((350, 500), np.float32), _kinect_front(np.random.default_rng(2))):
+        depth = depth.copy()
+        depth[:, :250] = 0.0  # half the front without readings
+        f = depth_handle_cues(depth, boxes)
+        assert f.shape == (3, len(HANDLE_FEATURES)) and np.isfinite(f).all()
+    assert depth_handle_cues(np.zeros((350, 500), np.float32), np.zeros((0, 4))).shape == (0, 10)
+
+
+def test_rgb_bar_handle_position():
+    gray = np.full((350, 500), 170, dtype=np.uint8)
+    gray[140:210, 160:166] = 40  # vertical bar near the door's right edge
+    gray[50:56, 310:370] = 40  # horizontal bar centred on the drawer
+    f = rgb_handle_cues(gray, np.stack([DOOR, DRAWER]))
+    assert f[0, MASS] > 0 and f[1, MASS] > 0
+    assert f[0, OFF] > 0.1 and f[1, OFF] < -0.15
+    # the same under a global gain change and a brightness offset
+    g2 = np.clip(gray.astype(float) * 0.6 + 30, 0, 255).astype(np.uint8)
+    f2 = rgb_handle_cues(g2, np.stack([DOOR, DRAWER]))
+    assert f2[0, OFF] > 0.1 and f2[1, OFF] < -0.15
+
+
+def test_long_gap_lines_are_not_handles():
+    gray = np.full((350, 500), 170, dtype=np.uint8)
+    gray[:, 248:252] = 60  # gap between two doors, the whole height
+    gray[173:177, :] = 60  # and a rail across the front
+    f = rgb_handle_cues(gray, np.array([[0.0, 0.0, 250.0, 175.0], [100.0, 50.0, 400.0, 300.0]]))
+    np.testing.assert_array_equal(f[:, MASS], 0.0)
+
+
+def test_symmetric_knob_pair_is_balanced():
+    mass = np.zeros((100, 300), np.float32)
+    mass[40:46, 40:46] = 1.0
+    mass[40:46, 254:260] = 1.0
+    f = handle_features(mass, np.array([[0.0, 0.0, 300.0, 100.0]]))
+    assert f[0, BALANCE] > 0.4  # both sides carry the same mass: a drawer's pair
+    mass[40:46, 254:260] = 0.0
+    f = handle_features(mass, np.array([[0.0, 0.0, 300.0, 100.0]]))
+    assert f[0, BALANCE] == pytest.approx(-0.5)  # one side only
