@@ -20,7 +20,8 @@ cues: true           # add brightness/contrast/texture/colour/handle-layout cues
 handles: true        # handle cue: compact blobs (RGB, appearance) and protrusions (depth, shape prior)
 inner_folds: 3       # inner folds of the held-out residuals
 tau: 0.05            # only with calibrate: false: p(I|r,l) = exp(-error/tau) (release 0.01)
-temper: 1.5          # exponent of the appearance factor in the product
+temper: 1.5          # exponent of the appearance factor if learn_exponents is false
+learn_exponents: true  # factor exponents of Eq. 1 learnt on held-out factor outputs
 svm_c: 3.0
 objectness: true     # scale entry weights by the whole-element cue (edge support, no crossing line)
 seed: 0

@@ -99,6 +99,7 @@ class AppearanceModel:
         y = np.concatenate(ys) if ys else np.zeros(0, dtype=np.int64)
         self.codebooks_, self.present_ = self._learn(self._split(x, y))
         self.calib_ = None
+        self.held_out_log = None
         if not self.p["calibrate"] or len(np.unique(y)) < 2:
             return self
         # held-out residuals: codebooks of the other inner folds (split by image)
@@ -115,9 +116,21 @@ class AppearanceModel:
             oof[held] = self.errors(x[held], books, present)
         z = self._design(oof, np.concatenate(cues) if cues else None)
         self.scaler_ = StandardScaler().fit(z)
-        self.calib_ = LogisticRegression(C=1.0, class_weight="balanced", max_iter=2000)
-        self.calib_.fit(self.scaler_.transform(z), y)
+        zs = self.scaler_.transform(z)
+        self.calib_ = self._calibrator().fit(zs, y)
+        # calibrated log-likelihoods of rectangles the calibration did not see, for
+        # learning the factor exponents (``pooling``); not part of the saved state
+        self.held_out_log = np.full((len(y), N_LABELS), np.log(1e-6))
+        for fold in range(k):
+            held = fold_of[g] == fold
+            if held.any() and len(np.unique(y[~held])) > 1:
+                c = self._calibrator().fit(zs[~held], y[~held])
+                self.held_out_log[np.ix_(held, c.classes_)] = c.predict_log_proba(zs[held])
         return self
+
+    @staticmethod
+    def _calibrator() -> LogisticRegression:
+        return LogisticRegression(C=1.0, class_weight="balanced", max_iter=2000)
 
     def layout_cues(self, x: np.ndarray) -> np.ndarray:
         """(N, 4·C) where the gradient energy sits inside the patch, per channel: mean

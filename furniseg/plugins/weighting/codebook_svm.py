@@ -30,6 +30,7 @@ from furniseg.core.types import N_LABELS, Front, WeightedPool
 from furniseg.plugins.weighting.appearance import AppearanceModel
 from furniseg.plugins.weighting.features import shape_features
 from furniseg.plugins.weighting.objectness import ObjectnessModel
+from furniseg.plugins.weighting.pooling import image_folds, learn_exponents
 from furniseg.plugins.weighting.shape_prior import (
     ShapePrior,
     label_prior,
@@ -96,6 +97,7 @@ class CodebookSVMWeighting(WeightingModel):
         handles: bool = True,
         inner_folds: int = 3,
         temper: float = 1.5,
+        learn_exponents: bool = True,
         svm_c: float = 3.0,
         objectness: bool = True,
         seed: int = 0,
@@ -120,6 +122,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.handles = handles
         self.inner_folds = inner_folds
         self.temper = temper
+        self.learn_exponents = learn_exponents
         self.svm_c = svm_c
         self.objectness = objectness
         self.seed = seed
@@ -131,12 +134,24 @@ class CodebookSVMWeighting(WeightingModel):
         self.label_prior_ = label_prior(np.concatenate(y) if y else np.zeros(0, dtype=np.int64))
         self.shape_ = None
         if self.shape:
-            _, x, ys = training_set(fronts, self.use_depth, self.handles)
+            per_front, x, ys = training_set(fronts, self.use_depth, self.handles)
             self.shape_ = ShapePrior(C=self.svm_c).fit(x, ys)
         self.appearance_ = None
         if self.appearance:
             params = {k: getattr(self, k) for k in _APPEARANCE_PARAMS}
             self.appearance_ = AppearanceModel(**params).fit(fronts)
+        self.exponents_ = np.array([self.temper, 1.0])
+        held_app = getattr(self.appearance_, "held_out_log", None)
+        if self.learn_exponents and self.shape and held_app is not None:
+            groups = np.concatenate([np.full(len(f), i) for i, f in enumerate(per_front)])
+            held_shape = np.zeros((len(ys), N_LABELS))
+            for tr, te in image_folds(groups, int(self.inner_folds), self.seed):
+                held_shape[te] = ShapePrior(C=self.svm_c).fit(x[tr], ys[tr]).predict(x[te])
+            log_prior = np.log(self.label_prior_) if self.prior else np.zeros(N_LABELS)
+            logs = [held_app, np.log(held_shape)]
+            self.exponents_ = learn_exponents(logs, ys, log_prior)
+        if self.appearance_ is not None:
+            self.appearance_.held_out_log = None  # only needed here; keep saved state small
         self.objectness_ = None
         if self.objectness:
             self.objectness_ = ObjectnessModel(self.use_depth, self.seed).fit(fronts)
@@ -153,11 +168,11 @@ class CodebookSVMWeighting(WeightingModel):
         if self.appearance and n:
             log_app = self.appearance_.log_likelihood(front, boxes)
             factors["appearance"] = normalise_log(log_app)
-            logp += self.temper * log_app
+            logp += self.exponents_[0] * log_app
         if self.shape and n:
             depth = front.depth if self.use_depth else None
             factors["shape"] = self.shape_.predict(shape_features(boxes, size, depth, self.handles))
-            logp += np.log(factors["shape"])
+            logp += self.exponents_[1] * np.log(factors["shape"])
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()
             logp += np.log(self.label_prior_)

@@ -28,7 +28,8 @@ class ShapeOnlyWeighting(WeightingModel):
     """Shape prior (probabilistic SVM) × label prior (paper Eq. 1 without appearance).
 
     ``svm_c``: the SVM's C; ``prior``: multiply in the label prior p(l);
-    ``use_depth``: add the depth cues (set by the ``depth`` group); ``objectness``: scale the
+    ``use_depth``: add the depth cues (set by the ``depth`` group); ``handles``: with depth,
+    also where protruding handles sit (``handles``); ``objectness``: scale the
     entry weights by the whole-element cue (``objectness``)."""
 
     def __init__(
@@ -36,15 +37,17 @@ class ShapeOnlyWeighting(WeightingModel):
         use_depth: bool = False,
         prior: bool = True,
         svm_c: float = 3.0,
+        handles: bool = True,
         objectness: bool = True,
     ) -> None:
         self.use_depth = use_depth
         self.prior = prior
         self.svm_c = svm_c
+        self.handles = handles
         self.objectness = objectness
 
     def fit(self, fronts: Sequence[Front]) -> ShapeOnlyWeighting:
-        _, x, y = training_set(fronts, self.use_depth)
+        _, x, y = training_set(fronts, self.use_depth, self.handles)
         self.shape_ = ShapePrior(C=self.svm_c).fit(x, y)
         self.label_prior_ = label_prior(y)
         self.objectness_ = ObjectnessModel(self.use_depth).fit(fronts) if self.objectness else None
@@ -56,7 +59,7 @@ class ShapeOnlyWeighting(WeightingModel):
         if not hasattr(self, "shape_"):
             self.fit([])  # untrained: uniform shape prior, uniform label prior
         depth = front.depth if self.use_depth else None
-        shape = self.shape_.predict(shape_features(boxes, size, depth))
+        shape = self.shape_.predict(shape_features(boxes, size, depth, self.handles))
         prior = np.broadcast_to(self.label_prior_, (len(boxes), N_LABELS)).copy()
         logp = np.log(shape) + (np.log(prior) if self.prior else 0.0)
         return WeightedPool(

@@ -97,3 +97,38 @@ def test_symmetric_knob_pair_is_balanced():
     mass[40:46, 254:260] = 0.0
     f = handle_features(mass, np.array([[0.0, 0.0, 300.0, 100.0]]))
     assert f[0, BALANCE] == pytest.approx(-0.5)  # one side only
+
+
+def test_depth_model_with_handles_round_trips():
+    import pickle
+
+    from handmade import random_fronts
+
+    from furniseg.core.registry import WEIGHTING
+    from furniseg.core.types import Front
+    from furniseg.plugins.weighting.shape_prior import training_set
+
+    fronts = random_fronts(10, seed=5)
+    _, x, _ = training_set(fronts, use_depth=True, handles=True)
+    assert x.shape[1] == 4 + 6 + len(HANDLE_FEATURES) and np.isfinite(x).all()
+    assert training_set(fronts, use_depth=True)[1].shape[1] == 10  # shape_only unchanged
+    cfg = {"name": "codebook_svm", "patch_size": 16, "restarts": 1, "iterations": 20}
+    model = WEIGHTING.build(cfg, use_depth=True).fit(fronts[:8])
+    clone = WEIGHTING.build(cfg, use_depth=True)
+    clone.set_state(pickle.loads(pickle.dumps(model.get_state())))
+    f = fronts[9]
+    f = Front(f.sample_id, f.rgb, f.depth, f.H, f.gt_boxes, f.gt_labels)
+    np.testing.assert_allclose(clone.weigh(f, f.gt_boxes).probs, model.weigh(f, f.gt_boxes).probs)
+
+
+def test_learn_exponents_finds_the_informative_factor():
+    from furniseg.plugins.weighting.pooling import learn_exponents
+
+    rng = np.random.default_rng(0)
+    y = rng.integers(0, 3, 600)
+    good = np.where(np.eye(3)[y] > 0, 0.8, 0.1) + rng.uniform(0, 0.3, (600, 3))
+    noise = rng.dirichlet(np.ones(3), 600)
+    logs = [np.log(good / good.sum(1, keepdims=True)), np.log(noise)]
+    a = learn_exponents(logs, y, np.log(np.full(3, 1 / 3)))
+    assert a[0] > 1.0 and a[1] < 0.3  # trust the informative factor, not the noise
+    np.testing.assert_array_equal(learn_exponents(logs, np.zeros(600, int), np.zeros(3)), 1.0)
