@@ -1,7 +1,7 @@
 """The baseline [26] (optimizer=pohlen) against rjMCMC (optimizer=rjmcmc), side by side.
 
     python benchmarks/bench_baseline.py [--n 40] [--folds 2] [--weighting shape_only]
-                                        [--energy full] [--depth off]
+                                        [--energy full] [--depth off] [--sweep SEEDS]
 
 Built-in synthetic dataset, k-fold cross-validation (folds fixed by seed 0, as the
 experiment runner makes them). In each fold both pipelines -- the real ``Pipeline`` from
@@ -10,6 +10,10 @@ the training images and then segment every test image one after the other (inter
 machine load hits both alike). Prints structure precision/recall/F1, label accuracies and
 ``segmentation/combined`` over all test images, the median seconds per image (whole
 pipeline, and selection alone), the speed ratio, and the baseline's bounds on K.
+
+``--sweep`` then re-runs the selection alone of both optimizers on the same weighted pools
+for each schedule of ``SCHEDULES`` (F1, combined, median selection seconds per image),
+so that each optimizer's schedule is chosen by its own F1-vs-length curve.
 """
 
 from __future__ import annotations
@@ -24,14 +28,56 @@ from furniseg.core import evaluation as ev
 from furniseg.core.config import compose
 from furniseg.core.experiment import cv_folds, score_prediction
 from furniseg.core.geometry import front_to_image
-from furniseg.core.pipeline import Pipeline
-from furniseg.core.registry import DATASETS
+from furniseg.core.pipeline import Pipeline, image_seed
+from furniseg.core.registry import DATASETS, OPTIMIZERS
 
 ROWS = (("rjmcmc", "rjMCMC (2017)"), ("pohlen", "baseline [26]"))
 ABLATIONS = (
     ("lowest_energy", "baseline, lowest-energy chain instead of the most modular"),
     ("oracle_k", "baseline, the chain with most true positives (oracle choice of K)"),
 )
+
+
+# (name, optimizer overrides): geometric schedules of decreasing length, each with and
+# without the frozen stop (patience = temperatures without a new best energy).
+SCHEDULES = (
+    ("T1 a.97 x1000 (release-derived default)", {"steps_per_temp": 1000}),
+    ("T1 a.97 x1000 patience 10", {"steps_per_temp": 1000, "patience": 10}),
+    ("T1 a.95 x1000", {"steps_per_temp": 1000, "alpha": 0.95}),
+    ("T1 a.97 x300", {"steps_per_temp": 300}),
+    ("T1 a.97 x300 patience 10", {"steps_per_temp": 300, "patience": 10}),
+    ("T1 a.90 x300", {"steps_per_temp": 300, "alpha": 0.9}),
+    ("T1 a.97 x100", {"steps_per_temp": 100}),
+)
+
+
+def sweep(cached: dict, cfgs: dict, n_seeds: int) -> None:  # noqa: ANN001
+    """Selection alone, per optimizer and schedule, on the pools the main run produced;
+    F1 and combined are means over ``n_seeds`` chain seeds (seed noise is a few points)."""
+    print(f"\nschedule sweep, selection alone on the same pools, {n_seeds} seeds "
+          "(mean F1 / mean combined / median s per image):")  # fmt: skip
+    print("| schedule | " + " | ".join(f"{t} F1 | comb | sel s" for _, t in ROWS) + " |")
+    print("|" + " --- |" * (1 + 3 * len(ROWS)))
+    for name, over in SCHEDULES:
+        cells = []
+        for opt, _ in ROWS:
+            node = {k: v for k, v in dict(cfgs[opt]["optimizer"]).items()}
+            optimizer = OPTIMIZERS.build({**node, **over})
+            f1, comb, secs = [], [], []
+            for r in range(n_seeds):
+                c = ev.Counts()
+                for sample, pred, pipe in cached[opt]:
+                    t = time.perf_counter()
+                    sel = optimizer.select(pred.weighted, pipe.terms, pipe.moves,
+                                           image_seed(pipe.seed + r, sample.id))  # fmt: skip
+                    secs.append(time.perf_counter() - t)
+                    c += chain_counts(sample, pred, sel.entries)
+                m = ev.metrics(c)
+                f1.append(m["structure/f1"])
+                comb.append(m["segmentation/combined"])
+            cells.append(f"{100 * np.mean(f1):.1f} | {100 * np.mean(comb):.1f} | "
+                         f"{statistics.median(secs):.3f}")  # fmt: skip
+        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
 
 
 def chain_counts(sample, pred, entries) -> ev.Counts:  # noqa: ANN001
@@ -48,6 +94,8 @@ def main() -> None:
     ap.add_argument("--energy", default="full")
     ap.add_argument("--weighting", default=None, help="weighting option (default: config's)")
     ap.add_argument("--depth", default="off", choices=["on", "off"])
+    ap.add_argument("--sweep", type=int, default=0, metavar="SEEDS",
+                    help="then the schedule sweep over this many chain seeds")  # fmt: skip
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -65,6 +113,7 @@ def main() -> None:
     proposals: dict[str, list[int]] = {opt: [] for opt, _ in ROWS}
     ratios: list[float] = []
     bounds: list[tuple[int, int, int, int]] = []  # (K_min, K_max, chosen K, true K)
+    cached: dict[str, list] = {opt: [] for opt, _ in ROWS}  # (sample, prediction, pipeline)
     for fold, (tr, te) in enumerate(cv_folds(len(data), args.folds, seed=0)):
         pipes = {opt: Pipeline(cfgs[opt]).fit([data[i] for i in tr]) for opt, _ in ROWS}
         for i in te:
@@ -77,6 +126,8 @@ def main() -> None:
                 total_s[opt].append(pred.timings["total"])
                 select_s[opt].append(pred.timings["selection"])
                 proposals[opt].append(int(pred.selection.info.get("proposals", 0)))
+                if args.sweep:
+                    cached[opt].append((s, pred, pipes[opt]))
                 if opt == "pohlen" and "k_bounds" in pred.selection.info:
                     lo, hi = pred.selection.info["k_bounds"]
                     chosen = int(pred.selection.info.get("chosen_k", len(pred.elements)))
@@ -126,6 +177,8 @@ def main() -> None:
               f"mean chains/image {np.mean(b[:, 1] - b[:, 0] + 1):.1f}, chosen K {b[:, 2].mean():.1f}"
               f" vs true {b[:, 3].mean():.1f}; true K inside the bounds on {100 * inside:.0f}% of"
               f" images; bounds + pruning {statistics.median(bounds_s):.3f} s/image (median)")  # fmt: skip
+    if args.sweep:
+        sweep(cached, cfgs, args.sweep)
 
 
 if __name__ == "__main__":
