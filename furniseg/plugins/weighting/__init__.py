@@ -4,5 +4,7 @@
 * ``shape_prior``: the probabilistic SVM p(r | l) and the label prior p(l).
 * ``patches``: the M×M resampled gradient-magnitude patches the codebooks describe.
 * ``codebook``: simplex-constrained codebook fit (Eq. 2), vectorised, and codebook learning.
+* ``handles``: where handles and knobs sit in a rectangle (RGB blobs, depth protrusions).
+* ``pooling``: the factor exponents of Eq. 1, learnt on held-out factor outputs.
 * ``shape_only`` / ``codebook_svm``: the registered weighting models.
 """
