@@ -17,3 +17,9 @@ split_intervals: false      # true: every span between cuts (measured: no gain h
 split_ridge: true          # split histogram also counts thin dark/bright gap lines (edges/ridge.py)
 ridge_sigma: 2.0           # px: Gaussian scale of the second derivative (2.0 survives blur better than 1.0)
 ridge_k: 5.0               # ridge = |d2I| >= k x its image median, a local max across the line
+repeat: true               # propose the same-size twins of every box (augment/repeat.py)
+repeat_steps: 2            # shifts by 1..steps of the box's own height / width
+repeat_min_support: 0.6    # a twin's two sides along the shift: this share near edges (incl. ridge)
+repeat_min_far: 0.0        # its far side (often the lineless border itself)
+repeat_rdt: 3              # px: "near" for that test (chessboard distance)
+repeat_max_new: 300        # cap on twins, apart from max_new

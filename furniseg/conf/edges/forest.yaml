@@ -17,4 +17,6 @@ max_candidates: 0.25       # at most this share of the front goes through a fore
 with_canny: true           # OR Canny into the map for the acceptance test (as the release)
 canny_scales: [0.75, 1.3]
 border: 1
+ridge_sigma: 2.0           # px: scale of the gap-line (ridge) layer, edges/ridge.py
+ridge_k: 5.0               # ridge = |d2I| >= k x its median (0 = no ridge layer)
 seed: 0

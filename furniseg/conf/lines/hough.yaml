@@ -8,3 +8,5 @@ score: run              # run: longest gap-tolerant run of edge pixels; count: p
 max_gap: 3              # px of gap bridged inside a run
 thickness: 1            # px: votes gathered from +-thickness rows/columns (0 = 1-px accumulator)
 layer: ""               # edge-map layer to vote on ("" = the binary map)
+extra_layers: [ridge, depth_binary]   # edge-map layers voted apart, each with its own budget
+extra_max_lines: 12     # lines per extra layer (0 = vote on the main map only)

@@ -6,3 +6,4 @@ min_size: 0.064            # min width/height as a fraction of the front's longe
 min_border_fraction: 0.7   # each side at least this share near an edge (1.0 = the release's strict rule)
 cluster_iou: 0.95          # duplicates above this IoU are clustered to one
 max_proposals: 1000        # keep the best-supported ones (0 = no cap)
+accept_layers: [ridge]     # edge-map layers that also count as border evidence (gap lines)

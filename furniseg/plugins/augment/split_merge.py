@@ -6,6 +6,9 @@
   borders too short for the global line detector (a drawer split inside one column).
 * Merge: neighbours of nearly the same height side by side, and of nearly the same width
   stacked, give their union (a double door from two leaves, a drawer pair).
+* Repeat (not in the paper; ``augment/repeat.py``): every rectangle shifted by its own
+  height or width, kept where the copy's sides are near edges. Modular furniture repeats
+  sizes, so the twin of a found drawer beyond a lineless border is proposed.
 * A new rectangle enters only if its IoU with every rectangle already in the pool (and
   every rectangle added before it) is <= ``max_iou`` (paper: 0.85).
 
@@ -21,8 +24,10 @@ import numpy as np
 from furniseg.core.interfaces import Augmenter
 from furniseg.core.registry import AUGMENTERS
 from furniseg.core.types import EdgeMap, Front, ProposalPool
+from furniseg.plugins.augment.repeat import repeat_boxes
 from furniseg.plugins.edges.ridge import ridge_mask
 from furniseg.plugins.proposer.boxes import add_novel
+from furniseg.plugins.proposer.line_pairs import near_edge_mask
 
 
 def edge_histograms(binary: np.ndarray, tol: int) -> tuple[np.ndarray, np.ndarray]:
@@ -171,6 +176,12 @@ class SplitMerge(Augmenter):
         split_ridge: bool = True,
         ridge_sigma: float = 2.0,
         ridge_k: float = 5.0,
+        repeat: bool = True,
+        repeat_steps: int = 2,
+        repeat_min_support: float = 0.6,
+        repeat_min_far: float = 0.0,
+        repeat_rdt: int = 3,
+        repeat_max_new: int = 300,
     ) -> None:
         self.split = split
         self.merge = merge
@@ -189,25 +200,39 @@ class SplitMerge(Augmenter):
         self.split_ridge = split_ridge
         self.ridge_sigma = ridge_sigma
         self.ridge_k = ridge_k
+        self.repeat = repeat
+        self.repeat_steps = repeat_steps
+        self.repeat_min_support = repeat_min_support
+        self.repeat_min_far = repeat_min_far
+        self.repeat_rdt = repeat_rdt
+        self.repeat_max_new = repeat_max_new
 
-    def augment(self, front: Front, edges: EdgeMap, pool: ProposalPool) -> ProposalPool:
+    def _ridge(self, front: Front | None, edges: EdgeMap) -> np.ndarray | None:
+        if "ridge" in edges.layers:
+            return edges.layers["ridge"]
+        if front is None:
+            return None
+        return ridge_mask(front.gray, self.ridge_sigma, self.ridge_k)
+
+    def augment(self, front: Front | None, edges: EdgeMap, pool: ProposalPool) -> ProposalPool:
         binary = edges.binary
         h, w = binary.shape
         scale = float(max(h, w))
         base = pool.boxes[: pool.n_initial]
         boxes, origin = pool.boxes, list(pool.origin)
-        for step in ("split", "merge"):
+        n_split_merge = 0  # max_new caps split + merge; repeat has a cap of its own
+        ridge = self._ridge(front, edges) if self.split_ridge or self.repeat else None
+        with_ridge = binary | ridge if ridge is not None else binary
+        for step in ("split", "repeat", "merge"):
             if not getattr(self, step):
                 continue
+            cap = self.max_new
             if step == "split":
                 # the gap between two same-coloured IEs is a thin line, not a step: the
                 # local search inside a box also counts ridge pixels (edges/ridge.py)
-                mask = binary
-                if self.split_ridge and front is not None:
-                    mask = binary | ridge_mask(front.gray, self.ridge_sigma, self.ridge_k)
                 new = split_boxes(
                     base,
-                    mask,
+                    with_ridge if self.split_ridge else binary,
                     self.split_min_area,
                     self.split_min_fraction,
                     self.split_min_piece,
@@ -216,6 +241,20 @@ class SplitMerge(Augmenter):
                     self.split_peak_radius,
                     self.split_intervals,
                 )
+            elif step == "repeat":
+                rows, cols = edge_histograms(near_edge_mask(with_ridge, self.repeat_rdt), 0)
+                # the whole front has no twin inside itself
+                whole = ((boxes[:, 2] - boxes[:, 0]) >= w) & ((boxes[:, 3] - boxes[:, 1]) >= h)
+                new = repeat_boxes(
+                    boxes[~whole],
+                    rows,
+                    cols,
+                    (h, w),
+                    self.repeat_steps,
+                    self.repeat_min_support,
+                    self.repeat_min_far,
+                )
+                cap = self.repeat_max_new
             else:
                 # the whole front merges with nothing; keep it out of the pair search
                 parts = base[((base[:, 2] - base[:, 0]) < w) | ((base[:, 3] - base[:, 1]) < h)]
@@ -226,8 +265,10 @@ class SplitMerge(Augmenter):
                     self.merge_max_gap * scale,
                 )
             new = add_novel(boxes, new, self.max_iou)
-            if self.max_new > 0:
-                new = new[: max(0, self.max_new - (len(boxes) - pool.n_initial))]
+            if cap > 0:
+                new = new[: max(0, cap - (0 if step == "repeat" else n_split_merge))]
+            if step != "repeat":
+                n_split_merge += len(new)
             boxes = np.concatenate([boxes, new])
             origin += [step] * len(new)
         return ProposalPool(

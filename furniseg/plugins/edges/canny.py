@@ -10,6 +10,7 @@ from furniseg.core.interfaces import EdgeDetector
 from furniseg.core.registry import EDGES
 from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.edges.common import add_border, canny_multiscale, depth_to_gray
+from furniseg.plugins.edges.ridge import ridge_mask
 
 
 @EDGES.register("canny")
@@ -25,6 +26,8 @@ class CannyEdges(EdgeDetector):
         low_ratio: float = 0.5,
         threshold: Literal["otsu_gradient", "otsu_gray"] = "otsu_gradient",
         border: int = 1,
+        ridge_sigma: float = 2.0,
+        ridge_k: float = 5.0,
         use_depth: bool = False,
     ) -> None:
         self.scales = scales
@@ -33,6 +36,8 @@ class CannyEdges(EdgeDetector):
         self.low_ratio = low_ratio
         self.threshold = threshold
         self.border = border
+        self.ridge_sigma = ridge_sigma
+        self.ridge_k = ridge_k
         self.use_depth = use_depth
 
     def _canny(self, gray: np.ndarray) -> np.ndarray:
@@ -47,6 +52,10 @@ class CannyEdges(EdgeDetector):
         if self.use_depth and front.depth is not None:
             dep = self._canny(depth_to_gray(front.depth))
             layers["depth"] = dep
+            layers["depth_binary"] = dep
             binary = binary | dep
         binary = add_border(binary, self.border)
+        if self.ridge_k > 0:
+            # kept apart from ``binary``: the line detector votes on it with its own budget
+            layers["ridge"] = ridge_mask(front.gray, self.ridge_sigma, self.ridge_k)
         return EdgeMap(strength=binary.astype(np.float32), binary=binary, layers=layers)

@@ -5,7 +5,9 @@ are pixels within 1 px of a true box outline, negatives pixels more than ``neg_d
 px from every outline (as many as positives). One forest on RGB features and, with depth
 on, one on depth features (``furniseg.plugins.edges.features``); their maps are OR-fused.
 As in the release, Canny can be OR-ed in for the acceptance test (``with_canny``), and the
-front's outline is always an edge.
+front's outline is always an edge. The thin gap lines between same-coloured IEs are kept
+apart as the ``ridge`` layer (``edges/ridge.py``): OR-ed into ``binary`` they would let
+texture take the line budget, so the line detector votes on them with a budget of their own.
 
 Cost control: features are whole-image filters, but the forest only runs on *candidate*
 pixels (cheap gradient above ``candidate_threshold``, at most ``max_candidates`` of the
@@ -29,6 +31,7 @@ from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.edges.common import add_border, canny_multiscale
 from furniseg.plugins.edges.features import depth_features, gather, rgb_features
 from furniseg.plugins.edges.quality import border_mask
+from furniseg.plugins.edges.ridge import ridge_mask
 
 
 def candidates(score: np.ndarray, thr: float, max_fraction: float) -> np.ndarray:
@@ -89,6 +92,8 @@ class ForestEdges(EdgeDetector):
         with_canny: bool = True,
         canny_scales: tuple[float, ...] = (0.75, 1.3),
         border: int = 1,
+        ridge_sigma: float = 2.0,
+        ridge_k: float = 5.0,
         seed: int = 0,
         use_depth: bool = False,
     ) -> None:
@@ -108,6 +113,8 @@ class ForestEdges(EdgeDetector):
         self.with_canny = with_canny
         self.canny_scales = canny_scales
         self.border = border
+        self.ridge_sigma = ridge_sigma
+        self.ridge_k = ridge_k
         self.seed = seed
         self.use_depth = use_depth
 
@@ -198,9 +205,13 @@ class ForestEdges(EdgeDetector):
             p = self._probability(front, ch)
             layers[ch.name] = p
             strength = np.maximum(strength, p)
-            binary |= thin(p, self.threshold) if self.thin_edges else p >= self.threshold
+            b = thin(p, self.threshold) if self.thin_edges else p >= self.threshold
+            layers[f"{ch.name}_binary"] = b
+            binary |= b
         binary = add_border(binary, self.border)
         layers["forest"] = binary.copy()
+        if self.ridge_k > 0:
+            layers["ridge"] = ridge_mask(front.gray, self.ridge_sigma, self.ridge_k)
         if self.with_canny:
             canny = canny_multiscale(front.gray, tuple(self.canny_scales))
             layers["canny"] = canny

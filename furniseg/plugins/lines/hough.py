@@ -12,6 +12,12 @@ horizontal plus vertical lines remain.
 along the row or column instead of the total count: a short but straight border (a drawer
 split inside one column) then outvotes a long row of scattered texture edges, which is
 where plain Hough loses recall (measured in ``benchmarks/bench_proposals.py``).
+
+``extra_layers``: the border between two same-coloured IEs often shows only as a thin gap
+line (the edge map's ``ridge`` layer) or a few-mm depth step (``depth_binary``). Fused into
+one map, such weak evidence loses the shared budget to texture and colour edges; voted on
+its own layer with ``extra_max_lines`` lines of its own, it gets its strongest lines in.
+A layer missing from the edge map (e.g. depth off) is skipped.
 """
 
 from __future__ import annotations
@@ -82,6 +88,8 @@ class HoughLines(LineDetector):
         max_gap: int = 3,
         thickness: int = 1,
         layer: str = "",
+        extra_layers: tuple[str, ...] = ("ridge", "depth_binary"),
+        extra_max_lines: int = 12,
     ) -> None:
         self.threshold_start = threshold_start
         self.threshold_step = threshold_step
@@ -91,6 +99,8 @@ class HoughLines(LineDetector):
         self.max_gap = max_gap
         self.thickness = thickness
         self.layer = layer
+        self.extra_layers = extra_layers
+        self.extra_max_lines = extra_max_lines
 
     def _votes(self, binary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Votes of horizontal lines (per row) and vertical lines (per column)."""
@@ -107,8 +117,9 @@ class HoughLines(LineDetector):
             longest_runs((mv > 0).T, self.max_gap).astype(np.float64),
         )
 
-    def detect(self, front: Front, edges: EdgeMap) -> Lines:
-        binary = edges.layers.get(self.layer, edges.binary) if self.layer else edges.binary
+    def _adaptive(self, binary: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
+        """The release's rule on one layer: ``(2, n)`` horizontal and vertical lines, the
+        vote threshold raised until at most ``budget`` remain."""
         h, w = binary.shape
         # the border's own pixels would vote for lines at 0.5 px; they are added exactly
         inner = binary.copy()
@@ -119,10 +130,26 @@ class HoughLines(LineDetector):
         vs = select_lines(vv, self.threshold_start, self.merge_tol, w)
         thr = float(self.threshold_start)
         step = max(float(self.threshold_step), 1e-6)
-        while hs.shape[1] + vs.shape[1] > self.max_lines:
+        while hs.shape[1] + vs.shape[1] > budget:
             thr += step
             hs = hs[:, hs[1] >= thr]
             vs = vs[:, vs[1] >= thr]
-        ys = np.unique(np.concatenate([[0.0, float(h)], hs[0]]))
-        xs = np.unique(np.concatenate([[0.0, float(w)], vs[0]]))
-        return Lines(horizontal=ys, vertical=xs)
+        return hs, vs
+
+    def detect(self, front: Front, edges: EdgeMap) -> Lines:
+        binary = edges.layers.get(self.layer, edges.binary) if self.layer else edges.binary
+        h, w = binary.shape
+        hs, vs = self._adaptive(binary, self.max_lines)
+        ys, xs = list(hs[0]), list(vs[0])
+        for name in self.extra_layers if self.extra_max_lines > 0 else ():
+            layer = edges.layers.get(name)
+            if layer is None:
+                continue
+            mask = layer if layer.dtype == bool else layer >= 0.5
+            eh, ev = self._adaptive(mask, self.extra_max_lines)
+            # a line already found on the main map is not a new line
+            ys += [p for p in eh[0] if min(abs(p - q) for q in ys + [0.0, h]) > self.merge_tol]
+            xs += [p for p in ev[0] if min(abs(p - q) for q in xs + [0.0, w]) > self.merge_tol]
+        ys_a = np.unique(np.concatenate([[0.0, float(h)], ys]))
+        xs_a = np.unique(np.concatenate([[0.0, float(w)], xs]))
+        return Lines(horizontal=ys_a, vertical=xs_a)

@@ -93,6 +93,7 @@ class LinePairs(Proposer):
         min_border_fraction: float = 0.7,
         cluster_iou: float = 0.95,
         max_proposals: int = 1000,
+        accept_layers: tuple[str, ...] = ("ridge",),
     ) -> None:
         self.rdt = rdt
         self.min_spacing = min_spacing
@@ -100,6 +101,7 @@ class LinePairs(Proposer):
         self.min_border_fraction = min_border_fraction
         self.cluster_iou = cluster_iou
         self.max_proposals = max_proposals
+        self.accept_layers = accept_layers
 
     def propose(self, front: Front, edges: EdgeMap, lines: Lines) -> ProposalPool:
         h, w = edges.binary.shape
@@ -112,7 +114,13 @@ class LinePairs(Proposer):
         boxes = np.zeros((0, 4))
         score = np.zeros(0)
         if hp[0].size and vp[0].size:
-            near = near_edge_mask(edges.binary, self.rdt)
+            support = edges.binary
+            for name in self.accept_layers:
+                # a gap line between same-coloured IEs is their border's only evidence
+                if name in edges.layers:
+                    layer = edges.layers[name]
+                    support = support | (layer if layer.dtype == bool else layer >= 0.5)
+            near = near_edge_mask(support, self.rdt)
             frac = score_quadruples(near, ys, xs, hp, vp)
             a, b = np.nonzero(frac >= self.min_border_fraction - 1e-9)
             boxes = np.stack([xs[vp[0][b]], ys[hp[0][a]], xs[vp[1][b]], ys[hp[1][a]]], axis=1)

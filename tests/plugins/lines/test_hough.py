@@ -48,3 +48,23 @@ def test_rotated_lines_are_not_axis_parallel():
     b = m > 0
     lines = LINES.build({"name": "hough"}).detect(_front(h, w), EdgeMap(b.astype(np.float32), b))
     assert len(lines.horizontal) == 2 and len(lines.vertical) == 2
+
+
+def test_gap_line_only_border_gets_a_line_of_its_own_budget():
+    """A border seen only in the ridge layer still gets a line, although texture in the
+    main map fills the main budget."""
+    h, w = 300, 400
+    rng = np.random.default_rng(1)
+    b = np.zeros((h, w), bool)
+    for y in rng.choice(np.arange(20, 280), 30, replace=False):
+        if abs(y - 200) > 5:
+            b[y, 20:380] = True  # strong texture rows take the whole main budget
+    ridge = np.zeros((h, w), bool)
+    ridge[200, 60:340] = True
+    em = EdgeMap(b.astype(np.float32), b, layers={"ridge": ridge})
+    main_only = LINES.build({"name": "hough", "max_lines": 10, "extra_max_lines": 0})
+    assert np.abs(main_only.detect(_front(h, w), em).horizontal - 200.5).min() > 3
+    both = LINES.build({"name": "hough", "max_lines": 10, "extra_max_lines": 4})
+    assert np.abs(both.detect(_front(h, w), em).horizontal - 200.5).min() <= 1.0
+    # a layer the edge map lacks (depth off) is skipped, not an error
+    LINES.build({"name": "hough", "extra_layers": ["depth_binary"]}).detect(_front(h, w), em)
