@@ -9,7 +9,7 @@ T0: 1.0
 T_min: 0.001
 alpha: 0.97
 steps_per_temp: 1000
-patience: 0               # >0: stop a chain once its best energy has not fallen for this many temperatures
+patience: 0      # as optimizer=rjmcmc (like for like); 10 would keep the baseline's F1 at 1/4 the time
 overlap_threshold: 0.15   # packing / feasibility: max overlap share of the smaller area
 cover_fraction: 0.9       # "covers the front well": >= this share of the front area
 iou: 0.45                 # pruning: keep hypotheses with IoU >= this to a packing rectangle
