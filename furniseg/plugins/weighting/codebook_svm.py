@@ -140,16 +140,18 @@ class CodebookSVMWeighting(WeightingModel):
         if self.appearance:
             params = {k: getattr(self, k) for k in _APPEARANCE_PARAMS}
             self.appearance_ = AppearanceModel(**params).fit(fronts)
-        self.exponents_ = np.array([self.temper, 1.0])
+        self.exponents_ = np.array([self.temper, 1.0, 1.0])
         held_app = getattr(self.appearance_, "held_out_log", None)
         if self.learn_exponents and self.shape and held_app is not None:
             groups = np.concatenate([np.full(len(f), i) for i, f in enumerate(per_front)])
             held_shape = np.zeros((len(ys), N_LABELS))
             for tr, te in image_folds(groups, int(self.inner_folds), self.seed):
                 held_shape[te] = ShapePrior(C=self.svm_c).fit(x[tr], ys[tr]).predict(x[te])
-            log_prior = np.log(self.label_prior_) if self.prior else np.zeros(N_LABELS)
             logs = [held_app, np.log(held_shape)]
-            self.exponents_ = learn_exponents(logs, ys, log_prior)
+            if self.prior:  # the prior's weight too: its full weight favours the common label
+                logs.append(np.broadcast_to(np.log(self.label_prior_), held_shape.shape))
+            self.exponents_ = np.ones(3)
+            self.exponents_[: len(logs)] = learn_exponents(logs, ys, np.zeros(N_LABELS))
         if self.appearance_ is not None:
             self.appearance_.held_out_log = None  # only needed here; keep saved state small
         self.objectness_ = None
@@ -175,7 +177,7 @@ class CodebookSVMWeighting(WeightingModel):
             logp += self.exponents_[1] * np.log(factors["shape"])
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()
-            logp += np.log(self.label_prior_)
+            logp += self.exponents_[2] * np.log(self.label_prior_)
         obj = None
         if getattr(self, "objectness_", None) is not None:
             obj = self.objectness_.predict(front, boxes)
