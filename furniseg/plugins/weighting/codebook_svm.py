@@ -1,6 +1,6 @@
 """``weighting=codebook_svm``: the paper's rectangle weighting (§3.1.2, Eq. 1–2).
 
-    log p(l | r, I) = temper · log p(I | r, l) + log p(r | l) + log p(l) + const
+    log p(l | r, I) = a · log p(I | r, l) + b · log p(r | l) + c · log p(l) + const
 
 * appearance likelihood p(I | r, l) from the residual error_l = ‖x − C_l π‖ / √D of
   Eq. 2's constrained codebook fit of the rectangle's M×M gradient patch x: either the
@@ -10,11 +10,12 @@
   (with ``handles`` also where protruding handles sit in the rectangle);
 * label prior p(l): training label frequencies.
 
-``temper`` is the exponent of the appearance factor: with every factor calibrated on its
-own, the product assumes them independent, which they are not quite (a short wide patch
-has both a drawer-like shape and a drawer-like gradient layout); 1.5 balanced door and
-drawer accuracy best on the built-in data (README section). Each factor can be switched
-off for ablations; a switched-off factor is reported as uniform and never computed.
+The product assumes the factors independent, which they are not quite (a short wide
+patch has both a drawer-like shape and a drawer-like gradient layout), so the exponents
+a, b, c are learnt on held-out factor outputs (``learn_exponents``, see ``pooling``);
+without it a = ``temper``, b = c = 1 (1.5 balanced door and drawer best on the built-in
+data before the handle cue). Each factor can be switched off for ablations; a
+switched-off factor is reported as uniform and never computed.
 """
 
 from __future__ import annotations

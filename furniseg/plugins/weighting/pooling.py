@@ -1,14 +1,16 @@
 """Exponents of the factors of Eq. 1, learnt on held-out factor outputs (log-linear pooling).
 
-    log p(l | r, I) = a · log p(I | r, l) + b · log p(r | l) + log p(l) + const
+    log p(l | r, I) = a · log p(I | r, l) + b · log p(r | l) + c · log p(l) + const
 
 The product of Eq. 1 assumes the factors independent given the label. They are not (a
 short wide patch has both a drawer-like shape and a drawer-like gradient layout, and the
 handle cue enters both), and how much each can be trusted changes with the cues it holds
 (with depth the shape prior separates shelves alone). A fixed ``temper`` cannot serve
-depth on and off alike, so ``a`` and ``b`` are chosen to maximise the class-balanced
+depth on and off alike, so ``a``, ``b`` and ``c`` are chosen to maximise the class-balanced
 log-likelihood of the true labels on factor outputs the factors did not see in training
-(image-grouped folds). The product structure, and each factor's switch, stay as they are.
+(image-grouped folds); balanced, because every label's accuracy counts alike, which a
+full-weight label prior (c = 1) trades for the most common label. The product structure,
+and each factor's switch, stay as they are.
 """
 
 from __future__ import annotations
