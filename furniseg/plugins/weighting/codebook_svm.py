@@ -165,20 +165,22 @@ class CodebookSVMWeighting(WeightingModel):
         n, size = len(boxes), (front.height, front.width)
         if not hasattr(self, "label_prior_"):
             raise RuntimeError("codebook_svm: weigh() before fit()")
+        # a model saved before the exponents were learnt multiplies as it did then
+        exps = getattr(self, "exponents_", np.array([self.temper, 1.0, 1.0]))
         uniform = np.full((n, N_LABELS), 1.0 / N_LABELS)
         logp = np.zeros((n, N_LABELS))
         factors = {"appearance": uniform, "shape": uniform, "prior": uniform}
         if self.appearance and n:
             log_app = self.appearance_.log_likelihood(front, boxes)
             factors["appearance"] = normalise_log(log_app)
-            logp += self.exponents_[0] * log_app
+            logp += exps[0] * log_app
         if self.shape and n:
             depth = front.depth if self.use_depth else None
             factors["shape"] = self.shape_.predict(shape_features(boxes, size, depth, self.handles))
-            logp += self.exponents_[1] * np.log(factors["shape"])
+            logp += exps[1] * np.log(factors["shape"])
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()
-            logp += self.exponents_[2] * np.log(self.label_prior_)
+            logp += exps[2] * np.log(self.label_prior_)
         obj = None
         if getattr(self, "objectness_", None) is not None:
             obj = self.objectness_.predict(front, boxes)
