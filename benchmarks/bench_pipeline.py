@@ -59,15 +59,11 @@ def build_cache(args: argparse.Namespace) -> list[dict[str, Any]]:
         t0 = time.perf_counter()
         pipe.fit([data[i] for i in tr])
         print(f"fold {fold}: fit on {len(tr)} in {time.perf_counter() - t0:.0f} s", flush=True)
-        p = pipe.plugins
         for i in te:
             s = data[i]
             front = pipe.front(s)
-            edges = p["edges"].detect(front)
-            lines = p["lines"].detect(front, edges)
-            pool = p["proposer"].propose(front, edges, lines)
-            pool = p["augment"].augment(front, edges, pool)
-            weighted = p["weighting"].weigh(front, pool.boxes)
+            edges, boxes = pipe.proposals(front)
+            weighted = pipe.weigh(front, edges, boxes)
             items.append({"id": int(s.id), "weighted": weighted, "gt_boxes": front.gt_boxes,
                           "gt_labels": front.gt_labels})  # fmt: skip
         print(f"fold {fold}: {len(te)} pools in {time.perf_counter() - t0:.0f} s", flush=True)

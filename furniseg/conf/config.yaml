@@ -10,6 +10,7 @@ defaults:
   - proposer: line_pairs
   - augment: split_merge
   - weighting: codebook_svm
+  - objectness: learned
   - moves: default
   - optimizer: rjmcmc
   - tracking: local

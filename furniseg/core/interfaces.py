@@ -6,7 +6,7 @@ and give the defaults. See ``furniseg.core.registry`` for the construction rules
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -63,6 +63,25 @@ class Augmenter(Plugin):
 class WeightingModel(Plugin):
     def weigh(self, front: Front, boxes: np.ndarray) -> WeightedPool:
         """Label distribution p(l | r, I) for each box (front pixels), rows summing to 1."""
+        raise NotImplementedError
+
+
+class Objectness(Plugin):
+    """How much each proposal looks like one whole element (not a fragment, not a merge):
+    the factor p(l | r, I) lacks, since it is normalised over the labels. The pipeline
+    multiplies it into the entry weights (``WeightedPool.objectness``)."""
+
+    def fit_pools(
+        self, fronts: Sequence[Front], propose: Callable[[Front], tuple[EdgeMap, np.ndarray]]
+    ) -> Objectness:
+        """Learn from real proposal pools: called after every stage's ``fit`` with the
+        training fronts and ``propose(front) -> (edge map, proposal boxes)``, which runs the
+        fitted edge/line/proposal/augmentation stages on a front (pick the fronts to spend
+        it on). Default: nothing to learn."""
+        return self
+
+    def score(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> np.ndarray | None:
+        """(N,) objectness in [0, 1] for the boxes; None leaves the weighting's own."""
         raise NotImplementedError
 
 

@@ -16,7 +16,15 @@ import numpy as np
 from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError
 from furniseg.core.geometry import front_to_image, rectify
-from furniseg.core.types import N_LABELS, Elements, Front, Prediction, Sample
+from furniseg.core.types import (
+    N_LABELS,
+    EdgeMap,
+    Elements,
+    Front,
+    Prediction,
+    Sample,
+    WeightedPool,
+)
 
 STAGES: tuple[tuple[str, R.Registry], ...] = (
     ("edges", R.EDGES),
@@ -24,6 +32,7 @@ STAGES: tuple[tuple[str, R.Registry], ...] = (
     ("proposer", R.PROPOSERS),
     ("augment", R.AUGMENTERS),
     ("weighting", R.WEIGHTING),
+    ("objectness", R.OBJECTNESS),
     ("optimizer", R.OPTIMIZERS),
 )
 
@@ -66,6 +75,8 @@ class Pipeline:
         self.long_side = int(cfg.get("front", {}).get("long_side", 500))
         self.seed = int(cfg.get("seed", 0))
         self.plugins: dict[str, Any] = {}
+        # models saved before the objectness stage existed have no such group
+        cfg.setdefault("objectness", {"name": "none"})
         for key, reg in STAGES:
             if key not in cfg:
                 raise ConfigError(
@@ -106,8 +117,28 @@ class Pipeline:
     def fit_fronts(self, fronts: Sequence[Front]) -> Pipeline:
         for key, _ in STAGES:
             self.plugins[key].fit(fronts)
+        self.plugins["objectness"].fit_pools(fronts, self.proposals)
         self.fitted_ = True
         return self
+
+    def proposals(self, front: Front) -> tuple[EdgeMap, np.ndarray]:
+        """The edge map and the augmented proposal boxes of a front (fitted stages)."""
+        p = self.plugins
+        edges = p["edges"].detect(front)
+        pool = p["proposer"].propose(front, edges, p["lines"].detect(front, edges))
+        return edges, p["augment"].augment(front, edges, pool).boxes
+
+    def weigh(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> WeightedPool:
+        """The weighted pool: p(l | r, I) from the weighting, objectness from its stage."""
+        return self._with_objectness(front, edges, self.plugins["weighting"].weigh(front, boxes))
+
+    def _with_objectness(
+        self, front: Front, edges: EdgeMap, weighted: WeightedPool
+    ) -> WeightedPool:
+        obj = self.plugins["objectness"].score(front, edges, weighted.boxes)
+        if obj is not None:
+            weighted.objectness = np.asarray(obj, dtype=np.float64).reshape(-1)
+        return weighted
 
     def predict(self, sample: Sample, seed: int | None = None) -> Prediction:
         t: dict[str, float] = {}
@@ -143,6 +174,8 @@ class Pipeline:
         s = lap("augment", s)
         weighted = p["weighting"].weigh(front, pool.boxes)
         s = lap("weighting", s)
+        weighted = self._with_objectness(front, edges, weighted)
+        s = lap("objectness", s)
         seed = image_seed(self.seed, sample_id) if seed is None else seed
         selection = p["optimizer"].select(weighted, self.terms, self.moves, seed)
         s = lap("selection", s)

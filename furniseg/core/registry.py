@@ -174,6 +174,7 @@ LINES = Registry("lines")
 PROPOSERS = Registry("proposer")
 AUGMENTERS = Registry("augment")
 WEIGHTING = Registry("weighting")
+OBJECTNESS = Registry("objectness")
 ENERGY_TERMS = Registry("energy_term")
 MOVES = Registry("move")
 OPTIMIZERS = Registry("optimizer")
@@ -187,6 +188,7 @@ REGISTRIES: dict[str, Registry] = {
         PROPOSERS,
         AUGMENTERS,
         WEIGHTING,
+        OBJECTNESS,
         ENERGY_TERMS,
         MOVES,
         OPTIMIZERS,

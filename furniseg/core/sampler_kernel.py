@@ -85,6 +85,8 @@ def _term_value(code, par, c0, c1, c2, k, omega):  # noqa: ANN001, ANN202
         soft = c1 / (par[0] * pairs) if pairs > 0 else 0.0
         return soft + par[2] * c2
     if code == 2:
+        if par[0] > 0.5:  # summed form: sum_k (offset - w_k) = c1 - (1 - offset) k
+            return c1 - (1.0 - par[1]) * k
         return c1 / k if k > 0 else 0.0
     if code == 3:
         return -k / par[0] + (par[1] if k == 1 else 0.0)

@@ -18,6 +18,7 @@ PLUGIN_GROUPS = {
     "proposer": R.PROPOSERS,
     "augment": R.AUGMENTERS,
     "weighting": R.WEIGHTING,
+    "objectness": R.OBJECTNESS,
     "optimizer": R.OPTIMIZERS,
     "data": R.DATASETS,
     "test_data": R.DATASETS,

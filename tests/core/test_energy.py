@@ -14,6 +14,7 @@ TERM_VARIANTS = [
     ("overlap", {}),
     ("overlap", {"hard_penalty": 0.0, "lambda_o": 0.3}),
     ("weight", {}),
+    ("weight", {"form": "sum", "offset": 0.4}),  # conf/energy/full.yaml
     ("state_size", {}),
     ("state_size", {"divisor": None, "single_penalty": 0.0}),
     ("state_size", {"divisor": -100.0}),  # conf/energy/full.yaml: a cost per element

@@ -63,6 +63,7 @@ def test_every_kind_has_a_registry():
         "proposer",
         "augment",
         "weighting",
+        "objectness",
         "energy_term",
         "move",
         "optimizer",

@@ -3,16 +3,30 @@
 from __future__ import annotations
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
+from furniseg.core.errors import ConfigError
 from furniseg.core.registry import ENERGY_TERMS
+
+FORMS = ("mean", "sum")
 
 
 @ENERGY_TERMS.register("weight")
 class Weight(EnergyTerm):
-    """E_w = (1/K) sum_k (1 - p(l_k | r_k, I))   (Eq. 8): the mean "unlikeliness" of the
-    chosen labels. Cache: (K, sum of 1 - p)."""
+    """E_w = (1/K) sum_k (1 - p(l_k | r_k, I))   (Eq. 8, ``form: mean``): the mean
+    "unlikeliness" of the chosen entries.
 
-    def __init__(self) -> None:
-        pass
+    ``form: sum`` gives E_w = sum_k (offset - w_k) instead: every element pays ``offset``
+    and earns its weight, so an element is worth adding exactly when its weight exceeds
+    ``offset`` (plus whatever the other terms say). The mean form is scale-free in K: a
+    mediocre element lowers the mean of a poor state and barely moves that of a good one,
+    so on real pools it cannot say "this rectangle is not an element" -- with weights that
+    carry objectness, the summed form can (measured in ``benchmarks/bench_pipeline.py``).
+    Cache: (K, sum of 1 - w)."""
+
+    def __init__(self, form: str = "mean", offset: float = 0.5) -> None:
+        if form not in FORMS:
+            raise ConfigError(f"energy.terms.weight.form: {form!r} is not one of {FORMS}")
+        self.form = form
+        self.offset = offset
 
     def init_cache(self, ctx: EnergyContext, state: State) -> tuple[int, float]:
         return (state.k, float(sum(1.0 - ctx.weight(e) for e in state.entries)))
@@ -32,7 +46,9 @@ class Weight(EnergyTerm):
 
     def value(self, ctx: EnergyContext, cache: tuple[int, float]) -> float:
         k, s = cache
+        if self.form == "sum":
+            return s - (1.0 - self.offset) * k
         return s / k if k > 0 else 0.0
 
     def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (2, ())
+        return (2, (1.0 if self.form == "sum" else 0.0, float(self.offset)))

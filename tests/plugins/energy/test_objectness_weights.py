@@ -7,6 +7,7 @@ import pytest
 
 from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, State, best_entry, random_pool, total_energy
+from furniseg.core.errors import ConfigError
 from furniseg.core.registry import ENERGY_TERMS, MOVES
 
 
@@ -31,12 +32,30 @@ def test_weight_term_prefers_the_objectlike_rectangle():
     assert w.total(ctx, State(ctx, [0])) < w.total(ctx, State(ctx, [3]))
 
 
-def test_fast_and_reference_chains_agree_with_objectness():
+def test_summed_weight_term_adds_an_element_only_above_the_offset():
+    pool = random_pool(3, seed=0)
+    pool.probs = np.array([[0.9, 0.05, 0.05], [0.3, 0.4, 0.3], [0.2, 0.2, 0.6]])
+    ctx = EnergyContext.from_pool(pool)
+    w = ENERGY_TERMS.build({"name": "weight", "form": "sum", "offset": 0.5})
+    one = w.total(ctx, State(ctx, [0]))
+    assert one == pytest.approx(0.5 - 0.9)
+    assert w.total(ctx, State(ctx, [0, 4])) > one  # rectangle 1 as drawer: 0.4 < offset
+    assert w.total(ctx, State(ctx, [0, 8])) < one  # rectangle 2 as shelf: 0.6 > offset
+    mean = ENERGY_TERMS.build({"name": "weight"})
+    # the paper's mean form cannot say no: a 0.4-weight element lowers a poor state's mean
+    assert mean.total(ctx, State(ctx, [6])) > mean.total(ctx, State(ctx, [6, 4]))
+    with pytest.raises(ConfigError, match="form"):
+        ENERGY_TERMS.build({"name": "weight", "form": "median"})
+
+
+@pytest.mark.parametrize("form", ["mean", "sum"])
+def test_fast_and_reference_chains_agree_with_objectness(form):
     pool = random_pool(150, seed=4)
     pool.objectness = np.random.default_rng(4).uniform(0, 1, len(pool))
     ctx = EnergyContext.from_pool(pool, max_elements=20)
     terms = []
-    for name, params in (("cover", {}), ("overlap", {}), ("weight", {}), ("state_size", {})):
+    for name, params in (("cover", {}), ("overlap", {}), ("weight", {"form": form}),
+                         ("state_size", {})):  # fmt: skip
         terms.append(ENERGY_TERMS.build({"name": name, **params}))
     moves = []
     for name, params, wt in (("exchange", {"p_relabel": 0.25}, 0.78), ("birth", {}, 0.2),

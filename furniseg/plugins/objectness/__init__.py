@@ -1,0 +1,1 @@
+"""Objectness plugins: how much a proposal looks like one whole interaction element."""

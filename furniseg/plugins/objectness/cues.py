@@ -1,0 +1,119 @@
+"""Per-box cues of "one whole element", from gradient maps summed in integral images.
+
+Every furniture front shares two facts whatever the renderer, material or light:
+
+* **border support** -- each side of a true element lies on a gap or an edge, so most of its
+  length has a strong gradient across it (within ±2 px); a fragment has at least one side
+  cut through a flat panel (or along a handle that covers a fraction of it);
+* **interior crossing** -- a merge of elements is crossed by the gap between them, a straight
+  line over (nearly) the whole width or height; handles and texture give short lines.
+
+Gradients are scaled by the image's own 95th percentile (lighting and contrast do not
+matter) and read both softly (mean strength along a side) and as coverage (share of the side
+above a fixed fraction of that scale), so a strong short handle line and a full-length gap
+differ. A compiled loop over boxes reads the integral images: a 2,000-box pool costs a few ms.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numba import njit
+
+BAND = 2  # px either side of a side in which its edge may lie
+END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
+COVER_LEVEL = 0.3  # a side pixel "has an edge" above this share of the 95th percentile
+N_PER_MAP = 7
+
+
+def soft_gradients(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """|∂x|, |∂y| scaled by their 95th percentiles and clipped to [0, 1]."""
+    g = cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
+    out = []
+    for dx, dy in ((1, 0), (0, 1)):
+        a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
+        scale = float(np.percentile(a, 95))
+        out.append(np.clip(a / scale, 0.0, 1.0) if scale > 1e-9 else np.zeros_like(a))
+    return out[0], out[1]
+
+
+def _integrals(gx: np.ndarray, gy: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row-wise cumulative sums of |∂y| max-filtered over ±reach rows (horizontal lines) and
+    column-wise ones of |∂x| max-filtered over ±reach columns (vertical lines)."""
+    k = 2 * reach + 1
+    hy = cv2.dilate(gy.astype(np.float32), np.ones((k, 1), np.uint8)).astype(np.float64)
+    vx = cv2.dilate(gx.astype(np.float32), np.ones((1, k), np.uint8)).astype(np.float64)
+    ch = np.zeros((hy.shape[0], hy.shape[1] + 1))
+    ch[:, 1:] = np.cumsum(hy, axis=1)
+    cv = np.zeros((vx.shape[0] + 1, vx.shape[1]))
+    cv[1:, :] = np.cumsum(vx, axis=0)
+    return ch, cv
+
+
+@njit(cache=True)
+def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end):  # noqa: ANN001, ANN202
+    """(N, 6): support of the top, bottom, left and right sides, the strongest interior
+    horizontal and vertical line (rows/columns ≥ 15% of the size and 4 px from the sides)."""
+    h = ch_s.shape[0]
+    w = cv_s.shape[1]
+    n = boxes.shape[0]
+    out = np.zeros((n, 6))
+    for b in range(n):
+        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        bw, bh = x1 - x0, y1 - y0
+        xa = min(max(int(round(x0 + end * bw)), 0), w - 1)
+        xb = min(max(int(round(x1 - end * bw)), xa + 1), w)
+        ya = min(max(int(round(y0 + end * bh)), 0), h - 1)
+        yb = min(max(int(round(y1 - end * bh)), ya + 1), h)
+        r0 = min(max(int(round(y0)), 0), h - 1)
+        r1 = min(max(int(round(y1)) - 1, 0), h - 1)
+        c0 = min(max(int(round(x0)), 0), w - 1)
+        c1 = min(max(int(round(x1)) - 1, 0), w - 1)
+        out[b, 0] = (ch_s[r0, xb] - ch_s[r0, xa]) / (xb - xa)
+        out[b, 1] = (ch_s[r1, xb] - ch_s[r1, xa]) / (xb - xa)
+        out[b, 2] = (cv_s[yb, c0] - cv_s[ya, c0]) / (yb - ya)
+        out[b, 3] = (cv_s[yb, c1] - cv_s[ya, c1]) / (yb - ya)
+        my = max(4, int(0.15 * bh))
+        mx = max(4, int(0.15 * bw))
+        best = 0.0
+        for r in range(max(int(round(y0)) + my, 0), min(int(round(y1)) - my, h)):
+            v = (ch_i[r, xb] - ch_i[r, xa]) / (xb - xa)
+            best = max(best, v)
+        out[b, 4] = best
+        best = 0.0
+        for c in range(max(int(round(x0)) + mx, 0), min(int(round(x1)) - mx, w)):
+            v = (cv_i[yb, c] - cv_i[ya, c]) / (yb - ya)
+            best = max(best, v)
+        out[b, 5] = best
+    return out
+
+
+def map_cues(img: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N, 2 × N_PER_MAP) cues of one image channel: for soft strength and for coverage,
+    the four side supports sorted (weakest first), the strongest interior horizontal and
+    vertical lines, and the strongest line relative to the mean side support."""
+    gx, gy = soft_gradients(img)
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    feats = []
+    for a, b in (
+        (gx, gy),
+        ((gx > COVER_LEVEL).astype(np.float32), (gy > COVER_LEVEL).astype(np.float32)),
+    ):
+        ch_s, cv_s = _integrals(a, b, BAND)
+        ch_i, cv_i = _integrals(a, b, 1)
+        raw = _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, END)
+        sides = np.sort(raw[:, :4], axis=1)
+        line = raw[:, 4:].max(axis=1)
+        feats.append(np.c_[sides, raw[:, 4:], line / (sides.mean(axis=1) + 0.05)])
+    return np.concatenate(feats, axis=1)
+
+
+def geometry(boxes: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(N, 5): width and height relative to the front, log aspect, relative area, and the
+    smallest distance of a side to the front's border relative to the front's size."""
+    fh, fw = size
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    w = np.maximum(b[:, 2] - b[:, 0], 1e-6)
+    h = np.maximum(b[:, 3] - b[:, 1], 1e-6)
+    gap = np.minimum.reduce([b[:, 0] / fw, b[:, 1] / fh, (fw - b[:, 2]) / fw, (fh - b[:, 3]) / fh])
+    return np.c_[w / fw, h / fh, np.log(w / h), w * h / (fw * fh), gap]

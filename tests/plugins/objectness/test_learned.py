@@ -1,0 +1,120 @@
+"""The objectness stage: cues that separate elements from fragments and merges, a classifier
+trained on pools, and the pipeline wiring (fit on real pools, weights carry the score)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furniseg.core.config import compose
+from furniseg.core.pipeline import Pipeline
+from furniseg.core.registry import DATASETS, OBJECTNESS
+from furniseg.core.types import Front
+from furniseg.plugins.objectness.cues import map_cues
+from furniseg.plugins.objectness.learned import features
+
+
+def chest(seed: int, depth: bool = True) -> tuple[Front, np.ndarray, np.ndarray]:
+    """A 2-column chest of three drawers each: panels separated by 4-px dark gaps, a
+    handle bar in the upper middle of each drawer, mild noise. Returns the front, the true
+    boxes and confusions (top halves cut at the handle, pairs merged across a gap)."""
+    rng = np.random.default_rng(seed)
+    h, w = 300, 400
+    tone = rng.uniform(120, 200)
+    img = np.full((h, w), tone, np.float32)
+    dep = np.full((h, w), 1.5, np.float32)
+    xs = [10, 200, 390]
+    ys = [10, 103, 196, 290]
+    gt, conf = [], []
+    for c in range(2):
+        for r in range(3):
+            x0, x1, y0, y1 = xs[c], xs[c + 1], ys[r], ys[r + 1]
+            gt.append([x0, y0, x1, y1])
+            hy = y0 + int(0.35 * (y1 - y0))
+            img[hy - 2 : hy + 2, x0 + 60 : x1 - 60] = tone - 70
+            dep[hy - 2 : hy + 2, x0 + 60 : x1 - 60] = 1.47
+            conf.append([x0, y0, x1, hy])  # fragment cut along the handle
+    for x in xs:
+        img[:, max(x - 2, 0) : x + 2] = tone - 60
+        dep[:, max(x - 2, 0) : x + 2] = 1.52
+    for y in ys:
+        img[max(y - 2, 0) : y + 2, :] = tone - 60
+        dep[max(y - 2, 0) : y + 2, :] = 1.52
+    conf += [[10, 10, 200, 196], [10, 103, 390, 196]]  # merges across a gap
+    img += rng.normal(0, 3, img.shape).astype(np.float32)
+    rgb = np.repeat(np.clip(img, 0, 255).astype(np.uint8)[..., None], 3, axis=2)
+    front = Front(
+        sample_id=seed,
+        rgb=rgb,
+        depth=dep if depth else None,
+        H=np.eye(3),
+        gt_boxes=np.asarray(gt, dtype=np.float64),
+        gt_labels=np.ones(len(gt), dtype=np.int64),
+    )
+    return front, np.asarray(gt, dtype=np.float64), np.asarray(conf, dtype=np.float64)
+
+
+def test_cues_separate_elements_from_fragments_and_merges():
+    front, gt, conf = chest(0)
+    c_gt = map_cues(front.gray, gt)
+    c_frag = map_cues(front.gray, conf[:6])
+    c_merge = map_cues(front.gray, conf[6:])
+    # coverage (second block): the weakest side of a fragment is the handle's partial line
+    assert c_gt[:, 7].min() > 0.8 > c_frag[:, 7].max()
+    # interior crossing: a merge is crossed by a full-length gap, an element is not
+    assert c_merge[:, 4:6].max(axis=1).min() > 0.7 > c_gt[:, 4:6].max(axis=1).max()
+
+
+def propose_confusions(front: Front) -> tuple[None, np.ndarray]:
+    """A pool of the chest's true boxes jittered by 2 px and its confusions."""
+    _, gt, conf = chest(int(front.sample_id))
+    return None, np.concatenate([gt + 2.0, conf])
+
+
+@pytest.mark.parametrize("use_depth", [True, False])
+def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth):
+    train = [chest(s, depth=use_depth)[0] for s in range(1, 7)]
+    model = OBJECTNESS.build(
+        {"name": "learned", "fit_images": 6, "iterations": 40}, use_depth=use_depth
+    )
+    fresh = model.score(train[0], None, train[0].gt_boxes)
+    assert np.array_equal(fresh, np.ones(6))  # untrained: no opinion
+    model.fit_pools(train, propose_confusions)
+    front, gt, conf = chest(9, depth=use_depth)
+    s_gt, s_conf = model.score(front, None, gt), model.score(front, None, conf)
+    assert np.all((s_gt >= 0) & (s_gt <= 1)) and np.all(np.isfinite(s_conf))
+    assert s_gt.min() > 0.5 > s_conf.max()
+    again = OBJECTNESS.build({"name": "learned"}, use_depth=use_depth)
+    again.set_state(model.get_state())
+    assert np.array_equal(again.score(front, None, conf), s_conf)
+
+
+def test_depth_off_never_reads_depth():
+    front, gt, _ = chest(0, depth=False)
+    assert front.depth is None
+    assert features(front, gt, use_depth=False).shape[0] == len(gt)
+
+
+def test_missing_depth_readings_give_finite_features():
+    front, gt, conf = chest(0)
+    front.depth[::3, ::2] = 0.0
+    assert np.isfinite(features(front, np.concatenate([gt, conf]), use_depth=True)).all()
+
+
+def test_pipeline_fits_on_real_pools_and_weights_carry_the_score(small_dataset: Path):
+    overrides = ["+energy=full", "data=coco", f"data.root={small_dataset}", "edges=canny",
+                 "weighting=shape_only", "augment=none"]  # fmt: skip
+    cfg = compose([*overrides, "objectness.fit_images=3", "objectness.iterations=20"])
+    samples = DATASETS.build(cfg["data"]).load()
+    pipe = Pipeline(cfg).fit(samples[:4])
+    assert pipe.plugins["objectness"].clf_ is not None
+    front = pipe.front(samples[5])
+    edges, boxes = pipe.proposals(front)
+    weighted = pipe.weigh(front, edges, boxes)
+    assert np.allclose(weighted.objectness, pipe.plugins["objectness"].score(front, edges, boxes))
+    pred = pipe.predict(samples[5])
+    assert np.allclose(pred.weighted.objectness, weighted.objectness)
+    plain = Pipeline(compose([*overrides, "objectness=none"])).fit(samples[:4])
+    assert plain.predict(samples[5]).weighted.objectness is None  # shape_only: objectness off
