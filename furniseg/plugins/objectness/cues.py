@@ -88,12 +88,11 @@ def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end):  # noqa: ANN001, ANN202
     return out
 
 
-def map_cues(img: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """(N, 2 × N_PER_MAP) cues of one image channel: for soft strength and for coverage,
-    the four side supports sorted (weakest first), the strongest interior horizontal and
-    vertical lines, and the strongest line relative to the mean side support."""
-    gx, gy = soft_gradients(img)
-    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N, 2 × N_PER_MAP) from across-line strength maps (``gx`` for vertical sides,
+    ``gy`` for horizontal ones): for soft strength and for coverage, the four side supports
+    sorted (weakest first), the strongest interior horizontal and vertical lines, and the
+    strongest line relative to the mean side support."""
     feats = []
     for a, b in (
         (gx, gy),
@@ -105,6 +104,40 @@ def map_cues(img: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         sides = np.sort(raw[:, :4], axis=1)
         line = raw[:, 4:].max(axis=1)
         feats.append(np.c_[sides, raw[:, 4:], line / (sides.mean(axis=1) + 0.05)])
+    return np.concatenate(feats, axis=1)
+
+
+def valley_maps(img: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Thin valleys across vertical and horizontal lines: how far the pixel lies beyond
+    *both* neighbours ``reach`` px either side (the smaller of the two differences, times
+    ``sign``, clipped at 0 -- so the flanks of a ridge give nothing), scaled by the 99th
+    percentile (valleys are sparse). A gap between two fronts is a valley in depth (farther:
+    sign +1) and usually a dark line in the image (sign -1); a handle is a ridge in depth
+    (nearer), so this tells a cut along a handle from a border, which |gradient| cannot."""
+    m = cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
+    p = cv2.copyMakeBorder(m, reach, reach, reach, reach, cv2.BORDER_REPLICATE)
+    h, w = m.shape
+    rows = slice(reach, reach + h)
+    cols = slice(reach, reach + w)
+    across_cols = np.minimum(sign * (m - p[rows, :w]), sign * (m - p[rows, 2 * reach :]))
+    across_rows = np.minimum(sign * (m - p[:h, cols]), sign * (m - p[2 * reach :, cols]))
+    out = []
+    for r in (across_cols, across_rows):
+        r = np.clip(r, 0.0, None)
+        scale = float(np.percentile(r, 99))
+        out.append(
+            np.clip(r / scale, 0.0, 1.0).astype(np.float32) if scale > 1e-9 else np.zeros_like(r)
+        )
+    return out[0], out[1]
+
+
+def map_cues(img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0) -> np.ndarray:
+    """(N, 2 × N_PER_MAP) cues of one image channel from its gradients (``_cues_of``), and
+    with ``valley_sign`` ≠ 0 another 2 × N_PER_MAP from its thin valleys (``valley_maps``)."""
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    feats = [_cues_of(*soft_gradients(img), boxes)]
+    if valley_sign:
+        feats.append(_cues_of(*valley_maps(img, valley_sign), boxes))
     return np.concatenate(feats, axis=1)
 
 

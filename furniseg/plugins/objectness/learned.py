@@ -11,9 +11,9 @@ Training data are exactly the confusions selection meets: the fitted edge, line,
 and augmentation stages are run on up to ``fit_images`` training fronts; a proposal is
 positive when its IoU with a true element exceeds ``iou`` (the evaluation's criterion),
 and the true boxes are added as positives. The features are renderer-independent cues
-(``cues.py``: border support, coverage and interior crossing lines of the image and, with
-depth, of the depth map, plus the box's shape relative to the front), deliberately not the
-learned edge map: on its own training images the edge forest is overconfident, so a cue
+(``cues.py``: border support, coverage and interior crossing lines of the image's
+gradients and thin dark lines and, with depth, of the depth map's gradients and recesses,
+plus the box's shape relative to the front), deliberately not the learned edge map: on its own training images the edge forest is overconfident, so a cue
 read from it would be trusted more than it deserves on new images. The classifier is a
 gradient-boosted tree ensemble (scikit-learn's HistGradientBoosting), balanced so that a
 typical element scores above 0.5.
@@ -38,12 +38,12 @@ def features(front: Front, boxes: np.ndarray, use_depth: bool) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    feats = [map_cues(front.gray, boxes)]
+    feats = [map_cues(front.gray, boxes, valley_sign=-1.0)]  # gaps: dark lines
     if use_depth:
         d = np.asarray(front.depth, dtype=np.float32).copy()
         valid = d > 0
         d[~valid] = float(np.median(d[valid])) if valid.any() else 0.0
-        feats.append(map_cues(d, boxes))
+        feats.append(map_cues(d, boxes, valley_sign=1.0))  # gaps: farther
     feats.append(geometry(boxes, (front.height, front.width)))
     return np.concatenate(feats, axis=1)
 
@@ -72,12 +72,12 @@ class LearnedObjectness(Objectness):
     def __init__(
         self,
         use_depth: bool = False,
-        fit_images: int = 60,
+        fit_images: int = 80,
         iou: float = 0.65,
         max_rows: int = 60000,
-        iterations: int = 150,
+        iterations: int = 300,
         learning_rate: float = 0.1,
-        leaves: int = 31,
+        leaves: int = 63,
         seed: int = 0,
     ) -> None:
         self.use_depth = use_depth

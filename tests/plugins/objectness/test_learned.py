@@ -118,3 +118,19 @@ def test_pipeline_fits_on_real_pools_and_weights_carry_the_score(small_dataset: 
     assert np.allclose(pred.weighted.objectness, weighted.objectness)
     plain = Pipeline(compose([*overrides, "objectness=none"])).fit(samples[:4])
     assert plain.predict(samples[5]).weighted.objectness is None  # shape_only: objectness off
+
+
+def test_depth_valleys_tell_a_gap_from_a_full_width_handle_bar():
+    """A bar handle across a whole drawer is as strong a depth edge as the gaps around it,
+    but it is nearer (a ridge), the gaps farther (valleys): only the signed cue sees it."""
+    d = np.full((200, 300), 1.5, np.float32)
+    for y in (10, 100):
+        d[y - 2 : y + 2, :] = 1.52  # gaps above and below the drawer
+    for x in (10, 290):
+        d[:, x - 2 : x + 2] = 1.52  # gaps left and right
+    d[40:44, 20:280] = 1.47  # full-width bar handle
+    boxes = np.array([[10.0, 10.0, 290.0, 100.0], [10.0, 42.0, 290.0, 100.0]])  # drawer, cut
+    cues = map_cues(d, boxes, valley_sign=1.0)
+    weakest_gradient, weakest_valley = cues[:, 0], cues[:, 14]
+    assert weakest_gradient[1] > 0.6 * weakest_gradient[0]  # unsigned: the cut looks whole
+    assert weakest_valley[0] > 0.5 > 0.1 > weakest_valley[1]  # signed: it does not
