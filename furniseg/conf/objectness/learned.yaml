@@ -7,4 +7,5 @@ max_rows: 60000      # training rows, randomly subsampled above this
 iterations: 300      # boosted trees
 learning_rate: 0.1
 leaves: 63           # max leaf nodes per tree
+valleys: true        # signed thin-valley cues (gaps farther/darker than their sides)
 seed: 0

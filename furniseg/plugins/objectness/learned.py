@@ -34,16 +34,17 @@ from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.cues import geometry, map_cues
 
 
-def features(front: Front, boxes: np.ndarray, use_depth: bool) -> np.ndarray:
+def features(front: Front, boxes: np.ndarray, use_depth: bool, valleys: bool = True) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
-    front's median, so they add no edges), shape relative to the front."""
+    front's median, so they add no edges), shape relative to the front; ``valleys`` adds
+    the signed thin-valley cues to the gradient ones."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    feats = [map_cues(front.gray, boxes, valley_sign=-1.0)]  # gaps: dark lines
+    feats = [map_cues(front.gray, boxes, valley_sign=-1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
         d = np.asarray(front.depth, dtype=np.float32).copy()
         valid = d > 0
         d[~valid] = float(np.median(d[valid])) if valid.any() else 0.0
-        feats.append(map_cues(d, boxes, valley_sign=1.0))  # gaps: farther
+        feats.append(map_cues(d, boxes, valley_sign=1.0 if valleys else 0.0))  # farther
     feats.append(geometry(boxes, (front.height, front.width)))
     return np.concatenate(feats, axis=1)
 
@@ -66,7 +67,8 @@ class LearnedObjectness(Objectness):
 
     ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
     positive; ``max_rows`` caps the training rows (random subsample); ``iterations``,
-    ``learning_rate`` and ``leaves`` are the ensemble's size; ``seed`` fixes it. Untrained
+    ``learning_rate`` and ``leaves`` are the ensemble's size; ``seed`` fixes it; ``valleys``
+    switches the signed thin-valley cues (off: gradient cues only, for the ablation). Untrained
     (or trained without both classes), the score is 1 for every box: no opinion."""
 
     def __init__(
@@ -78,6 +80,7 @@ class LearnedObjectness(Objectness):
         iterations: int = 300,
         learning_rate: float = 0.1,
         leaves: int = 63,
+        valleys: bool = True,
         seed: int = 0,
     ) -> None:
         self.use_depth = use_depth
@@ -87,6 +90,7 @@ class LearnedObjectness(Objectness):
         self.iterations = iterations
         self.learning_rate = learning_rate
         self.leaves = leaves
+        self.valleys = valleys
         self.seed = seed
         self.clf_: HistGradientBoostingClassifier | None = None
 
@@ -106,7 +110,7 @@ class LearnedObjectness(Objectness):
             gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
             _, boxes = propose(front)
             boxes = np.concatenate([np.asarray(boxes, dtype=np.float64).reshape(-1, 4), gt])
-            xs.append(features(front, boxes, self.use_depth))
+            xs.append(features(front, boxes, self.use_depth, self.valleys))
             ys.append(iou_to_truth(boxes, gt) > self.iou)
         x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
         if len(np.unique(y)) < 2:
@@ -133,6 +137,6 @@ class LearnedObjectness(Objectness):
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         if self.clf_ is None or not len(boxes):
             return np.ones(len(boxes))
-        x = features(front, boxes, self.use_depth)
+        x = features(front, boxes, self.use_depth, self.valleys)
         with threadpool_limits(1):
             return self.clf_.predict_proba(x)[:, 1]

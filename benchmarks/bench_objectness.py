@@ -1,0 +1,125 @@
+"""The objectness stage on real pools: how well it tells elements from confusions, and
+what that is worth to selection.
+
+    python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
+                                          [--cache PATH] [--fit-images 80]
+
+Pools come from ``bench_pipeline.py``'s cache (built there if missing: the real pipeline fit
+per fold, every test image run up to the weighted pool). Each proposal is labelled an
+element when its IoU with a true one exceeds 0.65. For each feature variant the
+objectness classifier (``objectness=learned``'s) is trained across folds -- on
+``--fit-images`` pools of the other folds' images, as ``fit`` would on its training
+images -- and scores the held-out fold's pools. Printed: ROC AUC over all proposals and
+against each kind of confusion (fragment: > 80% inside one true element; merge: holds two
+or more; shifted; other), then structure/label figures of the selection with the paper's
+mean E_w (``+energy=paper``'s form, with full's state size) and with ``full``'s summed E_w,
+and with an oracle objectness (1 for elements, 0 otherwise) as the ceiling.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from sklearn.metrics import roc_auc_score
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_pipeline import HEAD, build_cache, row, run_selection, with_params  # noqa: E402
+
+from furniseg.core.config import compose  # noqa: E402
+from furniseg.core.experiment import cv_folds  # noqa: E402
+from furniseg.core.pipeline import Pipeline, build_components  # noqa: E402
+from furniseg.core.registry import DATASETS, MOVES, OBJECTNESS  # noqa: E402
+
+VARIANTS = {"gradients only": {"valleys": False}, "gradients + valleys": {"valleys": True}}
+
+
+def overlap_kinds(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per proposal: 0 element (IoU > 0.65), 1 fragment, 2 merge, 3 shifted, 4 other."""
+    a, b = boxes[:, None, :], gt[None, :, :]
+    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
+    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
+    inter = iw * ih
+    area_a = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+    area_g = (gt[:, 2] - gt[:, 0]) * (gt[:, 3] - gt[:, 1])
+    iou = inter / (area_a[:, None] + area_g[None] - inter)
+    inside, holds = inter / area_a[:, None], inter / area_g[None]
+    kind = np.full(len(boxes), 4)
+    kind[iou.max(1) > 0.4] = 3
+    kind[inside.max(1) > 0.8] = 1
+    kind[(holds > 0.8).sum(1) >= 2] = 2
+    kind[iou.max(1) > 0.65] = 0
+    return kind
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=160)
+    ap.add_argument("--folds", type=int, default=4)
+    ap.add_argument("--depth", default="on", choices=["on", "off"])
+    ap.add_argument("--cache", default="")
+    ap.add_argument("--fit-images", type=int, default=80)
+    args = ap.parse_args()
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    args.fit_folds = args.folds
+    args.cache = args.cache or f"/tmp/furniseg_bench_pools_n{args.n}_{args.depth}.pkl"
+    items = {int(it["id"]): it for it in build_cache(args)}
+    cfg = compose(["+energy=full", f"depth={args.depth}"])
+    data = DATASETS.build(cfg["data"] | {"n": args.n}).load()
+    pipe = Pipeline(cfg)
+    fronts = {int(s.id): pipe.front(s) for s in data if int(s.id) in items}
+    kinds = {i: overlap_kinds(it["weighted"].boxes, it["gt_boxes"]) for i, it in items.items()}
+    moves = build_components(cfg["moves"]["kernels"], MOVES, "moves.kernels")
+    full = cfg["energy"]
+    energies = {
+        "mean E_w": with_params(full, weight={"form": "mean"}),
+        "summed E_w (full)": full,
+    }
+    results = []
+    for name, params in VARIANTS.items():
+        t0 = time.perf_counter()
+        scored = {}
+        for tr, te in cv_folds(len(data), args.folds, int(cfg.get("seed", 0))):
+            model = OBJECTNESS.build(
+                cfg["objectness"] | params | {"fit_images": args.fit_images},
+                use_depth=args.depth == "on",
+            )
+            train = [fronts[int(data[i].id)] for i in tr]
+            model.fit_pools(train, lambda f: (None, items[int(f.sample_id)]["weighted"].boxes))
+            for i in te:
+                sid = int(data[i].id)
+                scored[sid] = model.score(fronts[sid], None, items[sid]["weighted"].boxes)
+        secs = time.perf_counter() - t0
+        s = np.concatenate([scored[i] for i in items])
+        k = np.concatenate([kinds[i] for i in items])
+        aucs = [roc_auc_score(k == 0, s)]
+        for kind in (1, 2, 3, 4):
+            sel = (k == 0) | (k == kind)
+            aucs.append(roc_auc_score(k[sel] == 0, s[sel]))
+        results.append((name, aucs, scored, secs))
+    oracle = {i: (kinds[i] == 0).astype(float) for i in items}
+    print(f"{len(items)} pools, {np.mean([len(it['weighted']) for it in items.values()]):.0f} "
+          f"proposals each, share of elements {np.mean(np.concatenate(list(kinds.values())) == 0):.3f}")  # fmt: skip
+    print(f"\n{'objectness features':<24} {'AUC':>6} {'frag':>6} {'merge':>6} {'shift':>6} "
+          f"{'other':>6} {'fit+score s':>11}")  # fmt: skip
+    for name, aucs, _, secs in results:
+        print(f"{name:<24} " + " ".join(f"{a:6.3f}" for a in aucs) + f" {secs:11.0f}")
+    print("\n" + HEAD)
+    for name, scores in [(r[0], r[2]) for r in results] + [("oracle objectness", oracle)]:
+        pools = []
+        for i, it in items.items():
+            w = copy.copy(it["weighted"])
+            w.objectness = scores[i]
+            pools.append(it | {"weighted": w})
+        for ename, energy in energies.items():
+            m = run_selection(pools, energy, cfg["optimizer"], moves, 1)
+            print(row(f"{name[:18]}, {ename}", m), flush=True)
+
+
+if __name__ == "__main__":
+    main()
