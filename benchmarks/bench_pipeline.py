@@ -1,7 +1,7 @@
 """Selection on REAL pools: the energy ablation (paper Fig. 6) and held-out weight tuning.
 
     python benchmarks/bench_pipeline.py [--n 40] [--folds 2] [--depth on] [--cache PATH]
-                                        [--tune] [--seeds 1] [--tune-seeds 3] [--objectness]
+                                        [--tune] [--seeds 1] [--tune-seeds 3]
 
 The real pipeline (``compose(["+energy=full", "depth=on"])``, the config's default stages)
 is fit per fold (cross-validation over the built-in synthetic set, folds fixed by seed 0 as
@@ -15,9 +15,7 @@ the best-matching proposal (one-to-one, IoU > 0.65) with its true label: the F1 
 pool allows. ``--tune`` evaluates a few candidate changes to ``full`` on one half of the
 cached images (even positions, ``--tune-seeds`` chains each), picks the best structure F1
 and reports it, the release setting and the configured ``full`` on the other half.
-``--objectness`` recomputes the weighting's objectness cue for the cached pools (the fronts
-are rebuilt from the dataset, the cue is fit on each fold's training fronts) and compares
-``full`` without and with it, on all images and on the held-out half B.
+(The objectness stage's own figures: ``benchmarks/bench_objectness.py``.)
 """
 
 from __future__ import annotations
@@ -70,45 +68,6 @@ def build_cache(args: argparse.Namespace) -> list[dict[str, Any]]:
     with path.open("wb") as f:
         pickle.dump(items, f)
     return items
-
-
-def add_objectness(items: list[dict[str, Any]], args: argparse.Namespace) -> None:
-    """Objectness for cached pools: fit per fold on its training fronts, as the pipeline
-    would, and store it in each test pool (``WeightedPool.objectness``)."""
-    from furniseg.plugins.weighting.objectness import ObjectnessModel
-
-    cfg = compose(["+energy=full", f"depth={args.depth}"])
-    data = DATASETS.build(cfg["data"] | {"n": args.n}).load()
-    pipe = Pipeline(cfg)
-    by_id = {int(it["id"]): it for it in items}
-    t0 = time.perf_counter()
-    for fold, (tr, te) in enumerate(cv_folds(len(data), args.folds, int(cfg.get("seed", 0)))):
-        if fold >= args.fit_folds:
-            break
-        model = ObjectnessModel(use_depth=args.depth == "on").fit([pipe.front(data[i]) for i in tr])
-        for i in te:
-            it = by_id[int(data[i].id)]
-            it["objectness"] = model.predict(pipe.front(data[i]), it["weighted"].boxes)
-    print(f"objectness for {len(items)} pools in {time.perf_counter() - t0:.0f} s", flush=True)
-    true_o, other_o = [], []
-    for it in items:
-        w = it["weighted"]
-        pi, _ = ev.match(w.boxes, it["gt_boxes"])
-        mask = np.zeros(len(w), bool)
-        mask[pi] = True
-        true_o.append(it["objectness"][mask])
-        other_o.append(it["objectness"][~mask])
-    print(f"median objectness: proposals matching a true element "
-          f"{np.median(np.concatenate(true_o)):.3f}, others {np.median(np.concatenate(other_o)):.3f}")  # fmt: skip
-
-
-def with_objectness(items: list[dict[str, Any]], on: bool) -> list[dict[str, Any]]:
-    out = []
-    for it in items:
-        w = copy.copy(it["weighted"])
-        w.objectness = it["objectness"] if on else None
-        out.append(it | {"weighted": w})
-    return out
 
 
 def achievable(items: list[dict[str, Any]], true_labels: bool = True) -> ev.Counts:
@@ -170,21 +129,19 @@ def with_params(energy: dict[str, Any], **changes: dict[str, Any]) -> dict[str, 
 
 
 def candidates(full: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """A few principled variants of ``full``, all differing in how much one more element is
-    worth (the state size term, Eq. 11) or in the data term's share (E_w vs E_c):
-    ``divisor`` 10 is the release's -K/10, null the paper's -K/N (N = pool size), a negative
-    divisor D a small cost +K/|D| per element (a tie-breaker for cover-neutral splits)."""
-    out = {}
-    for d in (10.0, 40.0, None, -400.0, -200.0, -100.0, -50.0):
-        name = "release -K/10" if d == 10.0 else f"divisor {d}"
-        out[name] = with_params(full, state_size={"divisor": d})
-    for w in (2.0, 4.0):
-        out[f"divisor None, weight x{w:g}"] = with_params(
-            full, state_size={"divisor": None}, weight={"weight": w}
+    """Principled variants of ``full``: the form of E_w (Eq. 8) -- the paper's mean, or the
+    sum with its per-element price ``offset`` -- and how much one more element costs (the
+    state size term, Eq. 11: ``divisor`` 10 is the release's -K/10, a negative divisor D a
+    small cost +K/|D| per element)."""
+    out = {"paper (mean E_w, -K/10)": with_params(
+        full, weight={"form": "mean"}, state_size={"divisor": 10.0})}  # fmt: skip
+    out["mean E_w"] = with_params(full, weight={"form": "mean"})
+    for off in (0.4, 0.5, 0.6, 0.7):
+        out[f"summed E_w, offset {off}"] = with_params(full, weight={"form": "sum", "offset": off})
+    for d in (10.0, -50.0):
+        out[f"summed 0.6, divisor {d}"] = with_params(
+            full, weight={"form": "sum", "offset": 0.6}, state_size={"divisor": d}
         )
-    out["divisor None, hard_threshold 0.05"] = with_params(
-        full, state_size={"divisor": None}, overlap={"hard_threshold": 0.05}
-    )
     return out
 
 
@@ -198,7 +155,6 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--tune", action="store_true")
     ap.add_argument("--tune-seeds", type=int, default=3)
-    ap.add_argument("--objectness", action="store_true")
     args = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
@@ -210,15 +166,6 @@ def main() -> None:
     print(f"{len(items)} cached pools (mean {n_props:.0f} proposals), optimizer "
           f"T0={opt_cfg['T0']} T_min={opt_cfg['T_min']} alpha={opt_cfg['alpha']} "
           f"steps={opt_cfg['steps_per_temp']}, seeds={args.seeds}")  # fmt: skip
-    if args.objectness:
-        add_objectness(items, args)
-        full = compose(["+energy=full", f"depth={args.depth}"])["energy"]
-        print(HEAD)
-        for part, sub in (("all", items), ("B", items[1::2])):
-            for on in (False, True):
-                m = run_selection(with_objectness(sub, on), full, opt_cfg, moves, args.tune_seeds)
-                print(row(f"{part}: full, objectness {'on' if on else 'off'}", m), flush=True)
-        return
     print(HEAD)
     print(row("achievable (oracle selection)", ev.metrics(achievable(items))))
     print(row("  same, weighting's argmax labels", ev.metrics(achievable(items, False))))
@@ -239,7 +186,8 @@ def main() -> None:
         print(row("A: " + name, m), flush=True)
     best = max(scores, key=scores.get)
     print(f"chosen on A by structure F1: {best}")
-    for name, energy in (("release -K/10", cands["release -K/10"]), ("full (as configured)", full),
+    paper = "paper (mean E_w, -K/10)"
+    for name, energy in ((paper, cands[paper]), ("full (as configured)", full),
                          (best, cands[best])):  # fmt: skip
         print(row("B: " + name, run_selection(half_b, energy, opt_cfg, moves, args.tune_seeds)))
 

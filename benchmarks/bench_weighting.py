@@ -12,7 +12,6 @@ writes ``docs/images/codewords.png`` (the codewords learnt on the whole dataset)
 from __future__ import annotations
 
 import argparse
-import copy
 import os
 import sys
 import time
@@ -199,12 +198,6 @@ def main(argv: list[str] | None = None) -> int:
         wall, cpu = scoring_time(all_models, fronts[use_depth])
         print(
             f"scoring 1,500 proposals: {wall:.3f} s wall, {cpu:.3f} s CPU per image (median of 10)"
-        )
-        bare = copy.copy(all_models[0])
-        bare.objectness_ = None  # the three factors alone, without the objectness cue
-        wall, cpu = scoring_time([bare], fronts[use_depth])
-        print(
-            f"  of which the three factors (objectness off): {wall:.3f} s wall, {cpu:.3f} s CPU\n"
         )
         sys.stdout.flush()
 

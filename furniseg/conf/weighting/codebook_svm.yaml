@@ -23,5 +23,4 @@ tau: 0.05            # only with calibrate: false: p(I|r,l) = exp(-error/tau) (r
 temper: 1.5          # exponent of the appearance factor if learn_exponents is false
 learn_exponents: true  # factor exponents of Eq. 1 learnt on held-out factor outputs
 svm_c: 3.0
-objectness: false  # the objectness stage (conf/objectness) replaces this older cue
 seed: 0

@@ -4,4 +4,3 @@ name: shape_only
 prior: true     # multiply in the training label frequencies p(l)
 svm_c: 3.0      # C of the RBF SVM (balanced class weights, Platt-calibrated)
 handles: true   # with depth: where protruding handles sit in the rectangle
-objectness: false  # the objectness stage (conf/objectness) replaces this older cue

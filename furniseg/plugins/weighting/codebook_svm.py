@@ -30,7 +30,6 @@ from furniseg.core.registry import WEIGHTING
 from furniseg.core.types import N_LABELS, Front, WeightedPool
 from furniseg.plugins.weighting.appearance import AppearanceModel
 from furniseg.plugins.weighting.features import shape_features
-from furniseg.plugins.weighting.objectness import ObjectnessModel
 from furniseg.plugins.weighting.pooling import image_folds, learn_exponents
 from furniseg.plugins.weighting.shape_prior import (
     ShapePrior,
@@ -73,8 +72,8 @@ class CodebookSVMWeighting(WeightingModel):
     cue (``handles``: where compact blobs sit in the rectangle, in the appearance
     calibration; with depth also where protrusions sit, in the shape prior, beside the
     paper's other depth features), ``temper`` the exponent
-    of the appearance factor, ``svm_c`` the shape SVM's C, ``objectness`` the per-rectangle
-    whole-element cue that scales the entry weights (``objectness``)."""
+    of the appearance factor, ``svm_c`` the shape SVM's C. (Whether a rectangle is
+    an element at all is the ``objectness`` stage's question, not this model's.)"""
 
     def __init__(
         self,
@@ -100,7 +99,6 @@ class CodebookSVMWeighting(WeightingModel):
         temper: float = 1.5,
         learn_exponents: bool = True,
         svm_c: float = 3.0,
-        objectness: bool = True,
         seed: int = 0,
     ) -> None:
         self.use_depth = use_depth
@@ -125,7 +123,6 @@ class CodebookSVMWeighting(WeightingModel):
         self.temper = temper
         self.learn_exponents = learn_exponents
         self.svm_c = svm_c
-        self.objectness = objectness
         self.seed = seed
 
     # -- Eq. 1 -----------------------------------------------------------------------
@@ -155,9 +152,6 @@ class CodebookSVMWeighting(WeightingModel):
             self.exponents_[: len(logs)] = learn_exponents(logs, ys, np.zeros(N_LABELS))
         if self.appearance_ is not None:
             self.appearance_.held_out_log = None  # only needed here; keep saved state small
-        self.objectness_ = None
-        if self.objectness:
-            self.objectness_ = ObjectnessModel(self.use_depth, self.seed).fit(fronts)
         return self
 
     def weigh(self, front: Front, boxes: np.ndarray) -> WeightedPool:
@@ -181,10 +175,6 @@ class CodebookSVMWeighting(WeightingModel):
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()
             logp += exps[2] * np.log(self.label_prior_)
-        obj = None
-        if getattr(self, "objectness_", None) is not None:
-            obj = self.objectness_.predict(front, boxes)
         return WeightedPool(
-            boxes=boxes, probs=normalise_log(logp), front_size=size, factors=factors,
-            objectness=obj,
-        )  # fmt: skip
+            boxes=boxes, probs=normalise_log(logp), front_size=size, factors=factors
+        )

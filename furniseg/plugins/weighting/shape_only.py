@@ -14,7 +14,6 @@ from furniseg.core.interfaces import WeightingModel
 from furniseg.core.registry import WEIGHTING
 from furniseg.core.types import N_LABELS, Front, WeightedPool
 from furniseg.plugins.weighting.features import shape_features
-from furniseg.plugins.weighting.objectness import ObjectnessModel
 from furniseg.plugins.weighting.shape_prior import (
     ShapePrior,
     label_prior,
@@ -29,8 +28,7 @@ class ShapeOnlyWeighting(WeightingModel):
 
     ``svm_c``: the SVM's C; ``prior``: multiply in the label prior p(l);
     ``use_depth``: add the depth cues (set by the ``depth`` group); ``handles``: with depth,
-    also where protruding handles sit (``handles``); ``objectness``: scale the
-    entry weights by the whole-element cue (``objectness``)."""
+    also where protruding handles sit (``handles``)."""
 
     def __init__(
         self,
@@ -38,19 +36,16 @@ class ShapeOnlyWeighting(WeightingModel):
         prior: bool = True,
         svm_c: float = 3.0,
         handles: bool = True,
-        objectness: bool = True,
     ) -> None:
         self.use_depth = use_depth
         self.prior = prior
         self.svm_c = svm_c
         self.handles = handles
-        self.objectness = objectness
 
     def fit(self, fronts: Sequence[Front]) -> ShapeOnlyWeighting:
         _, x, y = training_set(fronts, self.use_depth, self.handles)
         self.shape_ = ShapePrior(C=self.svm_c).fit(x, y)
         self.label_prior_ = label_prior(y)
-        self.objectness_ = ObjectnessModel(self.use_depth).fit(fronts) if self.objectness else None
         return self
 
     def weigh(self, front: Front, boxes: np.ndarray) -> WeightedPool:
@@ -67,5 +62,4 @@ class ShapeOnlyWeighting(WeightingModel):
             probs=normalise_log(logp),
             front_size=size,
             factors={"shape": shape, "prior": prior},
-            objectness=self.objectness_.predict(front, boxes) if self.objectness_ else None,
         )
