@@ -1,7 +1,7 @@
 # P(proposal is one whole element), learned on the training images' real proposal pools
 # (furniseg/plugins/objectness/learned.py); multiplied into the entry weights of E_w.
 name: learned
-fit_images: 50       # training fronts whose pools are generated for it (evenly spaced)
+fit_images: 80       # training fronts whose pools are generated for it (evenly spaced)
 iou: 0.65            # a proposal is an element if its IoU with a true one exceeds this
 max_rows: 60000      # training rows, randomly subsampled above this
 iterations: 300      # boosted trees

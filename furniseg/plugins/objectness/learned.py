@@ -74,7 +74,7 @@ class LearnedObjectness(Objectness):
     def __init__(
         self,
         use_depth: bool = False,
-        fit_images: int = 50,
+        fit_images: int = 80,
         iou: float = 0.65,
         max_rows: int = 60000,
         iterations: int = 300,
