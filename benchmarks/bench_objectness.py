@@ -2,7 +2,7 @@
 what that is worth to selection.
 
     python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
-                                          [--cache PATH] [--fit-images 80]
+                                          [--cache PATH] [--fit-images 80] [--perturb]
 
 Pools come from ``bench_pipeline.py``'s cache (built there if missing: the real pipeline fit
 per fold, every test image run up to the weighted pool). Each proposal is labelled an
@@ -13,7 +13,9 @@ images -- and scores the held-out fold's pools. Printed: ROC AUC over all propos
 against each kind of confusion (fragment: > 80% inside one true element; merge: holds two
 or more; shifted; other), then structure/label figures of the selection with the paper's
 mean E_w (``+energy=paper``'s form, with full's state size) and with ``full``'s summed E_w,
-and with an oracle objectness (1 for elements, 0 otherwise) as the ceiling.
+and with an oracle objectness (1 for elements, 0 otherwise) as the ceiling. ``--perturb``
+also scores the same boxes on the test fronts after blur, noise and halved contrast (and,
+with depth, extra depth noise and dropouts) the classifier never saw in training.
 """
 
 from __future__ import annotations
@@ -35,6 +37,25 @@ from furniseg.core.config import compose  # noqa: E402
 from furniseg.core.experiment import cv_folds  # noqa: E402
 from furniseg.core.pipeline import Pipeline, build_components  # noqa: E402
 from furniseg.core.registry import DATASETS, MOVES, OBJECTNESS  # noqa: E402
+
+
+def perturb(front, seed: int):  # noqa: ANN001, ANN201
+    """Blur, noise and halved contrast (as bench_proposals.py), plus 4 mm depth noise and
+    10 % dropouts when there is depth."""
+    import cv2
+
+    from furniseg.core.types import Front
+
+    rng = np.random.default_rng(seed)
+    img = cv2.GaussianBlur(front.rgb.astype(np.float32), (0, 0), 1.2)
+    img = (img - img.mean()) * 0.5 + img.mean() + rng.normal(0, 6, img.shape)
+    depth = front.depth
+    if depth is not None:
+        depth = depth + rng.normal(0, 0.004, depth.shape).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.1] = 0.0
+    rgb = np.clip(img, 0, 255).astype(np.uint8)
+    return Front(front.sample_id, rgb, depth, front.H, front.gt_boxes, front.gt_labels)
+
 
 VARIANTS = {"gradients only": {"valleys": False}, "gradients + valleys": {"valleys": True}}
 
@@ -64,6 +85,7 @@ def main() -> None:
     ap.add_argument("--depth", default="on", choices=["on", "off"])
     ap.add_argument("--cache", default="")
     ap.add_argument("--fit-images", type=int, default=80)
+    ap.add_argument("--perturb", action="store_true")
     args = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.fit_folds = args.folds
@@ -83,7 +105,7 @@ def main() -> None:
     results = []
     for name, params in VARIANTS.items():
         t0 = time.perf_counter()
-        scored = {}
+        scored, bent = {}, {}
         for tr, te in cv_folds(len(data), args.folds, int(cfg.get("seed", 0))):
             model = OBJECTNESS.build(
                 cfg["objectness"] | params | {"fit_images": args.fit_images},
@@ -94,6 +116,10 @@ def main() -> None:
             for i in te:
                 sid = int(data[i].id)
                 scored[sid] = model.score(fronts[sid], None, items[sid]["weighted"].boxes)
+                if args.perturb:
+                    bent[sid] = model.score(
+                        perturb(fronts[sid], sid), None, items[sid]["weighted"].boxes
+                    )
         secs = time.perf_counter() - t0
         s = np.concatenate([scored[i] for i in items])
         k = np.concatenate([kinds[i] for i in items])
@@ -102,13 +128,16 @@ def main() -> None:
             sel = (k == 0) | (k == kind)
             aucs.append(roc_auc_score(k[sel] == 0, s[sel]))
         results.append((name, aucs, scored, secs))
+        if args.perturb:
+            aucs_p = [roc_auc_score(k == 0, np.concatenate([bent[i] for i in items]))]
+            results.append((f"{name}, perturbed", aucs_p, bent, secs))
     oracle = {i: (kinds[i] == 0).astype(float) for i in items}
     print(f"{len(items)} pools, {np.mean([len(it['weighted']) for it in items.values()]):.0f} "
           f"proposals each, share of elements {np.mean(np.concatenate(list(kinds.values())) == 0):.3f}")  # fmt: skip
-    print(f"\n{'objectness features':<24} {'AUC':>6} {'frag':>6} {'merge':>6} {'shift':>6} "
+    print(f"\n{'objectness features':<34} {'AUC':>6} {'frag':>6} {'merge':>6} {'shift':>6} "
           f"{'other':>6} {'fit+score s':>11}")  # fmt: skip
     for name, aucs, _, secs in results:
-        print(f"{name:<24} " + " ".join(f"{a:6.3f}" for a in aucs) + f" {secs:11.0f}")
+        print(f"{name:<34} " + " ".join(f"{a:6.3f}" for a in aucs) + f" {secs:11.0f}")
     print("\n" + HEAD)
     for name, scores in [(r[0], r[2]) for r in results] + [("oracle objectness", oracle)]:
         pools = []
@@ -118,7 +147,7 @@ def main() -> None:
             pools.append(it | {"weighted": w})
         for ename, energy in energies.items():
             m = run_selection(pools, energy, cfg["optimizer"], moves, 1)
-            print(row(f"{name[:18]}, {ename}", m), flush=True)
+            print(row(f"{name[:22]}, {ename}", m), flush=True)
 
 
 if __name__ == "__main__":
