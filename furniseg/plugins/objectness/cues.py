@@ -26,9 +26,14 @@ COVER_LEVEL = 0.3  # a side pixel "has an edge" above this share of the 95th per
 N_PER_MAP = 7
 
 
-def soft_gradients(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """|∂x|, |∂y| scaled by their 95th percentiles and clipped to [0, 1]."""
-    g = cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
+def smoothed(img: np.ndarray) -> np.ndarray:
+    """The channel as float32, Gaussian-smoothed (σ = 1 px): the input of every cue map."""
+    return cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
+
+
+def soft_gradients(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """|∂x|, |∂y| of a ``smoothed`` channel, scaled by their 95th percentiles and clipped
+    to [0, 1]."""
     out = []
     for dx, dy in ((1, 0), (0, 1)):
         a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
@@ -107,14 +112,13 @@ def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     return np.concatenate(feats, axis=1)
 
 
-def valley_maps(img: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """Thin valleys across vertical and horizontal lines: how far the pixel lies beyond
-    *both* neighbours ``reach`` px either side (the smaller of the two differences, times
-    ``sign``, clipped at 0 -- so the flanks of a ridge give nothing), scaled by the 99th
-    percentile (valleys are sparse). A gap between two fronts is a valley in depth (farther:
+def valley_maps(m: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Thin valleys of a ``smoothed`` channel across vertical and horizontal lines: how far
+    the pixel lies beyond *both* neighbours ``reach`` px either side (the smaller of the two
+    differences, times ``sign``, clipped at 0 -- so the flanks of a ridge give nothing),
+    scaled by the 99th percentile (valleys are sparse). A gap between two fronts is a valley in depth (farther:
     sign +1) and usually a dark line in the image (sign -1); a handle is a ridge in depth
     (nearer), so this tells a cut along a handle from a border, which |gradient| cannot."""
-    m = cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
     p = cv2.copyMakeBorder(m, reach, reach, reach, reach, cv2.BORDER_REPLICATE)
     h, w = m.shape
     rows = slice(reach, reach + h)
@@ -135,9 +139,10 @@ def map_cues(img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0) -> np
     """(N, 2 × N_PER_MAP) cues of one image channel from its gradients (``_cues_of``), and
     with ``valley_sign`` ≠ 0 another 2 × N_PER_MAP from its thin valleys (``valley_maps``)."""
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
-    feats = [_cues_of(*soft_gradients(img), boxes)]
+    g = smoothed(img)
+    feats = [_cues_of(*soft_gradients(g), boxes)]
     if valley_sign:
-        feats.append(_cues_of(*valley_maps(img, valley_sign), boxes))
+        feats.append(_cues_of(*valley_maps(g, valley_sign), boxes))
     return np.concatenate(feats, axis=1)
 
 

@@ -28,6 +28,7 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from threadpoolctl import threadpool_limits
 
 from furniseg.core.errors import ConfigError
+from furniseg.core.geometry import box_iou
 from furniseg.core.interfaces import Objectness
 from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
@@ -53,12 +54,7 @@ def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """(N,) the best IoU of each box with a true box (0 without true boxes)."""
     if not len(gt) or not len(boxes):
         return np.zeros(len(boxes))
-    a, b = boxes[:, None, :], gt[None, :, :]
-    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
-    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
-    inter = iw * ih
-    area = lambda x: (x[..., 2] - x[..., 0]) * (x[..., 3] - x[..., 1])  # noqa: E731
-    return (inter / np.maximum(area(a) + area(b) - inter, 1e-9)).max(axis=1)
+    return box_iou(boxes, gt).max(axis=1)
 
 
 @OBJECTNESS.register("learned")
