@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
-from furniseg.core.errors import ConfigError
-from furniseg.core.registry import ENERGY_TERMS
+from typing import Literal
 
-FORMS = ("mean", "sum")
+from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
+from furniseg.core.registry import ENERGY_TERMS
 
 
 @ENERGY_TERMS.register("weight")
@@ -22,9 +21,7 @@ class Weight(EnergyTerm):
     carry objectness, the summed form can (measured in ``benchmarks/bench_pipeline.py``).
     Cache: (K, sum of 1 - w)."""
 
-    def __init__(self, form: str = "mean", offset: float = 0.5) -> None:
-        if form not in FORMS:
-            raise ConfigError(f"energy.terms.weight.form: {form!r} is not one of {FORMS}")
+    def __init__(self, form: Literal["mean", "sum"] = "mean", offset: float = 0.5) -> None:
         self.form = form
         self.offset = offset
 

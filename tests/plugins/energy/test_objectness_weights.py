@@ -44,7 +44,7 @@ def test_summed_weight_term_adds_an_element_only_above_the_offset():
     mean = ENERGY_TERMS.build({"name": "weight"})
     # the paper's mean form cannot say no: a 0.4-weight element lowers a poor state's mean
     assert mean.total(ctx, State(ctx, [6])) > mean.total(ctx, State(ctx, [6, 4]))
-    with pytest.raises(ConfigError, match="form"):
+    with pytest.raises(ConfigError, match=r"form: expected one of 'mean', 'sum', got 'median'"):
         ENERGY_TERMS.build({"name": "weight", "form": "median"})
 
 
