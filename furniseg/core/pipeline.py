@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,9 @@ from furniseg.core.types import (
     EdgeMap,
     Elements,
     Front,
+    Lines,
     Prediction,
+    ProposalPool,
     Sample,
     WeightedPool,
 )
@@ -123,10 +125,23 @@ class Pipeline:
 
     def proposals(self, front: Front) -> tuple[EdgeMap, np.ndarray]:
         """The edge map and the augmented proposal boxes of a front (fitted stages)."""
+        edges, _, pool = self._propose(front)
+        return edges, pool.boxes
+
+    def _propose(
+        self, front: Front, lap: Callable[[str], None] = lambda name: None
+    ) -> tuple[EdgeMap, Lines, ProposalPool]:
+        """edges -> lines -> proposals -> augmentation; ``lap(stage)`` after each."""
         p = self.plugins
         edges = p["edges"].detect(front)
-        pool = p["proposer"].propose(front, edges, p["lines"].detect(front, edges))
-        return edges, p["augment"].augment(front, edges, pool).boxes
+        lap("edges")
+        lines = p["lines"].detect(front, edges)
+        lap("lines")
+        pool = p["proposer"].propose(front, edges, lines)
+        lap("proposer")
+        pool = p["augment"].augment(front, edges, pool)
+        lap("augment")
+        return edges, lines, pool
 
     def weigh(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> WeightedPool:
         """The weighted pool: p(l | r, I) from the weighting, objectness from its stage."""
@@ -158,28 +173,23 @@ class Pipeline:
         t0 = time.perf_counter() if t0 is None else t0
         p = self.plugins
 
-        def lap(name: str, start: float) -> float:
-            now = time.perf_counter()
-            t[name] = now - start
-            return now
+        last = [t0]
 
-        s = lap("rectify", t0)
-        edges = p["edges"].detect(front)
-        s = lap("edges", s)
-        lines = p["lines"].detect(front, edges)
-        s = lap("lines", s)
-        pool = p["proposer"].propose(front, edges, lines)
-        s = lap("proposer", s)
-        pool = p["augment"].augment(front, edges, pool)
-        s = lap("augment", s)
+        def lap(name: str) -> None:
+            now = time.perf_counter()
+            t[name] = now - last[0]
+            last[0] = now
+
+        lap("rectify")
+        edges, lines, pool = self._propose(front, lap)
         weighted = p["weighting"].weigh(front, pool.boxes)
-        s = lap("weighting", s)
+        lap("weighting")
         weighted = self._with_objectness(front, edges, weighted)
-        s = lap("objectness", s)
+        lap("objectness")
         seed = image_seed(self.seed, sample_id) if seed is None else seed
         selection = p["optimizer"].select(weighted, self.terms, self.moves, seed)
-        s = lap("selection", s)
-        t["total"] = s - t0
+        lap("selection")
+        t["total"] = last[0] - t0
         rect = selection.entries // N_LABELS
         labels = (selection.entries % N_LABELS).astype(np.int64)
         fboxes = weighted.boxes[rect].reshape(-1, 4)
