@@ -26,6 +26,7 @@ ALWAYS = (
     "time/per_image_s",
     "time/train_s",
     "time/total_s",
+    "resources/peak_rss_mb",
     "sampler/proposals_per_s",
     "sampler/acceptance",
 )

@@ -159,6 +159,7 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         (out / "config.json").write_text(json.dumps(cfg, indent=2))
         result = _run_folds(cfg, run, rec)
         result["time/total_s"] = time.perf_counter() - t_start
+        result["resources/peak_rss_mb"] = peak_rss_mb()
         run.log_metrics(result)
         (out / "metrics.json").write_text(json.dumps(result, indent=2, sort_keys=True))
         status = "FINISHED"
@@ -226,6 +227,18 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
         run.log_artifacts(model_dir, "model")
         run.set_tags({"furniseg.model_dir": str(model_dir)})
     return result
+
+
+def peak_rss_mb() -> float:
+    """Peak resident memory of this process, or of its largest finished worker (n_jobs > 1),
+    in MiB (Linux reports ru_maxrss in KiB)."""
+    import resource
+
+    kib = max(
+        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+        resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,
+    )
+    return kib / 1024.0
 
 
 def predict_many(pipe: Pipeline, samples: Sequence[Sample], n_jobs: int) -> Iterator[Prediction]:
