@@ -2,6 +2,7 @@
 
     python benchmarks/bench_baseline.py [--n 40] [--folds 2] [--weighting shape_only]
                                         [--energy full] [--depth off] [--sweep SEEDS]
+                                        [--confidence C]
 
 Built-in synthetic dataset, k-fold cross-validation (folds fixed by seed 0, as the
 experiment runner makes them). In each fold both pipelines -- the real ``Pipeline`` from
@@ -9,7 +10,9 @@ experiment runner makes them). In each fold both pipelines -- the real ``Pipelin
 the training images and then segment every test image one after the other (interleaved, so
 machine load hits both alike). Prints structure precision/recall/F1, label accuracies and
 ``segmentation/combined`` over all test images, the median seconds per image (whole
-pipeline, and selection alone), the speed ratio, and the baseline's bounds on K.
+pipeline, and selection alone), the speed ratio, and the baseline's bounds on K against
+the true count -- both the configured ones (packing over the confident hypotheses) and, on
+the same weighted pools, the shape-only ones of ``confidence: 0`` (bounds alone, no chains).
 
 ``--sweep`` then re-runs the selection alone of both optimizers on the same weighted pools
 for each schedule of ``SCHEDULES`` (F1, combined, median selection seconds per image),
@@ -26,6 +29,7 @@ import numpy as np
 
 from furniseg.core import evaluation as ev
 from furniseg.core.config import compose
+from furniseg.core.energy import EnergyContext
 from furniseg.core.experiment import cv_folds, score_prediction
 from furniseg.core.geometry import front_to_image
 from furniseg.core.pipeline import Pipeline, image_seed
@@ -87,6 +91,16 @@ def chain_counts(sample, pred, entries) -> ev.Counts:  # noqa: ANN001
     return ev.evaluate_image(boxes, np.asarray(entries) % 3, sample.boxes, sample.labels)
 
 
+def bound_summary(title: str, rows: list[tuple[int, int, int, int, int]]) -> None:
+    """rows: (K_min, K_max, chosen K, true K, confident set size) per image."""
+    b = np.array(rows, dtype=np.float64)
+    inside = np.mean((b[:, 0] <= b[:, 3]) & (b[:, 3] <= b[:, 1]))
+    print(f"{title}: mean K_min {b[:, 0].mean():.1f}, K_max {b[:, 1].mean():.1f} vs true "
+          f"{b[:, 3].mean():.1f}; chains/image {np.mean(b[:, 1] - b[:, 0] + 1):.1f}; true K inside "
+          f"{100 * inside:.0f}%, below K_min {100 * np.mean(b[:, 3] < b[:, 0]):.0f}%, above K_max "
+          f"{100 * np.mean(b[:, 3] > b[:, 1]):.0f}%; confident set {b[:, 4].mean():.0f}")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=40, help="synthetic images")
@@ -96,6 +110,8 @@ def main() -> None:
     ap.add_argument("--depth", default="off", choices=["on", "off"])
     ap.add_argument("--sweep", type=int, default=0, metavar="SEEDS",
                     help="then the schedule sweep over this many chain seeds")  # fmt: skip
+    ap.add_argument("--confidence", type=float, default=None,
+                    help="the baseline's optimizer.confidence (default: its YAML)")  # fmt: skip
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -104,7 +120,11 @@ def main() -> None:
     extra = [f"+energy={args.energy}", f"depth={args.depth}"]
     if args.weighting:
         extra.append(f"weighting={args.weighting}")
-    cfgs = {opt: compose([*extra, f"optimizer={opt}"]) for opt, _ in ROWS}
+    over = {
+        "pohlen": [] if args.confidence is None else [f"optimizer.confidence={args.confidence}"]
+    }
+    cfgs = {opt: compose([*extra, f"optimizer={opt}", *over.get(opt, ())]) for opt, _ in ROWS}
+    shape_only = OPTIMIZERS.build({**dict(cfgs["pohlen"]["optimizer"]), "confidence": 0.0})
 
     counts = {opt: ev.Counts() for opt, _ in ROWS + ABLATIONS}
     bounds_s: list[float] = []
@@ -112,7 +132,10 @@ def main() -> None:
     select_s: dict[str, list[float]] = {opt: [] for opt, _ in ROWS}
     proposals: dict[str, list[int]] = {opt: [] for opt, _ in ROWS}
     ratios: list[float] = []
-    bounds: list[tuple[int, int, int, int]] = []  # (K_min, K_max, chosen K, true K)
+    bounds: list[tuple[int, int, int, int, int]] = []  # K_min, K_max, chosen, true, |C|
+    bounds0: list[tuple[int, int, int, int, int]] = []  # the same, shape-only bounds
+    pool_sizes: list[int] = []
+    pruned_sizes: list[int] = []
     cached: dict[str, list] = {opt: [] for opt, _ in ROWS}  # (sample, prediction, pipeline)
     for fold, (tr, te) in enumerate(cv_folds(len(data), args.folds, seed=0)):
         pipes = {opt: Pipeline(cfgs[opt]).fit([data[i] for i in tr]) for opt, _ in ROWS}
@@ -131,8 +154,13 @@ def main() -> None:
                 if opt == "pohlen" and "k_bounds" in pred.selection.info:
                     lo, hi = pred.selection.info["k_bounds"]
                     chosen = int(pred.selection.info.get("chosen_k", len(pred.elements)))
-                    bounds.append((lo, hi, chosen, len(s.boxes)))
                     info = pred.selection.info
+                    bounds.append((lo, hi, chosen, len(s.boxes), info["confident_size"]))
+                    pool_sizes.append(info["pool_size"])
+                    pruned_sizes.append(info["pruned_size"])
+                    ctx = EnergyContext.from_pool(pred.weighted, max_elements=64)
+                    lo0, hi0, *_, n0 = shape_only.bounds(ctx, image_seed(0, s.id))
+                    bounds0.append((lo0, hi0, 0, len(s.boxes), n0))
                     bounds_s.append(float(info.get("bounds_seconds", 0.0)))
                     by_k = {k: chain_counts(s, pred, e) for k, e in info["entries_by_k"].items()}
                     low = min(info["energy_by_k"], key=info["energy_by_k"].__getitem__)
@@ -172,11 +200,12 @@ def main() -> None:
     )
     if bounds:
         b = np.array(bounds)
-        inside = np.mean((b[:, 0] <= b[:, 3]) & (b[:, 3] <= b[:, 1]))
-        print(f"baseline bounds: mean K_min {b[:, 0].mean():.1f}, mean K_max {b[:, 1].mean():.1f}, "
-              f"mean chains/image {np.mean(b[:, 1] - b[:, 0] + 1):.1f}, chosen K {b[:, 2].mean():.1f}"
-              f" vs true {b[:, 3].mean():.1f}; true K inside the bounds on {100 * inside:.0f}% of"
-              f" images; bounds + pruning {statistics.median(bounds_s):.3f} s/image (median)")  # fmt: skip
+        print(f"baseline: chosen K {b[:, 2].mean():.1f} vs true {b[:, 3].mean():.1f}; pool "
+              f"{np.mean(pool_sizes):.0f} rectangles, pruned {np.mean(pruned_sizes):.0f}; bounds + "
+              f"pruning {statistics.median(bounds_s):.3f} s/image (median)")  # fmt: skip
+        conf = cfgs["pohlen"]["optimizer"]["confidence"]
+        bound_summary(f"bounds, confidence {conf}", bounds)
+        bound_summary("bounds, shape only (confidence 0, same pools)", bounds0)
     if args.sweep:
         sweep(cached, cfgs, args.sweep)
 

@@ -21,7 +21,12 @@ from furniseg.core.interfaces import Optimizer
 from furniseg.core.modularity import layout_spread, leaf_clusters
 from furniseg.core.registry import OPTIMIZERS
 from furniseg.core.types import N_LABELS, Selection, WeightedPool
-from furniseg.plugins.optimizers.pohlen_bounds import cover_number, packing_number, prune
+from furniseg.plugins.optimizers.pohlen_bounds import (
+    confident_set,
+    cover_number,
+    packing_number,
+    prune,
+)
 from furniseg.plugins.optimizers.pohlen_chain import run_chain
 
 NO_DEPTH_FACTOR = "no_depth"  # a weighting may put its depth-free p(l | r, I) here
@@ -92,10 +97,12 @@ def most_modular(answers: Sequence[ChainAnswer]) -> int:
 class Pohlen(sampler.Annealing, Optimizer):
     """Fixed-dimension simulated annealing between shape-only bounds, most modular answer.
 
-    1. Packing number K_max on the whole pool, the pruning step around the packing, cover
-       number K_min on the pruned pool (definitions in ``pohlen_bounds``; thresholds
-       ``overlap_threshold``, ``cover_fraction``, ``iou``, ``iou_modular``, ``modular_tol``;
-       K_max is capped at ``k_max``).
+    1. Packing number K_max over the *confident* hypotheses (best entry weight
+       max_l w(r, l) >= ``confidence``, w = Eq. 8's weight: p(l | r, I) times the objectness),
+       the pruning step around that packing over the whole pool, cover number K_min on the
+       pruned pool (definitions in ``pohlen_bounds``; thresholds ``overlap_threshold``,
+       ``cover_fraction``, ``iou``, ``iou_modular``, ``modular_tol``; K_max is capped at
+       ``k_max``). ``confidence: 0`` is the shape-only packing over the whole pool.
     2. For every K in [K_min, K_max]: one annealing chain over the pruned pool, exchange
        moves only, the energy ``terms`` passed in (the ones ``rjmcmc`` gets), geometric
        cooling T0 -> T_min by ``alpha`` with ``steps_per_temp`` proposals per temperature
@@ -117,6 +124,7 @@ class Pohlen(sampler.Annealing, Optimizer):
         steps_per_temp: int = 1000,
         patience: int = 0,
         overlap_threshold: float = 0.15,
+        confidence: float = 0.3,
         cover_fraction: float = 0.9,
         iou: float = 0.45,
         iou_modular: float = 0.8,
@@ -133,6 +141,7 @@ class Pohlen(sampler.Annealing, Optimizer):
         self.steps_per_temp = steps_per_temp
         self.patience = patience
         self.overlap_threshold = overlap_threshold
+        self.confidence = confidence
         self.cover_fraction = cover_fraction
         self.iou = iou
         self.iou_modular = iou_modular
@@ -145,17 +154,22 @@ class Pohlen(sampler.Annealing, Optimizer):
 
     def bounds(
         self, ctx: EnergyContext, seed: int = 0
-    ) -> tuple[int, int, np.ndarray, np.ndarray, dict[int, float]]:
-        """(K_min, K_max, packing, kept rectangles, coverage by K); K_max is capped."""
+    ) -> tuple[int, int, np.ndarray, np.ndarray, dict[int, float], int]:
+        """(K_min, K_max, packing, kept rectangles, coverage by K, size of the confident
+        set); K_max is capped. Indices are into the whole pool."""
         thr = self.overlap_threshold
-        _, packing = packing_number(ctx.ratio, ctx.areas, thr, self.packing_iterations, seed)
+        conf = confident_set(ctx.probs, self.confidence)
+        ix = np.ix_(conf, conf)
+        _, packing = packing_number(ctx.ratio[ix], ctx.areas[conf], thr,
+                                    self.packing_iterations, seed)  # fmt: skip
+        packing = conf[packing]
         keep = prune(ctx.boxes, packing, self.iou, self.iou_modular, self.modular_tol)
         sub = sub_context(ctx, keep)
         k_hi = int(min(len(packing), self.k_max, ctx.max_elements))
         k_lo, _, share = cover_number(
             sub.ratio, sub.inter, sub.areas, sub.omega, k_hi, self.cover_fraction, thr
         )
-        return int(k_lo), k_hi, packing, keep, share
+        return int(k_lo), k_hi, packing, keep, share, len(conf)
 
     def select(
         self, pool: WeightedPool, terms: Sequence[Any], moves: Sequence[Any], seed: int
@@ -168,7 +182,7 @@ class Pohlen(sampler.Annealing, Optimizer):
             return Selection(np.zeros(0, dtype=np.int64), 0.0, info=_empty_info())
         ctx = EnergyContext.from_pool(pool, max_elements=64)
         labels = fixed_labels(pool)
-        k_lo, k_hi, packing, keep, cover_share = self.bounds(ctx, seed)
+        k_lo, k_hi, packing, keep, cover_share, n_conf = self.bounds(ctx, seed)
         bounds_s = time.perf_counter() - t_start
         n_packing = len(packing)
         if self.fixed_k is not None:
@@ -228,6 +242,7 @@ class Pohlen(sampler.Annealing, Optimizer):
             "entries_by_k": {a.k: to_pool(a.entries) for a in answers},
             "trace_by_k": {k: r.trace for k, r in zip(ks, results, strict=True)},
             "pool_size": len(pool),
+            "confident_size": n_conf,
             "pruned_size": len(keep),
             "temperatures": temps,
         }

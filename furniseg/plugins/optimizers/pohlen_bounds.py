@@ -6,8 +6,19 @@ before annealing at each fixed dimension. Definitions used here (``thr`` = 0.15,
 overlap limit of Eq. 7's hard barrier; "compatible" = every pair overlaps at most ``thr``
 of the smaller area):
 
-* **packing number** K_max: the largest number of pairwise compatible rectangles of the
-  pool, i.e. a maximum independent set of the conflict graph -- found by min-degree greedy
+* **confident hypotheses** C: the rectangles r whose best entry weight
+  max_l w(r, l) >= ``confidence``, with w the weight the energy reads (Eq. 8: the
+  weighting's p(l | r, I) times the objectness stage's P(r is one whole element),
+  ``core.energy.entry_weights``) -- the detections a detector would keep, scored as
+  objectness x class probability. Never empty (the best-weighted rectangle at least). With
+  no objectness stage w = p(l | r, I), whose maximum over the three labels is >= 1/3, so any
+  ``confidence`` <= 1/3 keeps every rectangle: the shape-only bounds of [26].
+  Why: the packing number over a pool that holds every fragment of every element (splits,
+  same-size twins, ~1,000 rectangles) counts fragments, not elements (K_max 38.6 against
+  6.7 true elements on the synthetic benchmark); over C it counts the elements the pool
+  believes in (docs/baseline.md has the figures).
+* **packing number** K_max: the largest number of pairwise compatible rectangles of C,
+  i.e. a maximum independent set of C's conflict graph -- found by min-degree greedy
   plus iterated local search ((1,2)-swaps, forced insertions). Among packings of that size
   the one covering more area is kept. A heuristic: the true maximum may be larger.
 * **cover number** K_min: the smallest K for which some compatible selection of K
@@ -15,14 +26,29 @@ of the smaller area):
   order, Σ|r| - Σ|r_i ∩ r_j|, exact when no three overlap). Each K's best cover is grown
   from the K-1 one and improved by 1-for-1 swaps. If no K <= K_max reaches it, "well"
   falls back to ``cover_fraction`` of the best coverage found.
-* **pruning**: for each packing rectangle p, keep the hypotheses with IoU >= ``iou`` to p,
-  or >= ``iou_modular`` if p is *modular*: another packing rectangle has width and height
-  each within ``modular_tol`` px of p's.
+* **pruning**: for each packing rectangle p, keep the hypotheses *of the whole pool* (not
+  only C) with IoU >= ``iou`` to p, or >= ``iou_modular`` if p is *modular*: another
+  packing rectangle has width and height each within ``modular_tol`` px of p's. The cover
+  number and the chains work on this pruned pool.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+
+def confident_set(weights: np.ndarray, threshold: float) -> np.ndarray:
+    """Sorted indices of the confident hypotheses: rows of the (N, 3) entry weights whose
+    maximum is >= ``threshold``; the best row when none is (so the bounds always exist)."""
+    w = np.asarray(weights, dtype=np.float64)
+    if len(w) == 0:
+        return np.zeros(0, dtype=np.int64)
+    w = w.reshape(len(w), -1)
+    best = w.max(axis=1)
+    keep = best >= threshold
+    if not keep.any():
+        keep[int(np.argmax(best))] = True
+    return np.flatnonzero(keep).astype(np.int64)
 
 
 def conflict_graph(ratio: np.ndarray, threshold: float) -> np.ndarray:
