@@ -36,6 +36,8 @@ ABLATIONS = {
     "shape only": dict(appearance=False, shape=True, prior=False),
     "prior only": dict(appearance=False, shape=False, prior=True),
     "all": dict(appearance=True, shape=True, prior=True),
+    "all, no context": dict(appearance=True, shape=True, prior=True, context=False),
+    "shape only, no context": dict(appearance=False, shape=True, prior=False, context=False),
 }
 
 

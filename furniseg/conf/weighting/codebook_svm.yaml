@@ -18,6 +18,9 @@ max_patches: 3000    # per class, training patches subsampled above this
 calibrate: true      # map held-out codebook residuals to likelihoods (logistic regression)
 cues: true           # add brightness/contrast/texture/colour/handle-layout cues to it
 handles: true        # handle cue: compact blobs (RGB, appearance) and protrusions (depth, shape prior)
+context: true        # layout context in the shape prior: straight image edges repeating the
+                     # rectangle above/below/beside it, its position in the front (never the
+                     # other proposals, so oracle and pool scoring read the same cue)
 inner_folds: 3       # inner folds of the held-out residuals
 tau: 0.05            # only with calibrate: false: p(I|r,l) = exp(-error/tau) (release 0.01)
 temper: 1.5          # exponent of the appearance factor if learn_exponents is false

@@ -71,7 +71,9 @@ class CodebookSVMWeighting(WeightingModel):
     ``channels`` gradient magnitude (paper) or |∂x|, |∂y| apart, ``handles`` the handle
     cue (``handles``: where compact blobs sit in the rectangle, in the appearance
     calibration; with depth also where protrusions sit, in the shape prior, beside the
-    paper's other depth features), ``temper`` the exponent
+    paper's other depth features), ``context`` the layout context of the shape prior
+    (``context``: do straight edges of the image repeat the rectangle one height above or
+    below, one width beside it, where it sits in the front), ``temper`` the exponent
     of the appearance factor, ``svm_c`` the shape SVM's C. (Whether a rectangle is
     an element at all is the ``objectness`` stage's question, not this model's.)"""
 
@@ -95,6 +97,7 @@ class CodebookSVMWeighting(WeightingModel):
         calibrate: bool = True,
         cues: bool = True,
         handles: bool = True,
+        context: bool = True,
         inner_folds: int = 3,
         temper: float = 1.5,
         learn_exponents: bool = True,
@@ -119,6 +122,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.calibrate = calibrate
         self.cues = cues
         self.handles = handles
+        self.context = context
         self.inner_folds = inner_folds
         self.temper = temper
         self.learn_exponents = learn_exponents
@@ -131,8 +135,9 @@ class CodebookSVMWeighting(WeightingModel):
         y = [np.asarray(f.gt_labels, dtype=np.int64) for f in fronts]
         self.label_prior_ = label_prior(np.concatenate(y) if y else np.zeros(0, dtype=np.int64))
         self.shape_ = None
+        self.shape_context_ = bool(self.context)  # what the SVM was trained on
         if self.shape:
-            per_front, x, ys = training_set(fronts, self.use_depth, self.handles)
+            per_front, x, ys = training_set(fronts, self.use_depth, self.handles, self.context)
             self.shape_ = ShapePrior(C=self.svm_c).fit(x, ys)
         self.appearance_ = None
         if self.appearance:
@@ -170,7 +175,10 @@ class CodebookSVMWeighting(WeightingModel):
             logp += exps[0] * log_app
         if self.shape and n:
             depth = front.depth if self.use_depth else None
-            factors["shape"] = self.shape_.predict(shape_features(boxes, size, depth, self.handles))
+            # a model saved before the context cue was trained without it
+            gray = front.gray if getattr(self, "shape_context_", False) else None
+            x = shape_features(boxes, size, depth, self.handles, gray)
+            factors["shape"] = self.shape_.predict(x)
             logp += exps[1] * np.log(factors["shape"])
         if self.prior:
             factors["prior"] = np.broadcast_to(self.label_prior_, (n, N_LABELS)).copy()

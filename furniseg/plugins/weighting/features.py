@@ -98,10 +98,16 @@ def shape_features(
     front_size: tuple[int, int],
     depth: np.ndarray | None,
     handles: bool = False,
+    gray: np.ndarray | None = None,
 ) -> np.ndarray:
     """Shape-prior features: RGB ones, plus depth ones when ``depth`` is given (with
-    ``handles`` also where protruding handles sit, ``handles.depth_handle_cues``)."""
+    ``handles`` also where protruding handles sit, ``handles.depth_handle_cues``), plus
+    the layout context read from ``gray`` when it is given (``context``)."""
     feats = rgb_shape_features(boxes, front_size)
+    if gray is not None:
+        from furniseg.plugins.weighting.context import context_features
+
+        feats = np.concatenate([feats, context_features(gray, boxes)], axis=1)
     if depth is not None:
         parts = [feats, depth_shape_features(boxes, depth)]
         if handles:

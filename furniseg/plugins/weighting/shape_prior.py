@@ -16,6 +16,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 from furniseg.core.types import N_LABELS, Front
+from furniseg.plugins.weighting.context import CONTEXT_FEATURES
 from furniseg.plugins.weighting.features import shape_features
 from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
@@ -30,7 +31,7 @@ def label_prior(labels: np.ndarray, smoothing: float = 1.0) -> np.ndarray:
 
 
 def training_set(
-    fronts: Sequence[Front], use_depth: bool, handles: bool = False
+    fronts: Sequence[Front], use_depth: bool, handles: bool = False, context: bool = False
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
     """Shape features and labels of every ground-truth rectangle of ``fronts``."""
     feats, labels = [], []
@@ -38,9 +39,11 @@ def training_set(
         if len(f.gt_boxes) == 0:
             continue
         depth = f.depth if use_depth else None
-        feats.append(shape_features(f.gt_boxes, (f.height, f.width), depth, handles))
+        gray = f.gray if context else None
+        feats.append(shape_features(f.gt_boxes, (f.height, f.width), depth, handles, gray))
         labels.append(np.asarray(f.gt_labels, dtype=int))
     n_feat = 4 + ((6 + (len(HANDLE_FEATURES) if handles else 0)) if use_depth else 0)
+    n_feat += len(CONTEXT_FEATURES) if context else 0
     x = np.concatenate(feats) if feats else np.zeros((0, n_feat))
     y = np.concatenate(labels) if labels else np.zeros((0,), dtype=int)
     return feats, x, y
