@@ -91,6 +91,15 @@ def chain_counts(sample, pred, entries) -> ev.Counts:  # noqa: ANN001
     return ev.evaluate_image(boxes, np.asarray(entries) % 3, sample.boxes, sample.labels)
 
 
+def same_weighted_pool(a, b) -> bool:  # noqa: ANN001
+    """Like for like: the same rectangles with the same weights and objectness."""
+    if a.boxes.shape != b.boxes.shape or not np.array_equal(a.boxes, b.boxes):
+        return False
+    oa = np.ones(len(a)) if a.objectness is None else a.objectness
+    ob = np.ones(len(b)) if b.objectness is None else b.objectness
+    return bool(np.allclose(a.probs, b.probs) and np.allclose(oa, ob))
+
+
 def bound_summary(title: str, rows: list[tuple[int, int, int, int, int]]) -> None:
     """rows: (K_min, K_max, chosen K, true K, confident set size) per image."""
     b = np.array(rows, dtype=np.float64)
@@ -136,14 +145,16 @@ def main() -> None:
     bounds0: list[tuple[int, int, int, int, int]] = []  # the same, shape-only bounds
     pool_sizes: list[int] = []
     pruned_sizes: list[int] = []
+    same_pool: list[bool] = []  # did both optimizers get the same weighted pool?
     cached: dict[str, list] = {opt: [] for opt, _ in ROWS}  # (sample, prediction, pipeline)
     for fold, (tr, te) in enumerate(cv_folds(len(data), args.folds, seed=0)):
         pipes = {opt: Pipeline(cfgs[opt]).fit([data[i] for i in tr]) for opt, _ in ROWS}
         for i in te:
             s = data[i]
-            per = {}
+            per, pools = {}, {}
             for opt, _ in ROWS:
                 pred = pipes[opt].predict(s)
+                pools[opt] = pred.weighted
                 counts[opt] += score_prediction(s, pred, pipes[opt])
                 per[opt] = pred.timings["total"]
                 total_s[opt].append(pred.timings["total"])
@@ -167,6 +178,7 @@ def main() -> None:
                     counts["lowest_energy"] += by_k[low]
                     counts["oracle_k"] += max(by_k.values(), key=lambda c: (c.tp, -c.n_pred))
             ratios.append(per["pohlen"] / max(per["rjmcmc"], 1e-9))
+            same_pool.append(same_weighted_pool(pools["rjmcmc"], pools["pohlen"]))
         print(f"fold {fold}: {len(te)} test images done ({time.perf_counter() - t0:.0f} s)")
 
     keys = [("structure/precision", "prec"), ("structure/recall", "rec"),
@@ -187,6 +199,8 @@ def main() -> None:
         m = ev.metrics(counts[key])
         vals = " | ".join(f"{100 * m[k]:.1f}" if k in m else "-" for k, _ in keys)
         print(f"| {title} | {vals} | | | |")
+    print(f"both optimizers got the same weighted pool (boxes, p(l | r, I), objectness) on "
+          f"{sum(same_pool)} of {len(same_pool)} test images")  # fmt: skip
     med = {opt: statistics.median(total_s[opt]) for opt, _ in ROWS}
     med_sel = {opt: statistics.median(select_s[opt]) for opt, _ in ROWS}
     print()

@@ -1,9 +1,9 @@
 """The 2016 baseline [26] (Pohlen, Badami, Mathias, Leibe, WACV 2016) as an optimizer plugin.
 
 What the 2017 paper compares itself with (its Tables 1-3, row "[26]"): bounds on the
-number of elements from the rectangle shapes alone, a pruning of the pool, one simulated
-annealing chain at each fixed dimension K between the bounds, and the most modular of the
-chains' answers. Bounds and pruning: ``pohlen_bounds``; the fixed-K chain: ``pohlen_chain``.
+number of elements from the rectangle shapes (here: the shapes of the confident hypotheses,
+see ``pohlen_bounds``), a pruning of the pool, one simulated annealing chain at each fixed
+dimension K between the bounds, and the most modular of the chains' answers. Bounds and pruning: ``pohlen_bounds``; the fixed-K chain: ``pohlen_chain``.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def most_modular(answers: Sequence[ChainAnswer]) -> int:
 
 @OPTIMIZERS.register("pohlen")
 class Pohlen(sampler.Annealing, Optimizer):
-    """Fixed-dimension simulated annealing between shape-only bounds, most modular answer.
+    """Fixed-dimension simulated annealing between shape bounds, most modular answer.
 
     1. Packing number K_max over the *confident* hypotheses (best entry weight
        max_l w(r, l) >= ``confidence``, w = Eq. 8's weight: p(l | r, I) times the objectness),
