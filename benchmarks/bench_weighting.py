@@ -159,6 +159,8 @@ def robustness(fronts: dict, base: dict) -> None:
     for use_depth in (True, False):
         conf, _, _ = oracle_cv(fronts[use_depth], base, use_depth, transform=perturb)
         print(row("all, perturbed test", conf, f" {'on' if use_depth else 'off'} |"))
+        conf, _, _ = oracle_cv(fronts[use_depth], {**base, "context": False}, use_depth, perturb)
+        print(row("all, no context, perturbed", conf, f" {'on' if use_depth else 'off'} |"))
         conf, _, _ = oracle_cv(
             fronts[use_depth], {**base, "shape": False, "prior": False}, use_depth, perturb
         )
