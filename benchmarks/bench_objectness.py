@@ -3,6 +3,7 @@ what that is worth to selection.
 
     python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
                                           [--cache PATH] [--fit-images 80] [--perturb]
+                                          [--variants "gradients + valleys,+ pool context"]
 
 Pools come from ``bench_pipeline.py``'s cache (built there if missing: the real pipeline fit
 per fold, every test image run up to the weighted pool). Each proposal is labelled an
@@ -57,7 +58,11 @@ def perturb(front, seed: int):  # noqa: ANN001, ANN201
     return Front(front.sample_id, rgb, depth, front.H, front.gt_boxes, front.gt_labels)
 
 
-VARIANTS = {"gradients only": {"valleys": False}, "gradients + valleys": {"valleys": True}}
+VARIANTS = {
+    "gradients only": {"valleys": False, "context": False},
+    "gradients + valleys": {"valleys": True, "context": False},
+    "+ pool context (default)": {"valleys": True, "context": True},
+}
 
 
 def overlap_kinds(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
@@ -86,7 +91,12 @@ def main() -> None:
     ap.add_argument("--cache", default="")
     ap.add_argument("--fit-images", type=int, default=80)
     ap.add_argument("--perturb", action="store_true")
+    ap.add_argument("--variants", default="", help="comma-separated variant names (all)")
     args = ap.parse_args()
+    wanted = [w.strip() for w in args.variants.split(",") if w.strip()]
+    variants = {
+        k: v for k, v in VARIANTS.items() if not wanted or any(k.startswith(w) for w in wanted)
+    }
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.fit_folds = args.folds
     args.cache = args.cache or f"/tmp/furniseg_bench_pools_n{args.n}_{args.depth}.pkl"
@@ -103,7 +113,7 @@ def main() -> None:
         "summed E_w (full)": full,
     }
     results = []
-    for name, params in VARIANTS.items():
+    for name, params in variants.items():
         t0 = time.perf_counter()
         scored, bent = {}, {}
         for tr, te in cv_folds(len(data), args.folds, int(cfg.get("seed", 0))):

@@ -8,4 +8,5 @@ iterations: 300      # boosted trees
 learning_rate: 0.1
 leaves: 63           # max leaf nodes per tree
 valleys: true        # signed thin-valley cues (gaps farther/darker than their sides)
+context: true        # stacked second stage over the pool's relations (parents, children, twins, rivals)
 seed: 0

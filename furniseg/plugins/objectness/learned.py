@@ -17,6 +17,12 @@ plus the box's shape relative to the front), deliberately not the learned edge m
 read from it would be trusted more than it deserves on new images. The classifier is a
 gradient-boosted tree ensemble (scikit-learn's HistGradientBoosting), balanced so that a
 typical element scores above 0.5.
+
+With ``context`` (default) a second, stacked stage re-scores every box from its own cues and
+what the rest of the pool says about it (``context.py``: the scores of its parents, children,
+near-duplicates and rivals). Its training scores must look like the test ones, so the first
+stage is fitted twice, on each half of the training images, and each half's pools are
+scored by the other half's model; at test time the first-stage score is the mean of the two.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from furniseg.core.geometry import box_iou
 from furniseg.core.interfaces import Objectness
 from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
+from furniseg.plugins.objectness.context import context_cues
 from furniseg.plugins.objectness.cues import geometry, map_cues
 
 
@@ -64,7 +71,8 @@ class LearnedObjectness(Objectness):
     ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
     positive; ``max_rows`` caps the training rows (random subsample); ``iterations``,
     ``learning_rate`` and ``leaves`` are the ensemble's size; ``seed`` fixes it; ``valleys``
-    switches the signed thin-valley cues (off: gradient cues only, for the ablation). Untrained
+    switches the signed thin-valley cues (off: gradient cues only, for the ablation);
+    ``context`` the stacked second stage over the pool's relations (off: one stage). Untrained
     (or trained without both classes), the score is 1 for every box: no opinion."""
 
     def __init__(
@@ -77,6 +85,7 @@ class LearnedObjectness(Objectness):
         learning_rate: float = 0.1,
         leaves: int = 63,
         valleys: bool = True,
+        context: bool = True,
         seed: int = 0,
     ) -> None:
         self.use_depth = use_depth
@@ -87,36 +96,65 @@ class LearnedObjectness(Objectness):
         self.learning_rate = learning_rate
         self.leaves = leaves
         self.valleys = valleys
+        self.context = context
         self.seed = seed
-        self.clf_: HistGradientBoostingClassifier | None = None
+        self.first_: list[HistGradientBoostingClassifier] = []
+        self.second_: HistGradientBoostingClassifier | None = None
 
     def fit_pools(
         self, fronts: Sequence[Front], propose: Callable[[Front], tuple[EdgeMap, np.ndarray]]
     ) -> LearnedObjectness:
         if self.fit_images < 1:
             raise ConfigError(f"objectness.fit_images: expected >= 1, got {self.fit_images}")
-        self.clf_ = None
+        self.first_, self.second_ = [], None
         fronts = [f for f in fronts if len(f.gt_boxes)]
         if not fronts:
             return self
         pick = np.unique(np.linspace(0, len(fronts) - 1, min(self.fit_images, len(fronts))))
-        xs, ys = [], []
+        pools: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []
         for i in pick.astype(int):
             front = fronts[i]
             gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
             _, boxes = propose(front)
-            boxes = np.concatenate([np.asarray(boxes, dtype=np.float64).reshape(-1, 4), gt])
-            xs.append(features(front, boxes, self.use_depth, self.valleys))
-            ys.append(iou_to_truth(boxes, gt) > self.iou)
+            boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+            n_pool = len(boxes)
+            boxes = np.concatenate([boxes, gt])
+            x = features(front, boxes, self.use_depth, self.valleys)
+            pools.append((boxes, x, iou_to_truth(boxes, gt) > self.iou, n_pool))
+        if not self.context or len(pools) < 2:
+            clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
+            self.first_ = [clf] if clf is not None else []
+            return self
+        halves = [pools[0::2], pools[1::2]]
+        first = [
+            self._fit([p[1] for p in h], [p[2] for p in h], self.max_rows // 2) for h in halves
+        ]
+        if any(c is None for c in first):
+            return self
+        # each half's pools scored by the model that never saw them: honest first-stage scores.
+        # The second stage learns from the real pools only (the true boxes appended for the
+        # first stage would be near-duplicates no test pool has).
+        xs, ys = [], []
+        for half, other in ((halves[0], first[1]), (halves[1], first[0])):
+            for boxes, x, y, n in half:
+                s1 = _proba(other, x[:n])
+                xs.append(np.c_[x[:n], context_cues(boxes[:n], s1)])
+                ys.append(y[:n])
+        second = self._fit(xs, ys, self.max_rows)
+        if second is not None:
+            self.first_, self.second_ = first, second
+        return self
+
+    def _fit(
+        self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int
+    ) -> HistGradientBoostingClassifier | None:
+        """One boosted ensemble on at most ``rows`` random rows; None without both classes."""
         x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
         if len(np.unique(y)) < 2:
-            return self
-        rng = np.random.default_rng(self.seed)
-        if len(y) > self.max_rows:
-            keep = rng.choice(len(y), self.max_rows, replace=False)
+            return None
+        if len(y) > rows:
+            keep = np.random.default_rng(self.seed).choice(len(y), rows, replace=False)
             x, y = x[keep], y[keep]
-        # one thread: OpenMP workers spin on a shared, busy machine (50x slower predictions
-        # measured at load 7 on 2 cores), and the runner parallelises over images instead
         clf = HistGradientBoostingClassifier(
             max_iter=self.iterations,
             learning_rate=self.learning_rate,
@@ -125,14 +163,22 @@ class LearnedObjectness(Objectness):
             early_stopping=False,
             random_state=self.seed,
         )
+        # one thread: OpenMP workers spin on a shared, busy machine (50x slower predictions
+        # measured at load 7 on 2 cores), and the runner parallelises over images instead
         with threadpool_limits(1):
-            self.clf_ = clf.fit(x, y)
-        return self
+            return clf.fit(x, y)
 
     def score(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> np.ndarray:
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-        if self.clf_ is None or not len(boxes):
+        if not self.first_ or not len(boxes):
             return np.ones(len(boxes))
         x = features(front, boxes, self.use_depth, self.valleys)
-        with threadpool_limits(1):
-            return self.clf_.predict_proba(x)[:, 1]
+        s1 = np.mean([_proba(c, x) for c in self.first_], axis=0)
+        if self.second_ is None:
+            return s1
+        return _proba(self.second_, np.c_[x, context_cues(boxes, s1)])
+
+
+def _proba(clf: HistGradientBoostingClassifier, x: np.ndarray) -> np.ndarray:
+    with threadpool_limits(1):
+        return clf.predict_proba(x)[:, 1]

@@ -12,6 +12,7 @@ from furniseg.core.config import compose
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import Front
+from furniseg.plugins.objectness.context import context_cues
 from furniseg.plugins.objectness.cues import map_cues
 from furniseg.plugins.objectness.learned import features
 
@@ -73,22 +74,54 @@ def propose_confusions(front: Front) -> tuple[None, np.ndarray]:
     return None, np.concatenate([gt + 2.0, conf])
 
 
-@pytest.mark.parametrize("use_depth", [True, False])
-def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth):
-    train = [chest(s, depth=use_depth)[0] for s in range(1, 7)]
+@pytest.mark.parametrize(("use_depth", "context"), [(True, True), (False, True), (True, False)])
+def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth, context):
+    train = [chest(s, depth=use_depth)[0] for s in range(1, 9)]
     model = OBJECTNESS.build(
-        {"name": "learned", "fit_images": 6, "iterations": 40}, use_depth=use_depth
+        {"name": "learned", "fit_images": 8, "iterations": 40, "context": context},
+        use_depth=use_depth,
     )
     fresh = model.score(train[0], None, train[0].gt_boxes)
     assert np.array_equal(fresh, np.ones(6))  # untrained: no opinion
     model.fit_pools(train, propose_confusions)
+    assert len(model.first_) == (2 if context else 1)
+    assert (model.second_ is not None) == context
     front, gt, conf = chest(9, depth=use_depth)
-    s_gt, s_conf = model.score(front, None, gt), model.score(front, None, conf)
-    assert np.all((s_gt >= 0) & (s_gt <= 1)) and np.all(np.isfinite(s_conf))
+    pool = np.concatenate([gt, conf])  # scored together: the second stage reads the pool
+    s = model.score(front, None, pool)
+    s_gt, s_conf = s[: len(gt)], s[len(gt) :]
+    assert np.all((s >= 0) & (s <= 1))
     assert s_gt.min() > 0.5 > s_conf.max()
-    again = OBJECTNESS.build({"name": "learned"}, use_depth=use_depth)
+    again = OBJECTNESS.build({"name": "learned", "context": context}, use_depth=use_depth)
     again.set_state(model.get_state())
-    assert np.array_equal(again.score(front, None, conf), s_conf)
+    assert np.array_equal(again.score(front, None, pool), s)
+
+
+def test_context_cues_read_parents_children_twins_and_rivals():
+    boxes = np.array(
+        [
+            [0, 0, 100, 100],  # 0: a whole element
+            [0, 0, 100, 50],  # 1: its top half (a fragment)
+            [0, 50, 100, 100],  # 2: its bottom half
+            [1, 1, 100, 100],  # 3: a near-duplicate of 0
+            [50, 0, 150, 100],  # 4: a shifted rival of 0
+            [300, 0, 400, 100],  # 5: far away
+        ],
+        dtype=np.float64,
+    )
+    s = np.array([0.9, 0.2, 0.7, 0.6, 0.3, 0.4])
+    c = context_cues(boxes, s)
+    own, parent, child, twin, rival, cover, margin, above = c.T
+    assert np.array_equal(own, s)
+    assert parent[1] == parent[2] == 0.9 and parent[0] == 0.0  # halves sit in 0 (and 3)
+    assert child[0] == 0.7 and cover[0] == pytest.approx(0.5)  # only the confident half
+    assert twin[0] == 0.6 and twin[3] == 0.9 and twin[1] == 0.0
+    assert rival[0] == 0.3 and rival[4] == 0.9 and rival[5] == 0.0
+    assert margin[1] == pytest.approx(0.2 - 0.9)
+    assert above[0] == 0.0 and above[3] == pytest.approx(np.log1p(2))  # 0 and the half 2
+    assert np.array_equal(c[5, 1:6], np.zeros(5))
+    with pytest.raises(ValueError, match="6 boxes but 2 scores"):
+        context_cues(boxes, s[:2])
 
 
 def test_depth_off_never_reads_depth():
@@ -109,7 +142,7 @@ def test_pipeline_fits_on_real_pools_and_weights_carry_the_score(small_dataset: 
     cfg = compose([*overrides, "objectness.fit_images=3", "objectness.iterations=20"])
     samples = DATASETS.build(cfg["data"]).load()
     pipe = Pipeline(cfg).fit(samples[:4])
-    assert pipe.plugins["objectness"].clf_ is not None
+    assert pipe.plugins["objectness"].second_ is not None
     front = pipe.front(samples[5])
     edges, boxes = pipe.proposals(front)
     weighted = pipe.weigh(front, edges, boxes)
