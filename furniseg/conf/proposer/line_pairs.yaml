@@ -5,5 +5,6 @@ min_spacing: 5.0           # px between the two lines of a pair
 min_size: 0.064            # min width/height as a fraction of the front's longer side (32 px at 500)
 min_border_fraction: 0.7   # each side at least this share near an edge (1.0 = the release's strict rule)
 cluster_iou: 0.95          # duplicates above this IoU are clustered to one
-max_proposals: 1000        # keep the best-supported ones (0 = no cap)
+max_proposals: 700         # keep the best-supported ones (0 = no cap); 700 with lines.max_gap 8
+                           # keeps the pool at its former size (augmentation recovers the rest)
 accept_layers: [ridge]     # edge-map layers that also count as border evidence (gap lines)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from numba import njit
 
 from furniseg.core.interfaces import Augmenter
 from furniseg.core.registry import AUGMENTERS
@@ -47,18 +48,42 @@ def edge_histograms(binary: np.ndarray, tol: int) -> tuple[np.ndarray, np.ndarra
     return rows, cols
 
 
+@njit(cache=True)
+def _peaks(hist: np.ndarray, thr: float, radius: int) -> np.ndarray:
+    n = hist.size
+    cand = np.empty(n, np.int64)
+    k = 0
+    for i in range(n):
+        v = hist[i]
+        if v < thr:
+            continue
+        ok = True
+        for j in range(max(0, i - radius), min(n, i + radius + 1)):
+            if hist[j] > v:
+                ok = False
+                break
+        if ok:
+            cand[k] = i
+            k += 1
+    # plateaus: keep the first index of each run of equal maxima (consecutive candidates
+    # closer than radius + 1 are one peak)
+    out = np.empty(k, np.int64)
+    m = 0
+    for t in range(k):
+        if t == 0 or cand[t] - cand[t - 1] > radius:
+            out[m] = cand[t]
+            m += 1
+    return out[:m]
+
+
 def histogram_peaks(hist: np.ndarray, thr: float, radius: int) -> np.ndarray:
-    """Indices of local maxima of ``hist`` (within +-radius) that reach ``thr``."""
+    """Indices of local maxima of ``hist`` (within +-radius) that reach ``thr``.
+    Compiled: it runs twice per box of the pool, where numpy's per-call overhead made the
+    split the largest cost of the proposal stage."""
+    hist = np.ascontiguousarray(hist, dtype=np.float64)
     if hist.size == 0:
         return np.zeros(0, np.int64)
-    k = np.ones((2 * radius + 1,), np.float64)
-    padded = np.pad(hist, radius, constant_values=-1.0)
-    win = np.lib.stride_tricks.sliding_window_view(padded, k.size).max(axis=1)
-    cand = np.flatnonzero((hist >= thr) & (hist >= win))
-    # plateaus: keep the first index of each run of equal maxima
-    if cand.size > 1:
-        cand = cand[np.concatenate([[True], np.diff(cand) > radius])]
-    return cand
+    return _peaks(hist, float(thr), int(radius))
 
 
 def _pieces(

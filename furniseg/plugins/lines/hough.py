@@ -85,11 +85,12 @@ class HoughLines(LineDetector):
         max_lines: int = 40,
         merge_tol: float = 3.0,
         score: Literal["count", "run"] = "run",
-        max_gap: int = 3,
+        max_gap: int = 8,
         thickness: int = 1,
         layer: str = "",
         extra_layers: tuple[str, ...] = ("ridge", "depth_binary"),
         extra_max_lines: int = 12,
+        extra_max_gap: int = -1,
     ) -> None:
         self.threshold_start = threshold_start
         self.threshold_step = threshold_step
@@ -101,8 +102,9 @@ class HoughLines(LineDetector):
         self.layer = layer
         self.extra_layers = extra_layers
         self.extra_max_lines = extra_max_lines
+        self.extra_max_gap = extra_max_gap
 
-    def _votes(self, binary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _votes(self, binary: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:
         """Votes of horizontal lines (per row) and vertical lines (per column)."""
         m = binary.astype(np.uint8)
         t = self.thickness
@@ -113,11 +115,13 @@ class HoughLines(LineDetector):
         if self.score == "count":
             return mh.sum(axis=1).astype(np.float64), mv.sum(axis=0).astype(np.float64)
         return (
-            longest_runs(mh > 0, self.max_gap).astype(np.float64),
-            longest_runs((mv > 0).T, self.max_gap).astype(np.float64),
+            longest_runs(mh > 0, max_gap).astype(np.float64),
+            longest_runs((mv > 0).T, max_gap).astype(np.float64),
         )
 
-    def _adaptive(self, binary: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
+    def _adaptive(
+        self, binary: np.ndarray, budget: int, max_gap: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The release's rule on one layer: ``(2, n)`` horizontal and vertical lines, the
         vote threshold raised until at most ``budget`` remain."""
         h, w = binary.shape
@@ -125,7 +129,7 @@ class HoughLines(LineDetector):
         inner = binary.copy()
         inner[[0, -1], :] = False
         inner[:, [0, -1]] = False
-        vh, vv = self._votes(inner)
+        vh, vv = self._votes(inner, max_gap)
         hs = select_lines(vh, self.threshold_start, self.merge_tol, h)
         vs = select_lines(vv, self.threshold_start, self.merge_tol, w)
         thr = float(self.threshold_start)
@@ -139,14 +143,15 @@ class HoughLines(LineDetector):
     def detect(self, front: Front, edges: EdgeMap) -> Lines:
         binary = edges.layers.get(self.layer, edges.binary) if self.layer else edges.binary
         h, w = binary.shape
-        hs, vs = self._adaptive(binary, self.max_lines)
+        hs, vs = self._adaptive(binary, self.max_lines, self.max_gap)
+        extra_gap = self.max_gap if self.extra_max_gap < 0 else self.extra_max_gap
         ys, xs = list(hs[0]), list(vs[0])
         for name in self.extra_layers if self.extra_max_lines > 0 else ():
             layer = edges.layers.get(name)
             if layer is None:
                 continue
             mask = layer if layer.dtype == bool else layer >= 0.5
-            eh, ev = self._adaptive(mask, self.extra_max_lines)
+            eh, ev = self._adaptive(mask, self.extra_max_lines, extra_gap)
             # a line already found on the main map is not a new line
             ys += [p for p in eh[0] if min(abs(p - q) for q in ys + [0.0, h]) > self.merge_tol]
             xs += [p for p in ev[0] if min(abs(p - q) for q in xs + [0.0, w]) > self.merge_tol]

@@ -92,7 +92,7 @@ class LinePairs(Proposer):
         min_size: float = 0.064,
         min_border_fraction: float = 0.7,
         cluster_iou: float = 0.95,
-        max_proposals: int = 1000,
+        max_proposals: int = 700,
         accept_layers: tuple[str, ...] = ("ridge",),
     ) -> None:
         self.rdt = rdt

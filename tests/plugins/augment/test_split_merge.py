@@ -81,3 +81,26 @@ def test_added_boxes_respect_the_iou_rule():
 def test_histogram_peaks():
     hist = np.array([0, 0.2, 0.9, 0.95, 0.9, 0.1, 0, 0, 1.0, 1.0, 0])
     assert histogram_peaks(hist, 0.8, 1).tolist() == [3, 8]
+
+
+def _peaks_reference(hist, thr, radius):
+    # the former numpy implementation: window maxima via a padded sliding view
+    padded = np.pad(hist, radius, constant_values=-1.0)
+    win = np.lib.stride_tricks.sliding_window_view(padded, 2 * radius + 1).max(axis=1)
+    cand = np.flatnonzero((hist >= thr) & (hist >= win))
+    if cand.size > 1:
+        cand = cand[np.concatenate([[True], np.diff(cand) > radius])]
+    return cand
+
+
+def test_compiled_histogram_peaks_match_the_numpy_rule():
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        n = int(rng.integers(1, 60))
+        # few distinct levels: plenty of ties and plateaus
+        hist = rng.integers(0, 5, n) / 4.0
+        thr, radius = float(rng.choice([0.0, 0.5, 0.75])), int(rng.integers(0, 5))
+        assert (
+            histogram_peaks(hist, thr, radius).tolist()
+            == _peaks_reference(hist, thr, radius).tolist()
+        )

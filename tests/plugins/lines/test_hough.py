@@ -68,3 +68,44 @@ def test_gap_line_only_border_gets_a_line_of_its_own_budget():
     assert np.abs(both.detect(_front(h, w), em).horizontal - 200.5).min() <= 1.0
     # a layer the edge map lacks (depth off) is skipped, not an error
     LINES.build({"name": "hough", "extra_layers": ["depth_binary"]}).detect(_front(h, w), em)
+
+
+def _dashed(h, w, gap):
+    """A vertical border at x=150 drawn as 4-px dashes ``gap`` px apart, plus a solid
+    horizontal line: noise, texture and thinning break faint borders up like this."""
+    b = np.zeros((h, w), bool)
+    for y in range(20, 280, 4 + gap):
+        b[y : y + 4, 150] = True
+    b[100, 30:370] = True
+    return b
+
+
+def test_dashed_border_is_a_line_when_the_gap_is_bridged():
+    h, w = 300, 400
+    b = _dashed(h, w, gap=6)  # 26 dashes over 260 px; longest 3-gap run: 4 px
+    em = EdgeMap(b.astype(np.float32), b)
+    wide = LINES.build({"name": "hough", "max_gap": 8}).detect(_front(h, w), em)
+    assert np.abs(wide.vertical - 150.5).min() <= 1.0
+    narrow = LINES.build({"name": "hough", "max_gap": 3}).detect(_front(h, w), em)
+    assert np.abs(narrow.vertical - 150.5).min() > 3
+    # the default bridges the acceptance test's own tolerance (2 x rdt = 8 px)
+    default = LINES.build({"name": "hough"}).detect(_front(h, w), em)
+    assert np.abs(default.vertical - 150.5).min() <= 1.0
+    # scattered dots farther apart than the gap are still no line
+    sparse = _dashed(h, w, gap=12)
+    em2 = EdgeMap(sparse.astype(np.float32), sparse)
+    assert (
+        np.abs(LINES.build({"name": "hough"}).detect(_front(h, w), em2).vertical - 150.5).min() > 3
+    )
+
+
+def test_extra_layers_bridge_their_own_gap():
+    h, w = 300, 400
+    ridge = _dashed(h, w, gap=6)
+    ridge[100, :] = False
+    b = np.zeros((h, w), bool)
+    em = EdgeMap(b.astype(np.float32), b, layers={"ridge": ridge})
+    cfg = {"name": "hough", "max_gap": 3, "extra_layers": ["ridge"]}
+    assert np.abs(LINES.build(cfg).detect(_front(h, w), em).vertical - 150.5).min() > 3
+    cfg["extra_max_gap"] = 8
+    assert np.abs(LINES.build(cfg).detect(_front(h, w), em).vertical - 150.5).min() <= 1.0
