@@ -4,6 +4,7 @@ what that is worth to selection.
     python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
                                           [--cache PATH] [--fit-images 80] [--perturb]
                                           [--variants "gradients + valleys,+ pool context"]
+                                          [--save PATH]
 
 Pools come from ``bench_pipeline.py``'s cache (built there if missing: the real pipeline fit
 per fold, every test image run up to the weighted pool). Each proposal is labelled an
@@ -62,6 +63,7 @@ VARIANTS = {
     "gradients only": {"valleys": False, "context": False},
     "gradients + valleys": {"valleys": True, "context": False},
     "+ pool context (default)": {"valleys": True, "context": True},
+    "+ pool context, 40k rows": {"valleys": True, "context": True, "max_rows": 40000},
 }
 
 
@@ -83,6 +85,12 @@ def overlap_kinds(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     return kind
 
 
+def _with_objectness(item: dict, scores: np.ndarray) -> dict:
+    w = copy.copy(item["weighted"])
+    w.objectness = scores
+    return item | {"weighted": w}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=160)
@@ -92,6 +100,8 @@ def main() -> None:
     ap.add_argument("--fit-images", type=int, default=80)
     ap.add_argument("--perturb", action="store_true")
     ap.add_argument("--variants", default="", help="comma-separated variant names (all)")
+    ap.add_argument("--save", default="", help="pickle the pools with the first variant's "
+                    "cross-fold objectness here (a bench_pipeline.py --cache)")  # fmt: skip
     args = ap.parse_args()
     wanted = [w.strip() for w in args.variants.split(",") if w.strip()]
     variants = {
@@ -142,6 +152,12 @@ def main() -> None:
             aucs_p = [roc_auc_score(k == 0, np.concatenate([bent[i] for i in items]))]
             results.append((f"{name}, perturbed", aucs_p, bent, secs))
     oracle = {i: (kinds[i] == 0).astype(float) for i in items}
+    if args.save:
+        import pickle
+
+        scored = results[0][2]
+        with open(args.save, "wb") as f:
+            pickle.dump([_with_objectness(it, scored[i]) for i, it in items.items()], f)
     print(f"{len(items)} pools, {np.mean([len(it['weighted']) for it in items.values()]):.0f} "
           f"proposals each, share of elements {np.mean(np.concatenate(list(kinds.values())) == 0):.3f}")  # fmt: skip
     print(f"\n{'objectness features':<34} {'AUC':>6} {'frag':>6} {'merge':>6} {'shift':>6} "
@@ -150,11 +166,7 @@ def main() -> None:
         print(f"{name:<34} " + " ".join(f"{a:6.3f}" for a in aucs) + f" {secs:11.0f}")
     print("\n" + HEAD)
     for name, scores in [(r[0], r[2]) for r in results] + [("oracle objectness", oracle)]:
-        pools = []
-        for i, it in items.items():
-            w = copy.copy(it["weighted"])
-            w.objectness = scores[i]
-            pools.append(it | {"weighted": w})
+        pools = [_with_objectness(it, scores[i]) for i, it in items.items()]
         for ename, energy in energies.items():
             m = run_selection(pools, energy, cfg["optimizer"], moves, 1)
             print(row(f"{name[:22]}, {ename}", m), flush=True)

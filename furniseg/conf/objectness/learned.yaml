@@ -3,7 +3,7 @@
 name: learned
 fit_images: 80       # training fronts whose pools are generated for it (evenly spaced)
 iou: 0.65            # a proposal is an element if its IoU with a true one exceeds this
-max_rows: 60000      # training rows, randomly subsampled above this
+max_rows: 40000      # training rows, randomly subsampled above this (with context: each half fit gets half)
 iterations: 300      # boosted trees
 learning_rate: 0.1
 leaves: 63           # max leaf nodes per tree

@@ -80,7 +80,7 @@ class LearnedObjectness(Objectness):
         use_depth: bool = False,
         fit_images: int = 80,
         iou: float = 0.65,
-        max_rows: int = 60000,
+        max_rows: int = 40000,
         iterations: int = 300,
         learning_rate: float = 0.1,
         leaves: int = 63,
