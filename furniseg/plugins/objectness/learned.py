@@ -121,16 +121,23 @@ class LearnedObjectness(Objectness):
             boxes = np.concatenate([boxes, gt])
             x = features(front, boxes, self.use_depth, self.valleys)
             pools.append((boxes, x, iou_to_truth(boxes, gt) > self.iou, n_pool))
-        if not self.context or len(pools) < 2:
-            clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
-            self.first_ = [clf] if clf is not None else []
+        if self.context and len(pools) >= 2 and self._fit_stacked(pools):
             return self
+        # one stage: asked for, or the stack could not learn (a half, or the real pools
+        # alone, without both classes -- e.g. no proposal matching any element)
+        clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
+        self.first_ = [clf] if clf is not None else []
+        return self
+
+    def _fit_stacked(self, pools: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> bool:
+        """Both stages on (boxes, features, positives, real pool size) per image; False
+        when a stage lacks one class."""
         halves = [pools[0::2], pools[1::2]]
         first = [
             self._fit([p[1] for p in h], [p[2] for p in h], self.max_rows // 2) for h in halves
         ]
         if any(c is None for c in first):
-            return self
+            return False
         # each half's pools scored by the model that never saw them: honest first-stage scores.
         # The second stage learns from the real pools only (the true boxes appended for the
         # first stage would be near-duplicates no test pool has).
@@ -141,9 +148,10 @@ class LearnedObjectness(Objectness):
                 xs.append(np.c_[x[:n], context_cues(boxes[:n], s1)])
                 ys.append(y[:n])
         second = self._fit(xs, ys, self.max_rows)
-        if second is not None:
-            self.first_, self.second_ = first, second
-        return self
+        if second is None:
+            return False
+        self.first_, self.second_ = first, second
+        return True
 
     def _fit(
         self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int

@@ -97,6 +97,18 @@ def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth,
     assert np.array_equal(again.score(front, None, pool), s)
 
 
+def test_context_falls_back_to_one_stage_when_no_proposal_is_an_element():
+    """Pools of confusions only: the second stage (real pools) has no positive, so the model
+    is the single stage trained with the true boxes as positives -- not left untrained."""
+    train = [chest(s)[0] for s in range(1, 5)]
+    model = OBJECTNESS.build({"name": "learned", "fit_images": 4, "iterations": 30}, use_depth=True)
+    model.fit_pools(train, lambda f: (None, chest(int(f.sample_id))[2]))
+    assert len(model.first_) == 1 and model.second_ is None
+    front, gt, conf = chest(9)
+    s = model.score(front, None, np.concatenate([gt, conf]))
+    assert s[: len(gt)].min() > 0.5 > s[len(gt) :].max()
+
+
 def test_context_cues_read_parents_children_twins_and_rivals():
     boxes = np.array(
         [
