@@ -31,6 +31,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from furniseg.plugins.weighting.features import box_sums, integral
+
 CONTEXT_FEATURES = (
     "own_h",
     "own_v",
@@ -61,19 +63,14 @@ def straight_edge_maps(
     return eh / ref, ev / ref
 
 
-def _integral(img: np.ndarray) -> np.ndarray:
-    return cv2.integral(np.ascontiguousarray(img, dtype=np.float64))
-
-
 def _mean(ii: np.ndarray, r0, r1, c0, c1) -> np.ndarray:
     """Mean over rows [r0, r1) and columns [c0, c1), clipped to the map; 0 if empty."""
     h, w = ii.shape[0] - 1, ii.shape[1] - 1
     r0, r1 = np.clip(r0, 0, h), np.clip(r1, 0, h)
     c0, c1 = np.clip(c0, 0, w), np.clip(c1, 0, w)
     r1, c1 = np.maximum(r1, r0), np.maximum(c1, c0)
-    s = ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
     n = (r1 - r0) * (c1 - c0)
-    return np.where(n > 0, s / np.maximum(n, 1), 0.0)
+    return np.where(n > 0, box_sums(ii, r0, r1, c0, c1) / np.maximum(n, 1), 0.0)
 
 
 def context_features(
@@ -89,7 +86,7 @@ def context_features(
         return np.zeros((0, len(CONTEXT_FEATURES)))
     eh, ev = straight_edge_maps(gray)
     hh, ww = eh.shape
-    ih, iv = _integral(eh), _integral(ev)
+    ih, iv = integral(eh), integral(ev)
     x0, y0, x1, y1 = (np.round(b[:, i]).astype(int) for i in range(4))
     w, h = np.maximum(x1 - x0, 1), np.maximum(y1 - y0, 1)
     mx, my = (0.1 * w).astype(int), (0.1 * h).astype(int)  # corners belong to both sides

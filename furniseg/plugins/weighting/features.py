@@ -48,13 +48,15 @@ def front_plane_depth(depth: np.ndarray, band: float = 0.06) -> float:
     return min(whole, float(np.median(border))) if border.size >= 20 else whole
 
 
-def _integral(img: np.ndarray) -> np.ndarray:
+def integral(img: np.ndarray) -> np.ndarray:
+    """(H + 1, W + 1) float64 integral image: ``ii[r, c]`` sums ``img[:r, :c]``."""
     ii = np.zeros((img.shape[0] + 1, img.shape[1] + 1), dtype=np.float64)
     np.cumsum(np.cumsum(img, axis=0, dtype=np.float64), axis=1, out=ii[1:, 1:])
     return ii
 
 
-def _box_sums(ii: np.ndarray, r0: np.ndarray, r1: np.ndarray, c0: np.ndarray, c1: np.ndarray):
+def box_sums(ii: np.ndarray, r0: np.ndarray, r1: np.ndarray, c0: np.ndarray, c1: np.ndarray):
+    """Sums over rows [r0, r1) and columns [c0, c1) of the image behind ``integral`` ``ii``."""
     return ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
 
 
@@ -74,10 +76,10 @@ def depth_shape_features(
     if n == 0 or z0 <= 0:
         return np.zeros((n, len(DEPTH_FEATURES)))
     diff = np.where(valid, np.clip(depth - z0, *_CLIP), 0.0)
-    ii_n = _integral(valid.astype(np.float64))
-    ii_s = _integral(diff)
-    ii_q = _integral(diff * diff)
-    ii_r = _integral((valid & (depth - z0 > recess_m)).astype(np.float64))
+    ii_n = integral(valid.astype(np.float64))
+    ii_s = integral(diff)
+    ii_q = integral(diff * diff)
+    ii_r = integral((valid & (depth - z0 > recess_m)).astype(np.float64))
 
     bw, bh = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
     cnt = _inner_sums(ii_n, boxes, inner)[0]
@@ -129,7 +131,7 @@ def _inner_sums(ii: np.ndarray, boxes: np.ndarray, inner: float) -> tuple[np.nda
     c1 = np.maximum(np.clip(np.ceil(boxes[:, 2] - inner * bw), 1, w).astype(int), c0 + 1)
     r0 = np.clip(np.floor(boxes[:, 1] + inner * bh), 0, h - 1).astype(int)
     r1 = np.maximum(np.clip(np.ceil(boxes[:, 3] - inner * bh), 1, h).astype(int), r0 + 1)
-    return _box_sums(ii, r0, r1, c0, c1), ((r1 - r0) * (c1 - c0)).astype(np.float64)
+    return box_sums(ii, r0, r1, c0, c1), ((r1 - r0) * (c1 - c0)).astype(np.float64)
 
 
 def appearance_cues(front, boxes: np.ndarray, inner: float = 0.1) -> np.ndarray:
@@ -150,7 +152,7 @@ def appearance_cues(front, boxes: np.ndarray, inner: float = 0.1) -> np.ndarray:
     sat = hsv[:, :, 1].astype(np.float64) / 255.0
     stats = {}
     for key, img in (("g", gray), ("q", gray * gray), ("x", gx), ("y", gy), ("s", sat)):
-        s, cnt = _inner_sums(_integral(img), boxes, inner)
+        s, cnt = _inner_sums(integral(img), boxes, inner)
         stats[key] = s / cnt
     var = np.maximum(stats["q"] - stats["g"] ** 2, 0.0)
     f_mean, f_std = float(gray.mean()), float(gray.std()) + 1.0

@@ -26,6 +26,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from furniseg.plugins.weighting.features import box_sums, integral
+
 HANDLE_FEATURES = (
     "log_mass",
     "left",
@@ -121,14 +123,6 @@ def _without_lines(img: np.ndarray, n: int) -> np.ndarray:
     return img - lines
 
 
-def _integrals(mass: np.ndarray) -> np.ndarray:
-    return cv2.integral(np.ascontiguousarray(mass, dtype=np.float64))
-
-
-def _sum(ii, r0, r1, c0, c1) -> np.ndarray:
-    return ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
-
-
 def handle_features(
     mass: np.ndarray, boxes: np.ndarray, ring: float = 0.04, ring_px: float = 3.0
 ) -> np.ndarray:
@@ -142,25 +136,25 @@ def handle_features(
         return np.zeros((0, len(HANDLE_FEATURES)))
     h, w = mass.shape
     m64 = mass.astype(np.float64)
-    ii = _integrals(m64)
-    ix = _integrals(m64 * np.arange(w)[None, :])
-    iy = _integrals(m64 * np.arange(h)[:, None])
+    ii = integral(m64)
+    ix = integral(m64 * np.arange(w)[None, :])
+    iy = integral(m64 * np.arange(h)[:, None])
     bw, bh = boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]
     mx, my = ring * bw + ring_px, ring * bh + ring_px
     x0 = np.clip(np.round(boxes[:, 0] + mx), 0, w - 1).astype(int)
     x1 = np.maximum(np.clip(np.round(boxes[:, 2] - mx), 1, w).astype(int), x0 + 1)
     y0 = np.clip(np.round(boxes[:, 1] + my), 0, h - 1).astype(int)
     y1 = np.maximum(np.clip(np.round(boxes[:, 3] - my), 1, h).astype(int), y0 + 1)
-    total = _sum(ii, y0, y1, x0, x1)
+    total = box_sums(ii, y0, y1, x0, x1)
     area = (x1 - x0) * (y1 - y0)
     has = total > 1e-9
     safe = np.where(has, total, 1.0)
     xa, xb = x0 + (x1 - x0) // 3, x0 + 2 * (x1 - x0) // 3
     ya, yb = y0 + (y1 - y0) // 3, y0 + 2 * (y1 - y0) // 3
-    left, right = _sum(ii, y0, y1, x0, xa) / safe, _sum(ii, y0, y1, xb, x1) / safe
-    top, bottom = _sum(ii, y0, ya, x0, x1) / safe, _sum(ii, yb, y1, x0, x1) / safe
-    cx = (_sum(ix, y0, y1, x0, x1) / safe - x0) / np.maximum(x1 - x0, 1)
-    cy = (_sum(iy, y0, y1, x0, x1) / safe - y0) / np.maximum(y1 - y0, 1)
+    left, right = box_sums(ii, y0, y1, x0, xa) / safe, box_sums(ii, y0, y1, xb, x1) / safe
+    top, bottom = box_sums(ii, y0, ya, x0, x1) / safe, box_sums(ii, yb, y1, x0, x1) / safe
+    cx = (box_sums(ix, y0, y1, x0, x1) / safe - x0) / np.maximum(x1 - x0, 1)
+    cy = (box_sums(iy, y0, y1, x0, x1) / safe - y0) / np.maximum(y1 - y0, 1)
     balance = np.minimum(left, right) / np.maximum(np.maximum(left, right), 1e-9)
     third = 1.0 / 3.0
     # centred on "no evidence" and zero without mass, so a handle-less rectangle moves no
