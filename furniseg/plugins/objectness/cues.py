@@ -116,9 +116,10 @@ def valley_maps(m: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray,
     """Thin valleys of a ``smoothed`` channel across vertical and horizontal lines: how far
     the pixel lies beyond *both* neighbours ``reach`` px either side (the smaller of the two
     differences, times ``sign``, clipped at 0 -- so the flanks of a ridge give nothing),
-    scaled by the 99th percentile (valleys are sparse). A gap between two fronts is a valley in depth (farther:
-    sign +1) and usually a dark line in the image (sign -1); a handle is a ridge in depth
-    (nearer), so this tells a cut along a handle from a border, which |gradient| cannot."""
+    scaled by the 99th percentile (valleys are sparse). A gap between two fronts is a
+    valley in depth (farther: sign +1) and usually a dark line in the image (sign -1); a
+    handle is a ridge in depth (nearer), so this tells a cut along a handle from a border,
+    which |gradient| cannot."""
     p = cv2.copyMakeBorder(m, reach, reach, reach, reach, cv2.BORDER_REPLICATE)
     h, w = m.shape
     rows = slice(reach, reach + h)

@@ -13,8 +13,9 @@ positive when its IoU with a true element exceeds ``iou`` (the evaluation's crit
 and the true boxes are added as positives. The features are renderer-independent cues
 (``cues.py``: border support, coverage and interior crossing lines of the image's
 gradients and thin dark lines and, with depth, of the depth map's gradients and recesses,
-plus the box's shape relative to the front), deliberately not the learned edge map: on its own training images the edge forest is overconfident, so a cue
-read from it would be trusted more than it deserves on new images. The classifier is a
+plus the box's shape relative to the front), deliberately not the learned edge map: on
+its own training images the edge forest is overconfident, so a cue read from it would be
+trusted more than it deserves on new images. The classifier is a
 gradient-boosted tree ensemble (scikit-learn's HistGradientBoosting), balanced so that a
 typical element scores above 0.5.
 

@@ -3,7 +3,8 @@
 What the 2017 paper compares itself with (its Tables 1-3, row "[26]"): bounds on the
 number of elements from the rectangle shapes (here: the shapes of the confident hypotheses,
 see ``pohlen_bounds``), a pruning of the pool, one simulated annealing chain at each fixed
-dimension K between the bounds, and the most modular of the chains' answers. Bounds and pruning: ``pohlen_bounds``; the fixed-K chain: ``pohlen_chain``.
+dimension K between the bounds, and the most modular of the chains' answers. Bounds and
+pruning: ``pohlen_bounds``; the fixed-K chain: ``pohlen_chain``.
 """
 
 from __future__ import annotations
