@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any, NoReturn
 
-from furniseg.core.errors import FurnisegError
+from furniseg.core.errors import FurnisegError, interrupt_in
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -28,6 +28,11 @@ def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         return fn(*args, **kwargs)
     except FurnisegError as exc:
         fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 2)
+    except Exception as exc:
+        if not interrupt_in(exc):  # Ctrl-C inside compiled code arrives as a SystemError
+            raise
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         sys.exit(130)

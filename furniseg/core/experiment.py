@@ -19,7 +19,7 @@ import numpy as np
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core import visualize as vis
-from furniseg.core.errors import ConfigError
+from furniseg.core.errors import ConfigError, interrupt_in
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.results import coco_results, element_records
 from furniseg.core.summary import summary_table
@@ -167,6 +167,11 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         return result
     except KeyboardInterrupt:
         status = "KILLED"
+        raise
+    except Exception as exc:
+        if interrupt_in(exc):  # Ctrl-C inside compiled code arrives as a SystemError
+            status = "KILLED"
+            raise KeyboardInterrupt from exc
         raise
     finally:
         rec.close()

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from furniseg.core import evaluation as ev
-from furniseg.core.errors import InputError
+from furniseg.core.errors import InputError, interrupt_in
 from furniseg.predict.inputs import Inputs, discover, load
 from furniseg.predict.outputs import Writer, counts_from_json
 from furniseg.predict.reading import MAX_PIXELS, parse_quad
@@ -107,6 +107,8 @@ def predict_batch(
                 except (KeyboardInterrupt, SystemExit):
                     raise
                 except Exception as exc:  # one image's internal failure must not end the batch
+                    if interrupt_in(exc):  # Ctrl-C inside compiled code
+                        raise KeyboardInterrupt from exc
                     n_internal += 1
                     print(
                         f"error: {item.image}: internal error ({type(exc).__name__}: {exc})",
