@@ -2,6 +2,7 @@
 
     python benchmarks/bench_pipeline.py [--n 40] [--folds 2] [--depth on] [--cache PATH]
                                         [--tune] [--seeds 1] [--tune-seeds 3]
+                                        [--presets full,cover] [--set KEY=VALUE ...]
 
 The real pipeline (``compose(["+energy=full", "depth=on"])``, the config's default stages)
 is fit per fold (cross-validation over the built-in synthetic set, folds fixed by seed 0 as
@@ -33,7 +34,9 @@ import numpy as np
 
 from furniseg.core import evaluation as ev
 from furniseg.core.config import compose, group_options
+from furniseg.core.energy import EnergyContext, State, total_energy
 from furniseg.core.experiment import cv_folds
+from furniseg.core.geometry import box_iou
 from furniseg.core.pipeline import Pipeline, build_components, image_seed
 from furniseg.core.registry import DATASETS, ENERGY_TERMS, MOVES, OPTIMIZERS
 from furniseg.core.types import N_LABELS
@@ -83,10 +86,14 @@ def achievable(items: list[dict[str, Any]], true_labels: bool = True) -> ev.Coun
 
 
 def run_selection(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: dict[str, Any],
-                  moves: list[Any], seeds: int) -> dict[str, float]:  # fmt: skip
+                  moves: list[Any], seeds: int, argmax: dict[str, float] | None = None,
+                  ) -> dict[str, float]:  # fmt: skip
+    """Selection per image; with ``argmax`` (a dict filled in place) also the metrics of the
+    same selected rectangles relabelled by the weighting's argmax label -- what the joint
+    label inference (label terms, exchange moves) gains or loses over p(l | r) alone."""
     terms = build_components(energy["terms"], ENERGY_TERMS, "energy.terms", use_depth=True)
     opt = OPTIMIZERS.build(opt_cfg, where="optimizer")
-    acc = ev.Counts()
+    acc, acc_argmax = ev.Counts(), ev.Counts()
     secs, k_pred, k_true = [], [], []
     for seed in range(seeds):
         for it in items:
@@ -97,13 +104,109 @@ def run_selection(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: 
             rect = sel.entries // N_LABELS
             acc += ev.evaluate_image(w.boxes[rect].reshape(-1, 4), sel.entries % N_LABELS,
                                      it["gt_boxes"], it["gt_labels"])  # fmt: skip
+            if argmax is not None:
+                acc_argmax += ev.evaluate_image(w.boxes[rect].reshape(-1, 4),
+                                                w.probs[rect].reshape(-1, N_LABELS).argmax(1),
+                                                it["gt_boxes"], it["gt_labels"])  # fmt: skip
             k_pred.append(len(rect))
             k_true.append(len(it["gt_boxes"]))
     m = ev.metrics(acc)
     m["k_pred"] = float(np.mean(k_pred))
     m["k_true"] = float(np.mean(k_true))
     m["sel_s"] = statistics.median(secs)
+    if argmax is not None:
+        argmax.update(ev.metrics(acc_argmax) | {k: m[k] for k in ("k_pred", "k_true", "sel_s")})
     return m
+
+
+def oracle_entries(w: Any, gt_boxes: np.ndarray) -> list[int]:
+    """The achievable oracle's rectangles as a state (best one-to-one proposal per true
+    element), each with the weighting's argmax label: the structure question only."""
+    pi, _ = ev.match(w.boxes, gt_boxes)
+    return [int(p) * N_LABELS + int(w.probs[p].argmax()) for p in pi]
+
+
+def error_kinds(boxes: np.ndarray, gt: np.ndarray) -> tuple[dict[str, int], dict[str, int]]:
+    """Unmatched selected boxes (false positives) and missed true elements (false negatives)
+    by kind. A false positive is a *merge* when it holds most of two or more true elements,
+    a *fragment* when it lies (80 %) inside one, *shifted* at IoU 0.3-0.65 with one, a
+    *duplicate* when IoU > 0.65 with an element matched to another box, else *other*. A miss
+    is *merged* / *fragmented* when a selected merge / fragments cover it, *shifted* when a
+    selected box overlaps it at IoU 0.3-0.65, else *uncovered*."""
+    fp = dict.fromkeys(("merge", "fragment", "shifted", "duplicate", "other"), 0)
+    fn = dict.fromkeys(("merged", "fragmented", "shifted", "uncovered"), 0)
+    pi, gi = ev.match(boxes, gt)
+    if not len(gt):
+        fp["other"] += len(boxes)
+        return fp, fn
+    iou = box_iou(boxes, gt)
+    ix = np.clip(np.minimum(boxes[:, None, 2], gt[None, :, 2])
+                 - np.maximum(boxes[:, None, 0], gt[None, :, 0]), 0, None)  # fmt: skip
+    iy = np.clip(np.minimum(boxes[:, None, 3], gt[None, :, 3])
+                 - np.maximum(boxes[:, None, 1], gt[None, :, 1]), 0, None)  # fmt: skip
+    inter = ix * iy
+    area_b = np.prod(boxes[:, 2:] - boxes[:, :2], axis=1)
+    area_g = np.prod(gt[:, 2:] - gt[:, :2], axis=1)
+    holds = inter / area_g[None, :] > 0.5  # box holds most of the element
+    inside = inter / np.maximum(area_b[:, None], 1e-9) > 0.8
+    kind_of = {}
+    for b in sorted(set(range(len(boxes))) - set(pi.tolist())):
+        if holds[b].sum() >= 2:
+            k = "merge"
+        elif inside[b].any():
+            k = "fragment"
+        elif (iou[b] > 0.65).any():
+            k = "duplicate"
+        elif (iou[b] > 0.3).any():
+            k = "shifted"
+        else:
+            k = "other"
+        fp[k] += 1
+        kind_of[b] = k
+    for g in sorted(set(range(len(gt))) - set(gi.tolist())):
+        if any(k == "merge" and holds[b, g] for b, k in kind_of.items()):
+            fn["merged"] += 1
+        elif any(k == "fragment" and inside[b, g] for b, k in kind_of.items()):
+            fn["fragmented"] += 1
+        elif (iou[:, g] > 0.3).any():
+            fn["shifted"] += 1
+        else:
+            fn["uncovered"] += 1
+    return fp, fn
+
+
+def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: dict[str, Any],
+                 moves: list[Any]) -> None:  # fmt: skip
+    """Where selection loses: per image, is the achievable oracle's state lower in energy
+    than the chain's answer (a search failure) or not (the energy prefers the error); and
+    the kinds of false positives and misses."""
+    terms = build_components(energy["terms"], ENERGY_TERMS, "energy.terms", use_depth=True)
+    opt = OPTIMIZERS.build(opt_cfg, where="optimizer")
+    fp_all: dict[str, int] = {}
+    fn_all: dict[str, int] = {}
+    wrong = search_fail = 0
+    for it in items:
+        w = it["weighted"]
+        sel = opt.select(w, terms, moves, image_seed(0, it["id"]))
+        rect = sel.entries // N_LABELS
+        boxes = w.boxes[rect].reshape(-1, 4)
+        fp, fn = error_kinds(boxes, it["gt_boxes"])
+        for d, acc in ((fp, fp_all), (fn, fn_all)):
+            for k, v in d.items():
+                acc[k] = acc.get(k, 0) + v
+        if sum(fp.values()) + sum(fn.values()) == 0:
+            continue
+        wrong += 1
+        ctx = EnergyContext.from_pool(w, max_elements=64)
+        oracle = oracle_entries(w, it["gt_boxes"])
+        if oracle and total_energy(ctx, State(ctx, oracle), terms) < sel.energy - 1e-9:
+            search_fail += 1
+    n_fp, n_fn = sum(fp_all.values()), sum(fn_all.values())
+    print(f"\nerrors of 'full' on {len(items)} images: {wrong} images with an error; on "
+          f"{search_fail} of them the oracle state has the LOWER energy (search failure), on "
+          f"{wrong - search_fail} the energy prefers the chain's answer")  # fmt: skip
+    print(f"false positives {n_fp}: " + ", ".join(f"{k} {v}" for k, v in fp_all.items()))
+    print(f"misses {n_fn}: " + ", ".join(f"{k} {v}" for k, v in fn_all.items()))
 
 
 HEAD = (f"{'setting':<34} {'F1':>5} {'P':>5} {'R':>5} {'acc':>5} {'door':>5} {'drawr':>5} "
@@ -155,11 +258,20 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--tune", action="store_true")
     ap.add_argument("--tune-seeds", type=int, default=3)
+    ap.add_argument("--errors", action="store_true", help="where 'full' loses (kinds, energy)")
+    ap.add_argument("--presets", default="", help="comma-separated energy presets (default all)")
+    ap.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config overrides for the selection (e.g. optimizer.steps_per_temp=3000)",
+    )
     args = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
     items = build_cache(args)
-    cfg = compose(["+energy=full", f"depth={args.depth}"])
+    cfg = compose(["+energy=full", f"depth={args.depth}", *args.set])
     moves = build_components(cfg["moves"]["kernels"], MOVES, "moves.kernels")
     opt_cfg = cfg["optimizer"]
     n_props = np.mean([len(it["weighted"]) for it in items])
@@ -169,12 +281,19 @@ def main() -> None:
     print(HEAD)
     print(row("achievable (oracle selection)", ev.metrics(achievable(items))))
     print(row("  same, weighting's argmax labels", ev.metrics(achievable(items, False))))
-    for preset in group_options("energy"):
-        energy = compose([f"+energy={preset}", f"depth={args.depth}"])["energy"]
-        print(row(preset, run_selection(items, energy, opt_cfg, moves, args.seeds)), flush=True)
+    presets = args.presets.split(",") if args.presets else group_options("energy")
+    for preset in presets:
+        energy = compose([f"+energy={preset}", f"depth={args.depth}", *args.set])["energy"]
+        relabelled: dict[str, float] | None = {} if preset == "full" else None
+        print(row(preset, run_selection(items, energy, opt_cfg, moves, args.seeds, relabelled)))
+        if relabelled:
+            print(row("  same boxes, argmax labels", relabelled), flush=True)
+    if args.errors:
+        full_e = compose(["+energy=full", f"depth={args.depth}", *args.set])["energy"]
+        error_report(items, full_e, opt_cfg, moves)
     if not args.tune:
         return
-    full = compose(["+energy=full", f"depth={args.depth}"])["energy"]
+    full = compose(["+energy=full", f"depth={args.depth}", *args.set])["energy"]
     half_a, half_b = items[0::2], items[1::2]
     print(f"\ntuning on half A ({len(half_a)} images), reported on half B ({len(half_b)})")
     print(HEAD)
