@@ -27,6 +27,8 @@ ALWAYS = (
     "time/train_s",
     "time/total_s",
     "resources/peak_rss_mb",
+    "time/train/objectness_s",
+    "time/image/selection_s",
     "sampler/proposals_per_s",
     "sampler/acceptance",
 )

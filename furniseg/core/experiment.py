@@ -88,6 +88,7 @@ class Recorder:
         self.fold_pictures = 0
         self.traces: list[tuple[str, list[float]]] = []
         self.per_image_s: list[float] = []
+        self.stage_s: dict[str, list[float]] = {}
         self.sampler: list[tuple[float, float]] = []
 
     def new_fold(self) -> None:
@@ -106,6 +107,9 @@ class Recorder:
         self.pred_file.write(json.dumps(rec) + "\n")
         self.pred_file.flush()
         self.per_image_s.append(pred.timings.get("total", 0.0))
+        for stage, secs in pred.timings.items():
+            if stage != "total":
+                self.stage_s.setdefault(stage, []).append(float(secs))
         info = pred.selection.info
         if "proposals_per_s" in info:
             self.sampler.append(
@@ -187,6 +191,7 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
 
     all_counts = ev.Counts()
     train_s: list[float] = []
+    fit_stage_s: dict[str, list[float]] = {}
     n_jobs = int(cfg.get("n_jobs", 1))
     last_pipe = None
     for fold, (train, test) in enumerate(splits(cfg)):
@@ -194,6 +199,8 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
         t0 = time.perf_counter()
         pipe.fit(train)
         train_s.append(time.perf_counter() - t0)
+        for stage, secs in pipe.fit_seconds_.items():
+            fit_stage_s.setdefault(stage, []).append(secs)
         last_pipe = pipe
         rec.new_fold()
         fold_counts = ev.Counts()
@@ -212,6 +219,12 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
     result["time/train_s"] = float(np.mean(train_s)) if train_s else 0.0
     if rec.per_image_s:
         result["time/per_image_s"] = float(statistics.median(rec.per_image_s))
+    # where the time goes: each stage's training seconds per fold (mean) and seconds per
+    # image (median)
+    for stage, secs in fit_stage_s.items():
+        result[f"time/train/{stage}_s"] = float(np.mean(secs))
+    for stage, secs in rec.stage_s.items():
+        result[f"time/image/{stage}_s"] = float(statistics.median(secs))
     if rec.sampler:
         result["sampler/proposals_per_s"] = float(np.mean([s[0] for s in rec.sampler]))
         result["sampler/acceptance"] = float(np.mean([s[1] for s in rec.sampler]))

@@ -117,9 +117,16 @@ class Pipeline:
         return self.fit_fronts(fronts)
 
     def fit_fronts(self, fronts: Sequence[Front]) -> Pipeline:
+        """Fit every stage in order; ``fit_seconds_`` keeps each stage's wall time (the
+        objectness's includes running the fitted proposal stages on its training fronts)."""
+        self.fit_seconds_: dict[str, float] = {}
         for key, _ in STAGES:
+            t0 = time.perf_counter()
             self.plugins[key].fit(fronts)
+            self.fit_seconds_[key] = self.fit_seconds_.get(key, 0.0) + time.perf_counter() - t0
+        t0 = time.perf_counter()
         self.plugins["objectness"].fit_pools(fronts, self.proposals)
+        self.fit_seconds_["objectness"] += time.perf_counter() - t0
         self.fitted_ = True
         return self
 

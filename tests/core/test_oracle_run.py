@@ -141,6 +141,12 @@ def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
     ):
         assert m[key] == pytest.approx(1.0), key
     assert m["proposals/pool_size"] == 5
+    # where the time goes: every stage's training and per-image seconds, adding up
+    stages = ("edges", "lines", "proposer", "augment", "weighting", "objectness", "optimizer")
+    assert all(m[f"time/train/{s}_s"] >= 0 for s in stages)
+    assert sum(m[f"time/train/{s}_s"] for s in stages) <= m["time/train_s"] + 1e-6
+    per_image = ("rectify", "edges", "lines", "proposer", "augment", "weighting", "selection")
+    assert all(m[f"time/image/{s}_s"] >= 0 for s in (*per_image, "objectness"))
     out = capsys.readouterr().out
     assert "MLflow run:" in out and "100.0" in out
     client = MlflowClient(f"sqlite:///{tmp_path}/runs/mlflow.db")
