@@ -21,6 +21,8 @@ handles: true        # handle cue: compact blobs (RGB, appearance) and protrusio
 context: true        # layout context in the shape prior: straight image edges repeating the
                      # rectangle above/below/beside it, its position in the front (never the
                      # other proposals, so oracle and pool scoring read the same cue)
+grips: true         # with depth: handles cut into the front (finger grips, cup pulls) count
+                     # as handles too (recesses narrower than a handle, in the depth cue)
 inner_folds: 3       # inner folds of the held-out residuals
 tau: 0.05            # only with calibrate: false: p(I|r,l) = exp(-error/tau) (release 0.01)
 temper: 1.5          # exponent of the appearance factor if learn_exponents is false

@@ -71,9 +71,10 @@ class CodebookSVMWeighting(WeightingModel):
     ``channels`` gradient magnitude (paper) or |∂x|, |∂y| apart, ``handles`` the handle
     cue (``handles``: where compact blobs sit in the rectangle, in the appearance
     calibration; with depth also where protrusions sit, in the shape prior, beside the
-    paper's other depth features), ``context`` the layout context of the shape prior
-    (``context``: do straight edges of the image repeat the rectangle one height above or
-    below, one width beside it, where it sits in the front), ``temper`` the exponent
+    paper's other depth features; ``grips`` also handles cut into the front), ``context``
+    the layout context of the shape prior (``context``: do straight edges of the image
+    repeat the rectangle one height above or below, one width beside it, where it sits
+    in the front), ``temper`` the exponent
     of the appearance factor, ``svm_c`` the shape SVM's C. (Whether a rectangle is
     an element at all is the ``objectness`` stage's question, not this model's.)"""
 
@@ -98,6 +99,7 @@ class CodebookSVMWeighting(WeightingModel):
         cues: bool = True,
         handles: bool = True,
         context: bool = True,
+        grips: bool = True,
         inner_folds: int = 3,
         temper: float = 1.5,
         learn_exponents: bool = True,
@@ -123,6 +125,7 @@ class CodebookSVMWeighting(WeightingModel):
         self.cues = cues
         self.handles = handles
         self.context = context
+        self.grips = grips
         self.inner_folds = inner_folds
         self.temper = temper
         self.learn_exponents = learn_exponents
@@ -136,8 +139,11 @@ class CodebookSVMWeighting(WeightingModel):
         self.label_prior_ = label_prior(np.concatenate(y) if y else np.zeros(0, dtype=np.int64))
         self.shape_ = None
         self.shape_context_ = bool(self.context)  # what the SVM was trained on
+        self.shape_grips_ = bool(self.grips)
         if self.shape:
-            per_front, x, ys = training_set(fronts, self.use_depth, self.handles, self.context)
+            per_front, x, ys = training_set(
+                fronts, self.use_depth, self.handles, self.context, self.grips
+            )
             self.shape_ = ShapePrior(C=self.svm_c).fit(x, ys)
         self.appearance_ = None
         if self.appearance:
@@ -177,7 +183,8 @@ class CodebookSVMWeighting(WeightingModel):
             depth = front.depth if self.use_depth else None
             # a model saved before the context cue was trained without it
             gray = front.gray if getattr(self, "shape_context_", False) else None
-            x = shape_features(boxes, size, depth, self.handles, gray)
+            grips = getattr(self, "shape_grips_", False)  # likewise before the grip cue
+            x = shape_features(boxes, size, depth, self.handles, gray, grips)
             factors["shape"] = self.shape_.predict(x)
             logp += exps[1] * np.log(factors["shape"])
         if self.prior:

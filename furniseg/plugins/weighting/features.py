@@ -101,9 +101,11 @@ def shape_features(
     depth: np.ndarray | None,
     handles: bool = False,
     gray: np.ndarray | None = None,
+    grips: bool = False,
 ) -> np.ndarray:
     """Shape-prior features: RGB ones, plus depth ones when ``depth`` is given (with
-    ``handles`` also where protruding handles sit, ``handles.depth_handle_cues``), plus
+    ``handles`` also where protruding handles sit, ``handles.depth_handle_cues``, with
+    ``grips`` also cut-in ones), plus
     the layout context read from ``gray`` when it is given (``context``)."""
     feats = rgb_shape_features(boxes, front_size)
     if gray is not None:
@@ -115,7 +117,7 @@ def shape_features(
         if handles:
             from furniseg.plugins.weighting.handles import depth_handle_cues
 
-            parts.append(depth_handle_cues(depth, boxes))
+            parts.append(depth_handle_cues(depth, boxes, recess=grips))
         feats = np.concatenate(parts, axis=1)
     return np.nan_to_num(feats, nan=0.0, posinf=0.0, neginf=0.0)
 

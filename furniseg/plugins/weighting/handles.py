@@ -10,7 +10,11 @@ images (1,500 boxes cost well under a millisecond each):
   the rectangle's own gaps and recesses are farther, not nearer, so they stay in it), and
   the mass is the protrusion above a noise-adaptive threshold (Kinect σ grows with range),
   capped at a handle's height. Missing readings are filled from their neighbours first, so
-  they neither fake a knob nor produce NaN.
+  they neither fake a knob nor produce NaN. Handles cut into the front (finger grips, cup
+  pulls, grooves: 1–3 cm wide, ~1 cm deep) are the same kind of cue and many ranges use
+  only them, so with ``recess`` the residual of a grey-level *opening* (far structures
+  narrower than the kernel) counts too, with its own noise threshold; gaps between
+  elements are as narrow but long, and are dropped as lines.
 * RGB: a compact high-contrast blob or bar: the larger of the black-hat and top-hat of
   the grey image (dark or bright handles), minus its long-line part (gaps between elements,
   wood grain), relative to the front's own contrast so gain and lighting changes cancel.
@@ -63,9 +67,15 @@ def depth_handle_mass(
     line: float = 0.25,
     cap_m: float = 0.06,
     min_m: float = 0.008,
+    recess: bool = True,
+    recess_min_m: float = 0.005,
 ) -> np.ndarray:
     """Protrusion (m) above the local front plane, 0 where nothing sticks out, on a map
-    ``scale`` times the front's size (handles stay several pixels wide at 0.5)."""
+    ``scale`` times the front's size (handles stay several pixels wide at 0.5). With
+    ``recess`` also handles cut into the front (grips, finger grooves, cup pulls: a compact
+    recess narrower than the kernel, at least ``recess_min_m`` deep: grips are shallower
+    than knobs stand out), the larger of the two per pixel — a handle means the same thing
+    to the label whether it sticks out or is cut in."""
     d = np.asarray(depth, dtype=np.float32)
     valid = (d > 0).astype(np.float32)
     size = (max(1, round(d.shape[1] * scale)), max(1, round(d.shape[0] * scale)))
@@ -85,15 +95,22 @@ def depth_handle_mass(
     ).astype(np.float32)
     # averaging first: a closing of raw noise is biased towards the local maximum
     smooth = cv2.GaussianBlur(cv2.medianBlur(small, 5), (0, 0), 1.5)
-    plane = cv2.morphologyEx(smooth, cv2.MORPH_CLOSE, _kernel(_odd(small.shape, kernel)))
-    prot = plane - smooth
+    k = _kernel(_odd(small.shape, kernel))
+    mass = _above_noise(cv2.morphologyEx(smooth, cv2.MORPH_CLOSE, k) - smooth, ok, cap_m, min_m)
+    if recess:  # the opening follows the front over recesses narrower than the kernel
+        cut = smooth - cv2.morphologyEx(smooth, cv2.MORPH_OPEN, k)
+        mass = np.maximum(mass, _above_noise(cut, ok, cap_m, recess_min_m))
+    return _without_lines(mass, _odd(small.shape, line))
+
+
+def _above_noise(resid: np.ndarray, ok: np.ndarray, cap_m: float, min_m: float) -> np.ndarray:
+    """The part of a plane residual (m) well above its noise, capped at a handle's size."""
     # handles cover a tiny share of the front, so the bulk of the residual is what noise
     # (and the rectification's upsampling of it) leaves after the closing: stay well above
-    p = prot[ok] if ok.any() else prot.ravel()
+    p = resid[ok] if ok.any() else resid.ravel()
     med = _median(p)
     thr = max(min_m, med + 4.0 * 1.4826 * _median(np.abs(p - med)))
-    mass = np.where(ok & (prot > thr), np.minimum(prot, cap_m), 0.0).astype(np.float32)
-    return _without_lines(mass, _odd(small.shape, line))
+    return np.where(ok & (resid > thr), np.minimum(resid, cap_m), 0.0).astype(np.float32)
 
 
 def rgb_handle_mass(
@@ -190,7 +207,10 @@ def rgb_handle_cues(gray: np.ndarray, boxes: np.ndarray, scale: float = 0.5) -> 
     return _features_at(rgb_handle_mass(gray, scale), gray.shape[:2], boxes)
 
 
-def depth_handle_cues(depth: np.ndarray, boxes: np.ndarray, scale: float = 0.5) -> np.ndarray:
-    """(N, 10) handle layout from protrusions in the depth map (a depth cue of the shape
-    prior, like the paper's other depth features)."""
-    return _features_at(depth_handle_mass(depth, scale), depth.shape[:2], boxes)
+def depth_handle_cues(
+    depth: np.ndarray, boxes: np.ndarray, scale: float = 0.5, recess: bool = True
+) -> np.ndarray:
+    """(N, 10) handle layout from protrusions (with ``recess`` also cut-in grips) in the
+    depth map (a depth cue of the shape prior, like the paper's other depth features)."""
+    mass = depth_handle_mass(depth, scale, recess=recess)
+    return _features_at(mass, depth.shape[:2], boxes)

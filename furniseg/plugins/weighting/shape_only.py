@@ -28,8 +28,8 @@ class ShapeOnlyWeighting(WeightingModel):
 
     ``svm_c``: the SVM's C; ``prior``: multiply in the label prior p(l);
     ``use_depth``: add the depth cues (set by the ``depth`` group); ``handles``: with depth,
-    also where protruding handles sit (``handles``); ``context``: the layout context read
-    from the image's straight edges (``context``)."""
+    also where protruding handles sit (``handles``), with ``grips`` also cut-in ones;
+    ``context``: the layout context read from the image's straight edges (``context``)."""
 
     def __init__(
         self,
@@ -38,16 +38,19 @@ class ShapeOnlyWeighting(WeightingModel):
         svm_c: float = 3.0,
         handles: bool = True,
         context: bool = False,
+        grips: bool = True,
     ) -> None:
         self.use_depth = use_depth
         self.prior = prior
         self.svm_c = svm_c
         self.handles = handles
         self.context = context
+        self.grips = grips
 
     def fit(self, fronts: Sequence[Front]) -> ShapeOnlyWeighting:
-        _, x, y = training_set(fronts, self.use_depth, self.handles, self.context)
+        _, x, y = training_set(fronts, self.use_depth, self.handles, self.context, self.grips)
         self.shape_context_ = bool(self.context)
+        self.shape_grips_ = bool(self.grips)
         self.shape_ = ShapePrior(C=self.svm_c).fit(x, y)
         self.label_prior_ = label_prior(y)
         return self
@@ -59,7 +62,9 @@ class ShapeOnlyWeighting(WeightingModel):
             self.fit([])  # untrained: uniform shape prior, uniform label prior
         depth = front.depth if self.use_depth else None
         gray = front.gray if getattr(self, "shape_context_", False) else None
-        shape = self.shape_.predict(shape_features(boxes, size, depth, self.handles, gray))
+        grips = getattr(self, "shape_grips_", False)  # a model saved before the grip cue
+        x = shape_features(boxes, size, depth, self.handles, gray, grips)
+        shape = self.shape_.predict(x)
         prior = np.broadcast_to(self.label_prior_, (len(boxes), N_LABELS)).copy()
         logp = np.log(shape) + (np.log(prior) if self.prior else 0.0)
         return WeightedPool(

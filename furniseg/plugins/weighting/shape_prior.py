@@ -31,7 +31,11 @@ def label_prior(labels: np.ndarray, smoothing: float = 1.0) -> np.ndarray:
 
 
 def training_set(
-    fronts: Sequence[Front], use_depth: bool, handles: bool = False, context: bool = False
+    fronts: Sequence[Front],
+    use_depth: bool,
+    handles: bool = False,
+    context: bool = False,
+    grips: bool = False,
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
     """Shape features and labels of every ground-truth rectangle of ``fronts``."""
     feats, labels = [], []
@@ -40,7 +44,8 @@ def training_set(
             continue
         depth = f.depth if use_depth else None
         gray = f.gray if context else None
-        feats.append(shape_features(f.gt_boxes, (f.height, f.width), depth, handles, gray))
+        size = (f.height, f.width)
+        feats.append(shape_features(f.gt_boxes, size, depth, handles, gray, grips))
         labels.append(np.asarray(f.gt_labels, dtype=int))
     n_feat = 4 + ((6 + (len(HANDLE_FEATURES) if handles else 0)) if use_depth else 0)
     n_feat += len(CONTEXT_FEATURES) if context else 0

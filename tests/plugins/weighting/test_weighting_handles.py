@@ -47,6 +47,38 @@ def test_depth_knob_found_at_its_place(z):
     assert abs(f[0, HEIGHT]) < 0.15  # door: mid-height
 
 
+@pytest.mark.parametrize("z", [1.0, 1.5])
+def test_cut_in_grip_found_at_its_place(z):
+    """A finger grip milled 1 cm deep, 2 cm wide, 20 cm long near the door's opening edge
+    (a handle-less range's only handle) counts as handle mass, at the edge; the protrusion
+    cue alone does not see it. (Beyond ~2 m the 2 cm groove is ~5 px wide and the Kinect
+    noise is ~6 mm: it drowns.)"""
+    rng = np.random.default_rng(3)
+    px_per_cm = 500 / (100 * z)  # a ~1 m wide front seen from z metres, rectified to 500 px
+    depth = np.full((350, 500), z, dtype=np.float32)
+    x0, half = 168, int(round(px_per_cm))
+    y0, y1 = 175 - int(10 * px_per_cm), 175 + int(10 * px_per_cm)
+    depth[y0:y1, x0 - half : x0 + half] += 0.01
+    sigma = 0.0012 + 0.0019 * (z - 0.4) ** 2
+    depth += rng.normal(0, sigma, depth.shape).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.05] = 0.0
+    f = depth_handle_cues(depth, DOOR[None])
+    assert f[0, MASS] > 0 and f[0, OFF] > 0.1  # seen, near the vertical side
+    np.testing.assert_array_equal(depth_handle_cues(depth, DOOR[None], recess=False), 0.0)
+
+
+def test_recessed_panel_and_gaps_are_not_grips():
+    """A shaker door's recessed inner panel (wider than a handle) and the long gap between
+    two fronts are recesses too, but no handle."""
+    rng = np.random.default_rng(4)
+    depth = np.full((350, 500), 1.5, dtype=np.float32)
+    depth[60:290, 60:140] += 0.008  # the panel inside the door's frame
+    depth[:, 188:192] += 0.02  # gap between the door and its neighbour, the whole height
+    depth += rng.normal(0, 0.003, depth.shape).astype(np.float32)
+    f = depth_handle_cues(depth, DOOR[None])
+    assert f[0, MASS] < 0.05
+
+
 def test_flat_noisy_front_has_no_handles():
     rng = np.random.default_rng(1)
     depth = np.full((350, 500), 2.0, dtype=np.float32) + rng.normal(0, 0.006, (350, 500))
