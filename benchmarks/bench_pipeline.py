@@ -34,7 +34,7 @@ import numpy as np
 
 from furniseg.core import evaluation as ev
 from furniseg.core.config import compose, group_options
-from furniseg.core.energy import EnergyContext, State, total_energy
+from furniseg.core.energy import EnergyContext, State, entry_weights, total_energy
 from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import box_iou
 from furniseg.core.pipeline import Pipeline, build_components, image_seed
@@ -126,19 +126,22 @@ def oracle_entries(w: Any, gt_boxes: np.ndarray) -> list[int]:
     return [int(p) * N_LABELS + int(w.probs[p].argmax()) for p in pi]
 
 
-def error_kinds(boxes: np.ndarray, gt: np.ndarray) -> tuple[dict[str, int], dict[str, int]]:
+def error_kinds(
+    boxes: np.ndarray, gt: np.ndarray
+) -> tuple[dict[str, int], dict[str, int], list[tuple[str, int, list[int]]]]:
     """Unmatched selected boxes (false positives) and missed true elements (false negatives)
     by kind. A false positive is a *merge* when it holds most of two or more true elements,
     a *fragment* when it lies (80 %) inside one, *shifted* at IoU 0.3-0.65 with one, a
     *duplicate* when IoU > 0.65 with an element matched to another box, else *other*. A miss
     is *merged* / *fragmented* when a selected merge / fragments cover it, *shifted* when a
-    selected box overlaps it at IoU 0.3-0.65, else *uncovered*."""
+    selected box overlaps it at IoU 0.3-0.65, else *uncovered*. Also, per false positive,
+    (kind, box index, the true elements it cuts or merges)."""
     fp = dict.fromkeys(("merge", "fragment", "shifted", "duplicate", "other"), 0)
     fn = dict.fromkeys(("merged", "fragmented", "shifted", "uncovered"), 0)
     pi, gi = ev.match(boxes, gt)
     if not len(gt):
         fp["other"] += len(boxes)
-        return fp, fn
+        return fp, fn, []
     iou = box_iou(boxes, gt)
     ix = np.clip(np.minimum(boxes[:, None, 2], gt[None, :, 2])
                  - np.maximum(boxes[:, None, 0], gt[None, :, 0]), 0, None)  # fmt: skip
@@ -150,11 +153,14 @@ def error_kinds(boxes: np.ndarray, gt: np.ndarray) -> tuple[dict[str, int], dict
     holds = inter / area_g[None, :] > 0.5  # box holds most of the element
     inside = inter / np.maximum(area_b[:, None], 1e-9) > 0.8
     kind_of = {}
+    which: list[tuple[str, int, list[int]]] = []
     for b in sorted(set(range(len(boxes))) - set(pi.tolist())):
         if holds[b].sum() >= 2:
             k = "merge"
+            which.append((k, b, np.flatnonzero(holds[b]).tolist()))
         elif inside[b].any():
             k = "fragment"
+            which.append((k, b, [int(np.argmax(inside[b]))]))
         elif (iou[b] > 0.65).any():
             k = "duplicate"
         elif (iou[b] > 0.3).any():
@@ -172,7 +178,7 @@ def error_kinds(boxes: np.ndarray, gt: np.ndarray) -> tuple[dict[str, int], dict
             fn["shifted"] += 1
         else:
             fn["uncovered"] += 1
-    return fp, fn
+    return fp, fn, which
 
 
 def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: dict[str, Any],
@@ -185,12 +191,25 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
     fp_all: dict[str, int] = {}
     fn_all: dict[str, int] = {}
     wrong = search_fail = 0
+    # weights (p(l|r) x objectness, best label) of each error box and of the best proposal
+    # (one-to-one, IoU > 0.65) of the elements it cuts / merges (nan: none in the pool)
+    err_w: dict[str, list[float]] = {"fragment": [], "merge": []}
+    elem_w: dict[str, list[float]] = {"fragment": [], "merge": []}
+    frag_labels = np.zeros(N_LABELS, dtype=np.int64)
     for it in items:
         w = it["weighted"]
         sel = opt.select(w, terms, moves, image_seed(0, it["id"]))
         rect = sel.entries // N_LABELS
         boxes = w.boxes[rect].reshape(-1, 4)
-        fp, fn = error_kinds(boxes, it["gt_boxes"])
+        fp, fn, which = error_kinds(boxes, it["gt_boxes"])
+        weights = entry_weights(w).max(axis=1)
+        pp, pg = ev.match(w.boxes, it["gt_boxes"])
+        best = dict(zip(pg.tolist(), pp.tolist(), strict=True))
+        for kind, b, elems in which:
+            err_w[kind].append(float(weights[rect[b]]))
+            elem_w[kind] += [float(weights[best[g]]) if g in best else np.nan for g in elems]
+            if kind == "fragment":
+                frag_labels[int(it["gt_labels"][elems[0]])] += 1
         for d, acc in ((fp, fp_all), (fn, fn_all)):
             for k, v in d.items():
                 acc[k] = acc.get(k, 0) + v
@@ -207,6 +226,14 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
           f"{wrong - search_fail} the energy prefers the chain's answer")  # fmt: skip
     print(f"false positives {n_fp}: " + ", ".join(f"{k} {v}" for k, v in fp_all.items()))
     print(f"misses {n_fn}: " + ", ".join(f"{k} {v}" for k, v in fn_all.items()))
+    print("fragments inside doors / drawers / shelves: " + " / ".join(map(str, frag_labels)))
+    for kind in ("fragment", "merge"):
+        e = np.asarray(elem_w[kind])
+        if not len(e):
+            continue
+        print(f"{kind}s: median weight {np.median(err_w[kind]):.2f}; their elements' best "
+              f"proposal: none in the pool {np.isnan(e).mean():.0%}, else median weight "
+              f"{np.nanmedian(e) if (~np.isnan(e)).any() else float('nan'):.2f}")  # fmt: skip
 
 
 HEAD = (f"{'setting':<34} {'F1':>5} {'P':>5} {'R':>5} {'acc':>5} {'door':>5} {'drawr':>5} "
