@@ -3,16 +3,24 @@ size, edges/f1 and seconds per image, for depth on and off (issue 4's targets).
 
     python benchmarks/bench_proposals.py [--n 160] [--folds 4] [--edges forest canny]
         [--set lines.score=count ...] [--perturb] [--images DIR] [--root DATASET_DIR]
+        [--variants "base:" "cap1000: proposer.max_proposals=1000" ...] [--cache DIR]
 
 Recall counts a true IE as found when some proposal has IoU > 0.65 with it. Times are per
 image on one core: CPU seconds of this process (wall-clock is printed too; the machine is
 shared, so wall time is noisy). ``--perturb`` also scores the test fronts after extra
 blur, noise and contrast loss the models never saw in training (robustness, not tuning).
+
+``--variants`` compares settings of the later stages (lines, proposer, augment) side by
+side on the same edge maps: each image's edge map is computed once and every variant runs
+on it in turn, so the time ratios are not skewed by the shared machine's load drifting
+between runs. ``--cache DIR`` keeps the edge maps (clean and perturbed) on disk between
+runs (keyed by the edge settings), so a new variant costs no forest training.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import pickle
 import sys
 import time
@@ -47,81 +55,141 @@ def perturb(front: Front, seed: int) -> Front:
     return Front(front.sample_id, rgb, front.depth, front.H, front.gt_boxes, front.gt_labels)
 
 
-def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: list) -> dict:
-    fronts = [rectify(s, long_side=500, use_depth=use_depth) for s in samples]
-    cfg = {g: yaml_cfg(g, n) for g, n in (("lines", "hough"), ("proposer", "line_pairs"))}
-    cfg["edges"] = yaml_cfg("edges", edges_name)
-    cfg["augment"] = yaml_cfg("augment", "split_merge")
-    for kv in args.set:
+def parse_variants(specs: list[str]) -> list[tuple[str, list[str]]]:
+    """``"name: group.param=value ..."`` -> (name, overrides); none given = one variant
+    with no overrides."""
+    out = []
+    for spec in specs or [":"]:
+        name, _, rest = spec.partition(":")
+        out.append((name.strip() or "-", rest.split()))
+    return out
+
+
+def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
+    cfg = {g: dict(c) for g, c in cfg.items()}
+    for kv in overrides:
         key, val = kv.split("=", 1)
         group, param = key.split(".", 1)
         cfg[group][param] = yaml.safe_load(val) if val else ""
-    tot: dict = {"gt": 0, "hit0": 0, "hit1": 0, "p_hit0": 0, "p_hit1": 0}
-    for key in ("pool", "f1", "cpu", "edges_cpu", "wall", "fit"):
-        tot[key] = []
-    size_mb = 0.0
+    return cfg
+
+
+def edge_maps(args: argparse.Namespace, cfg: dict, use_depth: bool, fronts: list) -> dict:
+    """Per test image (all folds): its edge map (and the perturbed front's), the fit
+    seconds and model size per fold, and the edge CPU seconds per image."""
+    key = (args.n, args.folds, args.root, use_depth, sorted(cfg["edges"].items()), args.perturb)
+    path = None
+    if args.cache:
+        tag = hashlib.sha1(repr(key).encode()).hexdigest()[:12]
+        path = Path(args.cache) / f"edges_{tag}.pkl"
+        if path.exists():
+            with open(path, "rb") as fh:
+                return pickle.load(fh)
+    out: dict = {"folds": [], "em": {}, "em_p": {}, "edges_cpu": {}, "fit": [], "mb": 0.0}
     for fold, (train, test) in enumerate(cv_folds(len(fronts), args.folds, seed=0)):
         edges = EDGES.build(cfg["edges"], use_depth=use_depth)
-        lines = LINES.build(cfg["lines"])
-        prop = PROPOSERS.build(cfg["proposer"])
-        aug = AUGMENTERS.build(cfg["augment"])
         t0 = time.process_time()
         edges.fit([fronts[i] for i in train])
-        tot["fit"].append(time.process_time() - t0)
+        out["fit"].append(time.process_time() - t0)
         if hasattr(edges, "forests_"):
-            size_mb = max(size_mb, len(pickle.dumps(edges.get_state())) / 1e6)
+            out["mb"] = max(out["mb"], len(pickle.dumps(edges.get_state())) / 1e6)
             if not use_depth:
                 assert "depth" not in edges.forests_
+        out["folds"].append(list(test))
         for i in test:
-            f = fronts[i]
-            w0, c0 = time.perf_counter(), time.process_time()
-            em = edges.detect(f)
-            c1 = time.process_time()
-            pool0 = prop.propose(f, em, lines.detect(f, em))
-            pool = aug.augment(f, em, pool0)
-            tot["cpu"].append(time.process_time() - c0)
-            tot["edges_cpu"].append(c1 - c0)
-            tot["wall"].append(time.perf_counter() - w0)
-            tot["gt"] += len(f.gt_boxes)
-            tot["hit0"] += proposal_hits(pool0.boxes, f.gt_boxes)
-            tot["hit1"] += proposal_hits(pool.boxes, f.gt_boxes)
-            tot["pool"].append(len(pool))
-            tot["f1"].append(edge_f1(em.binary, f.gt_boxes, (f.height, f.width)))
+            c0 = time.process_time()
+            out["em"][i] = edges.detect(fronts[i])
+            out["edges_cpu"][i] = time.process_time() - c0
             if args.perturb:
-                g = perturb(f, i)
-                em = edges.detect(g)
-                p0 = prop.propose(g, em, lines.detect(g, em))
-                tot["p_hit0"] += proposal_hits(p0.boxes, g.gt_boxes)
-                tot["p_hit1"] += proposal_hits(aug.augment(g, em, p0).boxes, g.gt_boxes)
-            if args.images and fold == 0 and i == test[0]:
-                from furniseg.plugins.proposer.pictures import save_proposal_picture
+                out["em_p"][i] = edges.detect(perturb(fronts[i], i))
+        print(f"  fold {fold}: edge maps done", file=sys.stderr)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as fh:
+            pickle.dump(out, fh, protocol=pickle.HIGHEST_PROTOCOL)
+    return out
 
-                save_proposal_picture(
-                    f,
-                    em,
-                    pool,
-                    Path(args.images)
-                    / f"proposals_{edges_name}_depth-{'on' if use_depth else 'off'}.png",
-                )
-        print(
-            f"  fold {fold}: recall so far {tot['hit1'] / max(tot['gt'], 1):.3f}", file=sys.stderr
+
+def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: list) -> list:
+    """One result dict per variant (see ``--variants``)."""
+    fronts = [rectify(s, long_side=500, use_depth=use_depth) for s in samples]
+    base = {g: yaml_cfg(g, n) for g, n in (("lines", "hough"), ("proposer", "line_pairs"))}
+    base["edges"] = yaml_cfg("edges", edges_name)
+    base["augment"] = yaml_cfg("augment", "split_merge")
+    base = apply_overrides(base, args.set)
+    ems = edge_maps(args, base, use_depth, fronts)
+    variants = parse_variants(args.variants)
+    stages = []
+    for _, overrides in variants:
+        cfg = apply_overrides(base, overrides)
+        if cfg["edges"] != base["edges"]:
+            raise SystemExit("--variants: edges.* overrides go in --set (edge maps are shared)")
+        stages.append(
+            (
+                LINES.build(cfg["lines"]),
+                PROPOSERS.build(cfg["proposer"]),
+                AUGMENTERS.build(cfg["augment"]),
+            )
         )
-    res = {
-        "recall_initial": tot["hit0"] / tot["gt"],
-        "recall": tot["hit1"] / tot["gt"],
-        "pool": float(np.mean(tot["pool"])),
-        "pool_max": int(np.max(tot["pool"])),
-        "f1": float(np.mean(tot["f1"])),
-        "cpu": float(np.mean(tot["cpu"])),
-        "edges_cpu": float(np.mean(tot["edges_cpu"])),
-        "wall": float(np.median(tot["wall"])),
-        "fit": float(np.mean(tot["fit"])),
-        "mb": size_mb,
-    }
-    if args.perturb:
-        res["p_recall_initial"] = tot["p_hit0"] / tot["gt"]
-        res["p_recall"] = tot["p_hit1"] / tot["gt"]
-    return res
+    keys = ("gt", "hit0", "hit1", "p_hit0", "p_hit1")
+    tots = [{k: 0 for k in keys} | {"pool": [], "cpu": [], "wall": []} for _ in variants]
+    f1s = []
+    for fold, test in enumerate(ems["folds"]):
+        for i in test:
+            f, em = fronts[i], ems["em"][i]
+            f1s.append(edge_f1(em.binary, f.gt_boxes, (f.height, f.width)))
+            for v, (lines, prop, aug) in enumerate(stages):
+                tot = tots[v]
+                w0, c0 = time.perf_counter(), time.process_time()
+                pool0 = prop.propose(f, em, lines.detect(f, em))
+                pool = aug.augment(f, em, pool0)
+                tot["cpu"].append(time.process_time() - c0 + ems["edges_cpu"][i])
+                tot["wall"].append(time.perf_counter() - w0)
+                tot["gt"] += len(f.gt_boxes)
+                tot["hit0"] += proposal_hits(pool0.boxes, f.gt_boxes)
+                tot["hit1"] += proposal_hits(pool.boxes, f.gt_boxes)
+                tot["pool"].append(len(pool))
+                if args.perturb:
+                    g, em_p = perturb(f, i), ems["em_p"][i]
+                    p0 = prop.propose(g, em_p, lines.detect(g, em_p))
+                    tot["p_hit0"] += proposal_hits(p0.boxes, g.gt_boxes)
+                    tot["p_hit1"] += proposal_hits(aug.augment(g, em_p, p0).boxes, g.gt_boxes)
+                if args.images and fold == 0 and i == test[0] and v == 0:
+                    from furniseg.plugins.proposer.pictures import save_proposal_picture
+
+                    save_proposal_picture(
+                        f,
+                        em,
+                        pool,
+                        Path(args.images)
+                        / f"proposals_{edges_name}_depth-{'on' if use_depth else 'off'}.png",
+                    )
+        print(
+            f"  fold {fold}: recall so far "
+            + " ".join(f"{t['hit1'] / max(t['gt'], 1):.3f}" for t in tots),
+            file=sys.stderr,
+        )
+    edges_cpu = float(np.mean(list(ems["edges_cpu"].values())))
+    results = []
+    for (name, _), tot in zip(variants, tots, strict=True):
+        res = {
+            "variant": name,
+            "recall_initial": tot["hit0"] / tot["gt"],
+            "recall": tot["hit1"] / tot["gt"],
+            "pool": float(np.mean(tot["pool"])),
+            "pool_max": int(np.max(tot["pool"])),
+            "f1": float(np.mean(f1s)),
+            "cpu": float(np.mean(tot["cpu"])),
+            "edges_cpu": edges_cpu,
+            "wall": float(np.median(tot["wall"])),
+            "fit": float(np.mean(ems["fit"])),
+            "mb": ems["mb"],
+        }
+        if args.perturb:
+            res["p_recall_initial"] = tot["p_hit0"] / tot["gt"]
+            res["p_recall"] = tot["p_hit1"] / tot["gt"]
+        results.append(res)
+    return results
 
 
 def main() -> None:
@@ -134,6 +202,13 @@ def main() -> None:
     ap.add_argument("--perturb", action="store_true")
     ap.add_argument("--images", default="", help="write one edge+pool picture per setting here")
     ap.add_argument("--root", default="", help="read this dataset folder (data=coco) instead")
+    ap.add_argument(
+        "--variants",
+        nargs="*",
+        default=[],
+        help='"name: group.param=value ..." settings of lines/proposer/augment, side by side',
+    )
+    ap.add_argument("--cache", default="", help="keep the edge maps in this folder")
     args = ap.parse_args()
     if args.root:
         samples = DATASETS.build({"name": "coco", "root": args.root}).load()[: args.n]
@@ -141,8 +216,8 @@ def main() -> None:
         samples = DATASETS.build({"name": "synthetic", "n": args.n}).load()
     print(f"{len(samples)} images, {args.folds}-fold, overrides: {' '.join(args.set) or '-'}")
     head = (
-        "| edges | depth | recall initial | recall | aug gain | pool mean (max) | edges/f1 "
-        "| s/img CPU (edges) | s/img wall | fit s/fold | model MB |"
+        "| variant | edges | depth | recall initial | recall | aug gain | pool mean (max) | edges/f1 "
+        "| s/img CPU (edges) | s/img wall (no edges) | fit s/fold | model MB |"
     )
     if args.perturb:
         head += " perturbed recall initial / final |"
@@ -150,16 +225,17 @@ def main() -> None:
     print("|" + "---|" * (head.count("|") - 1))
     for edges_name in args.edges:
         for depth in args.depth:
-            r = run(args, depth == "on", edges_name, samples)
-            line = (
-                f"| {edges_name} | {depth} | {r['recall_initial']:.3f} | {r['recall']:.3f} "
-                f"| {r['recall'] - r['recall_initial']:+.3f} | {r['pool']:.0f} ({r['pool_max']}) "
-                f"| {r['f1']:.3f} | {r['cpu']:.3f} ({r['edges_cpu']:.3f}) | {r['wall']:.3f} "
-                f"| {r['fit']:.1f} | {r['mb']:.1f} |"
-            )
-            if args.perturb:
-                line += f" {r['p_recall_initial']:.3f} / {r['p_recall']:.3f} |"
-            print(line, flush=True)
+            for r in run(args, depth == "on", edges_name, samples):
+                line = (
+                    f"| {r['variant']} | {edges_name} | {depth} | {r['recall_initial']:.3f} | {r['recall']:.3f} "
+                    f"| {r['recall'] - r['recall_initial']:+.3f} "
+                    f"| {r['pool']:.0f} ({r['pool_max']}) | {r['f1']:.3f} "
+                    f"| {r['cpu']:.3f} ({r['edges_cpu']:.3f}) | {r['wall']:.3f} "
+                    f"| {r['fit']:.1f} | {r['mb']:.1f} |"
+                )
+                if args.perturb:
+                    line += f" {r['p_recall_initial']:.3f} / {r['p_recall']:.3f} |"
+                print(line, flush=True)
 
 
 if __name__ == "__main__":

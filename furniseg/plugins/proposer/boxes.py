@@ -44,11 +44,13 @@ def _max_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _cluster(boxes: np.ndarray, thr: float) -> np.ndarray:
+def _cluster(boxes: np.ndarray, thr: float, limit: int) -> np.ndarray:
     n = boxes.shape[0]
     kept = np.empty(n, np.int64)
     k = 0
     for i in range(n):
+        if k == limit:
+            break
         ok = True
         for t in range(k):
             if _iou1(boxes[i], boxes[kept[t]]) > thr:
@@ -70,14 +72,15 @@ def max_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _max_iou(a, b)
 
 
-def cluster_unique(boxes: np.ndarray, thr: float) -> np.ndarray:
+def cluster_unique(boxes: np.ndarray, thr: float, limit: int = 0) -> np.ndarray:
     """Indices of cluster representatives: walk the boxes in the given order and keep a
     box unless its IoU with an already kept one exceeds ``thr`` (paper: IoU > 0.95 -> one
-    representative per cluster). The caller orders boxes best first."""
+    representative per cluster). The caller orders boxes best first. ``limit`` > 0 stops
+    after that many representatives (the same first ones, without walking the rest)."""
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     if len(boxes) == 0:
         return np.zeros(0, dtype=np.int64)
-    return _cluster(boxes, float(thr))
+    return _cluster(boxes, float(thr), int(limit) if limit > 0 else -1)
 
 
 def add_novel(pool: np.ndarray, new: np.ndarray, thr: float) -> np.ndarray:

@@ -10,6 +10,8 @@ O(1), so all quadruples are scored with a few array operations.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import cv2
 import numpy as np
 
@@ -50,15 +52,15 @@ def side_coverage(near: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> dict[str,
     return {"rows": rows, "cols": cols, "ry": ry, "cx": cx}
 
 
-def score_quadruples(
+def side_fractions(
     near: np.ndarray,
     ys: np.ndarray,
     xs: np.ndarray,
     hp: tuple[np.ndarray, np.ndarray],
     vp: tuple[np.ndarray, np.ndarray],
 ) -> np.ndarray:
-    """Smallest near-edge fraction over the four sides of every (horizontal pair,
-    vertical pair) rectangle -> (n_hpairs, n_vpairs); 1.0 = the whole border is near."""
+    """Near-edge fraction of the top, bottom, left and right side of every (horizontal
+    pair, vertical pair) rectangle -> (4, n_hpairs, n_vpairs); 1.0 = the side is near."""
     cov = side_coverage(near, ys, xs)
     rows, cols, ry, cx = cov["rows"], cov["cols"], cov["ry"], cov["cx"]
     top, bot = hp
@@ -72,7 +74,59 @@ def score_quadruples(
     f_bot = (rows[bot][:, c1[0]] - rows[bot][:, c0[0]]) / width
     f_left = (cols[left][:, r1[:, 0]] - cols[left][:, r0[:, 0]]).T / height
     f_right = (cols[right][:, r1[:, 0]] - cols[right][:, r0[:, 0]]).T / height
-    return np.minimum(np.minimum(f_top, f_bot), np.minimum(f_left, f_right))
+    return np.stack([f_top, f_bot, f_left, f_right])
+
+
+def score_quadruples(
+    near: np.ndarray,
+    ys: np.ndarray,
+    xs: np.ndarray,
+    hp: tuple[np.ndarray, np.ndarray],
+    vp: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """Smallest near-edge fraction over the four sides of every (horizontal pair,
+    vertical pair) rectangle -> (n_hpairs, n_vpairs); 1.0 = the whole border is near."""
+    return side_fractions(near, ys, xs, hp, vp).min(axis=0)
+
+
+def _crossing(
+    cum: np.ndarray,
+    pos: np.ndarray,
+    idx: np.ndarray,
+    pairs: tuple[np.ndarray, np.ndarray],
+    spans: tuple[np.ndarray, np.ndarray],
+    margin: float,
+) -> np.ndarray:
+    """For every (pair, span): the largest near-edge share, over the span, of a line
+    strictly between the pair's two lines (more than ``margin`` px from both) ->
+    (n_pairs, n_spans). ``cum`` are the lines' cumulative near-edge counts."""
+    s0, s1 = idx[spans[0]], idx[spans[1]] + 1
+    cover = (cum[:, s1] - cum[:, s0]) / np.maximum(s1 - s0, 1).astype(np.float64)
+    lo, hi = pos[pairs[0]], pos[pairs[1]]
+    out = np.zeros((len(lo), cover.shape[1]))
+    for k, p in enumerate(pos):
+        inside = (p > lo + margin) & (p < hi - margin)
+        if inside.any():
+            out[inside] = np.maximum(out[inside], cover[k])
+    return out
+
+
+def crossing_fraction(
+    near: np.ndarray,
+    ys: np.ndarray,
+    xs: np.ndarray,
+    hp: tuple[np.ndarray, np.ndarray],
+    vp: tuple[np.ndarray, np.ndarray],
+    margin: float,
+) -> np.ndarray:
+    """How completely the rectangle's inside is cut by a line of its own: the largest
+    near-edge share of a horizontal line across its width or a vertical line across its
+    height -> (n_hpairs, n_vpairs). A union of two elements is cut by their shared border
+    (near 1.0); a single element is not (objectness's "straddling", Alexe et al.)."""
+    cov = side_coverage(near, ys, xs)
+    across_h = _crossing(cov["rows"], ys, cov["cx"], hp, vp, margin)
+    across_v = _crossing(cov["cols"], xs, cov["ry"], vp, hp, margin)
+    return np.maximum(across_h, across_v.T)
 
 
 @PROPOSERS.register("line_pairs")
@@ -83,6 +137,13 @@ class LinePairs(Proposer):
     32 px), so the rule does not change with the front's resolution. ``min_border_fraction``
     < 1 accepts a rectangle when each side is at least that fraction near an edge (1.0 =
     the release's strict rule).
+
+    ``max_proposals`` keeps the best-ranked rectangles. ``rank``: ``min`` orders them by
+    their weakest side, then larger first (the former rule); ``mean`` by the mean of the
+    four sides, then the weakest. ``cross_max`` > 0 puts rectangles cut through by one of
+    their own interior lines (near-edge share >= ``cross_max`` across the whole
+    rectangle: a union of elements, which the merge step proposes anyway) after all the
+    others, so the cap drops unions before elements with one faint side.
     """
 
     def __init__(
@@ -90,10 +151,12 @@ class LinePairs(Proposer):
         rdt: int = 4,
         min_spacing: float = 5.0,
         min_size: float = 0.064,
-        min_border_fraction: float = 0.7,
-        cluster_iou: float = 0.95,
+        min_border_fraction: float = 0.6,
+        cluster_iou: float = 0.85,
         max_proposals: int = 700,
         accept_layers: tuple[str, ...] = ("ridge",),
+        rank: Literal["min", "mean"] = "min",
+        cross_max: float = 0.9,
     ) -> None:
         self.rdt = rdt
         self.min_spacing = min_spacing
@@ -102,6 +165,8 @@ class LinePairs(Proposer):
         self.cluster_iou = cluster_iou
         self.max_proposals = max_proposals
         self.accept_layers = accept_layers
+        self.rank = rank
+        self.cross_max = cross_max
 
     def propose(self, front: Front, edges: EdgeMap, lines: Lines) -> ProposalPool:
         h, w = edges.binary.shape
@@ -121,16 +186,21 @@ class LinePairs(Proposer):
                     layer = edges.layers[name]
                     support = support | (layer if layer.dtype == bool else layer >= 0.5)
             near = near_edge_mask(support, self.rdt)
-            frac = score_quadruples(near, ys, xs, hp, vp)
+            sides = side_fractions(near, ys, xs, hp, vp)
+            frac = sides.min(axis=0)
             a, b = np.nonzero(frac >= self.min_border_fraction - 1e-9)
             boxes = np.stack([xs[vp[0][b]], ys[hp[0][a]], xs[vp[1][b]], ys[hp[1][a]]], axis=1)
             score = frac[a, b]
-        # best supported first, then larger: the cluster representative is the sharpest
-        area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-        order = np.lexsort((-area, -score))
-        boxes = np.concatenate([whole, boxes[order]])
-        boxes = boxes[cluster_unique(boxes, self.cluster_iou)]
-        if self.max_proposals > 0:
-            boxes = boxes[: self.max_proposals]
+            area = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
+            # best supported first: the cluster representative is the sharpest
+            keys = [-area, -score] if self.rank == "min" else [-score, -sides.mean(axis=0)[a, b]]
+            if self.cross_max > 0:
+                cut = crossing_fraction(near, ys, xs, hp, vp, 2.0 * self.rdt)[a, b]
+                keys.append(cut >= self.cross_max)
+            order = np.lexsort(keys)
+            boxes = boxes[order]
+        boxes = np.concatenate([whole, boxes])
+        keep = cluster_unique(boxes, self.cluster_iou, self.max_proposals)
+        boxes = boxes[keep]
         origin = np.array(["front"] + ["lines"] * (len(boxes) - 1), dtype="<U8")
         return ProposalPool(boxes=boxes, n_initial=len(boxes), origin=origin)

@@ -8,6 +8,7 @@ import pytest
 from furniseg.core.registry import EDGES, LINES, PROPOSERS
 from furniseg.core.types import EdgeMap, Lines
 from furniseg.plugins.proposer.boxes import cluster_unique, iou_matrix, max_iou
+from furniseg.plugins.proposer.line_pairs import crossing_fraction, near_edge_mask
 from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
 W, H = 500, 350
@@ -53,9 +54,9 @@ def test_border_crossing_blank_region_is_rejected():
         horizontal=np.array([0.0, 40.0, 99.5, 200.0]),
         vertical=np.array([0, 50, 149.5, 249.5, 300.0]),
     )
-    strict = PROPOSERS.build({"name": "line_pairs", "rdt": 2, "min_size": 0.05}).propose(
-        None, edges, lines
-    )
+    strict = PROPOSERS.build(
+        {"name": "line_pairs", "rdt": 2, "min_size": 0.05, "min_border_fraction": 1.0}
+    ).propose(None, edges, lines)
     good, bad = np.array([[50, 40, 149.5, 99.5]]), np.array([[149.5, 40, 249.5, 99.5]])
     assert max_iou(good, strict.boxes)[0] > 0.99
     assert max_iou(bad, strict.boxes)[0] < 0.65
@@ -86,3 +87,35 @@ def test_cluster_unique_merges_near_duplicates_only():
     keep = cluster_unique(boxes, 0.95)
     assert keep.tolist() == [0, 2]
     assert np.allclose(np.diag(iou_matrix(boxes, boxes)), 1.0)
+    # a limit stops after that many representatives: the same first ones
+    assert cluster_unique(boxes, 0.95, limit=1).tolist() == [0]
+    assert cluster_unique(boxes, 0.95, limit=5).tolist() == [0, 2]
+
+
+def test_crossing_fraction_marks_unions_not_elements():
+    # two stacked drawers of one column: the column (their union) is cut by the shared border
+    h, w = 200, 300
+    edges = _frame_edges(h, w, [(0, 0, 300, 200), (50, 20, 150, 100), (50, 100, 150, 180)])
+    near = near_edge_mask(edges.binary, 2)
+    ys, xs = np.array([0.0, 20.0, 99.5, 179.5, 200.0]), np.array([0.0, 50.0, 149.5, 300.0])
+    hp, vp = (np.array([1, 2, 1]), np.array([2, 3, 3])), (np.array([1]), np.array([2]))
+    cut = crossing_fraction(near, ys, xs, hp, vp, margin=4.0)
+    assert cut[0, 0] == 0.0 and cut[1, 0] == 0.0  # the drawers themselves
+    assert cut[2, 0] > 0.95  # the column: the line at y=99.5 spans its whole width
+
+
+def test_cross_rank_keeps_elements_before_unions_under_the_cap():
+    h, w = 200, 300
+    edges = _frame_edges(h, w, [(0, 0, 300, 200), (50, 20, 150, 100), (50, 100, 150, 180)])
+    lines = Lines(
+        horizontal=np.array([0.0, 20.0, 99.5, 179.5, 200.0]),
+        vertical=np.array([0.0, 50.0, 149.5, 300.0]),
+    )
+    drawers = np.array([[50, 20, 149.5, 99.5], [50, 99.5, 149.5, 179.5]])
+    cfg = {"name": "line_pairs", "rdt": 2, "min_size": 0.05, "max_proposals": 3}
+    plain = PROPOSERS.build(cfg | {"cross_max": 0.0}).propose(None, edges, lines)
+    ranked = PROPOSERS.build(cfg | {"cross_max": 0.9}).propose(None, edges, lines)
+    assert len(plain) == len(ranked) == 3
+    # larger-first ties let the union (the column) take a place; the cut rank does not
+    assert max_iou(drawers, plain.boxes).min() < 0.65
+    assert max_iou(drawers, ranked.boxes).min() > 0.99
