@@ -64,6 +64,13 @@ VARIANTS = {
     "gradients + valleys": {"valleys": True, "context": False},
     "+ pool context (default)": {"valleys": True, "context": True},
     "+ pool context, 40k rows": {"valleys": True, "context": True, "max_rows": 40000},
+    # the ensemble's budget: half the trees at twice the step, on the same or twice the rows
+    "+ pool context, 150 trees, lr 0.2": {"iterations": 150, "learning_rate": 0.2},
+    "+ pool context, 150 trees, lr 0.2, 80k rows": {
+        "iterations": 150,
+        "learning_rate": 0.2,
+        "max_rows": 80000,
+    },
 }
 
 
