@@ -127,6 +127,21 @@ def scoring_time(models, fronts, n_boxes: int = 1500, n_images: int = 10) -> tup
     return float(np.median(wall)), float(np.median(cpu))
 
 
+def grip_cost(fronts: list[Front], n_images: int = 20) -> str:
+    """CPU ms per front of the depth handle mass with and without the cut-in grips,
+    interleaved on the same fronts (one side-by-side measurement)."""
+    from furniseg.plugins.weighting.handles import depth_handle_mass
+
+    cost = {False: [], True: []}
+    for f in fronts[:n_images]:
+        for recess in (False, True):
+            c = time.process_time()
+            depth_handle_mass(f.depth, recess=recess)
+            cost[recess].append(1e3 * (time.process_time() - c))
+    off, on = float(np.median(cost[False])), float(np.median(cost[True]))
+    return f"depth handle mass: {off:.1f} ms CPU per front, with grips {on:.1f} ms (median of 20)"
+
+
 def save_codewords(model, path: Path) -> None:
     import matplotlib
 
@@ -272,6 +287,52 @@ def _tally(records: list[dict], key, title: str) -> None:
             )
 
 
+def true_handle_mass(sample, front: Front, scale: float = 0.5) -> np.ndarray:
+    """A perfect handle detector's mass map: the generator's handle rectangles drawn into
+    the rectified front (each front's metres mapped linearly onto its true box), on the
+    depth cue's half-resolution grid."""
+    from furniseg.data.generator import layout_for
+    from furniseg.data.params import GeneratorParams
+
+    layout, _ = layout_for(GeneratorParams(), sample.id - 1)
+    h, w = round(front.height * scale), round(front.width * scale)
+    mass = np.zeros((h, w), np.float32)
+    for cell, box in zip(layout.cells, front.gt_boxes, strict=True):
+        if cell.front is None:
+            continue
+        fx0, fy0, fx1, fy1 = cell.front
+        sx = (box[2] - box[0]) / max(fx1 - fx0, 1e-6) * scale
+        sy = (box[3] - box[1]) / max(fy1 - fy0, 1e-6) * scale
+        for hd in cell.handles:
+            c0 = int(np.floor(box[0] * scale + (hd.rect[0] - fx0) * sx))
+            c1 = int(np.ceil(box[0] * scale + (hd.rect[2] - fx0) * sx))
+            r0 = int(np.floor(box[1] * scale + (hd.rect[1] - fy0) * sy))
+            r1 = int(np.ceil(box[1] * scale + (hd.rect[3] - fy0) * sy))
+            mass[max(r0, 0) : max(r1, r0 + 1), max(c0, 0) : max(c1, c0 + 1)] = 0.03
+    return mass
+
+
+def with_true_handles(samples, fronts: list[Front], cfg: dict) -> np.ndarray:
+    """Oracle confusion of ``cfg`` (depth on) with the depth handle cue replaced by a
+    perfect detector's (``true_handle_mass``), everything else as it is."""
+    import furniseg.plugins.weighting.handles as handles_mod
+
+    masses = {id(f.depth): true_handle_mass(s, f) for s, f in zip(samples, fronts, strict=True)}
+    real = handles_mod.depth_handle_cues
+
+    def perfect(depth, boxes, scale=0.5, recess=True):
+        mass = masses.get(id(depth))
+        if mass is None:  # a depth map that is not one of the fronts
+            return real(depth, boxes, scale, recess)
+        return handles_mod._features_at(mass, depth.shape[:2], boxes)
+
+    handles_mod.depth_handle_cues = perfect
+    try:
+        return oracle_cv(fronts, cfg, True)[0]
+    finally:
+        handles_mod.depth_handle_cues = real
+
+
 def perception_ceiling(records: list[dict], n_images: int) -> None:
     """The same SVM as the shape prior given what a perfect detector would read: the box
     shape, the image layout context, the generator's true handles (``scene_facts``) and
@@ -393,15 +454,28 @@ def error_breakdown(samples, fronts: list[Front], cfg: dict, use_depth: bool) ->
     def style(r):
         return r["style"]
 
+    def handle_and_shape(r):
+        return ("no handle, " if r["kind"] == "none" else "handle, ") + r["shape"]
+
     _tally(records, handle, "by handle kind (and where it sits across the front)")
     _tally(records, handle_px, "by the handle's smallest size in the rectified front")
     _tally(records, cue_sees, "by which handle cue sees mass inside the rectangle")
     _tally(records, shape, "by shape")
+    _tally(records, handle_and_shape, "by handle presence and shape")
     _tally(records, neighbour, "by true neighbours (same width stacked / same height beside)")
     _tally(records, style, "by panel style")
     _tally(records, distance, "by camera distance")
     if use_depth:
         perception_ceiling(records, len(fronts))
+        print("\nthe model itself with a perfect handle detector in place of the depth cue\n")
+        print(header())
+        print(row("all, true handles", with_true_handles(samples, fronts, cfg)))
+        print(
+            row(
+                "all, true handles, no context",
+                with_true_handles(samples, fronts, {**cfg, "context": False}),
+            )
+        )
     err = [r for r in records if not r["ok"] and r["label"] < 2]
     none = [r for r in err if r["kind"] == "none"]
     tiny = [r for r in err if r["kind"] != "none" and r["size_px"] < 4]
@@ -413,9 +487,24 @@ def error_breakdown(samples, fronts: list[Front], cfg: dict, use_depth: bool) ->
         n = sum(r["label"] == lab for r in records)
         e = [r for r in err if r["label"] == lab]
         e_none = sum(r["kind"] == "none" for r in e)
+        # no handle and the other class's outline: only layout and surface are left
+        other_shape = "tall" if lab == 1 else "wide"
+        blind = [
+            r
+            for r in e
+            if r["kind"] == "none" and not r["shape"].startswith("tall" if lab == 0 else "wide")
+        ]
+        n_blind = sum(
+            r["label"] == lab
+            and r["kind"] == "none"
+            and not r["shape"].startswith("tall" if lab == 0 else "wide")
+            for r in records
+        )
         print(
             f"{LABELS[lab]}: accuracy {1 - len(e) / n:.3f}; if every error on a front with a "
-            f"handle were mended: {1 - e_none / n:.3f}"
+            f"handle were mended: {1 - e_none / n:.3f}; handle-less and {other_shape} or "
+            f"squarish: {len(blind)} errors of {n_blind}, if every other error were mended: "
+            f"{1 - len(blind) / n:.3f}"
         )
     print()
     sys.stdout.flush()
@@ -460,6 +549,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"scoring 1,500 proposals: {wall:.3f} s wall, {cpu:.3f} s CPU per image (median of 10)"
         )
+        if use_depth:
+            print(grip_cost(fronts[True]))
         sys.stdout.flush()
 
     if args.taus:

@@ -164,3 +164,24 @@ def test_learn_exponents_finds_the_informative_factor():
     a = learn_exponents(logs, y, np.log(np.full(3, 1 / 3)))
     assert a[0] > 1.0 and a[1] < 0.3  # trust the informative factor, not the noise
     np.testing.assert_array_equal(learn_exponents(logs, np.zeros(600, int), np.zeros(3)), 1.0)
+
+
+def test_model_saved_before_the_grip_cue_weighs_as_it_was_trained():
+    """A state without ``shape_grips_`` (saved before the cut-in grips) scores with the
+    protrusion cue only, exactly as a model trained with ``grips: false``."""
+    from handmade import random_fronts
+
+    from furniseg.core.registry import WEIGHTING
+
+    fronts = random_fronts(8, seed=7)
+    for f in fronts:  # a cut-in grip near each front's right edge
+        f.depth[100:200, f.width - 60 : f.width - 52] += 0.012
+    cfg = {"name": "shape_only"}
+    old = WEIGHTING.build({**cfg, "grips": False}, use_depth=True).fit(fronts[:6])
+    state = {k: v for k, v in old.get_state().items() if k != "shape_grips_"}
+    clone = WEIGHTING.build(cfg, use_depth=True)  # grips: true by default
+    clone.set_state(state)
+    f = fronts[7]
+    np.testing.assert_array_equal(clone.weigh(f, f.gt_boxes).probs, old.weigh(f, f.gt_boxes).probs)
+    new = WEIGHTING.build(cfg, use_depth=True).fit(fronts[:6])
+    assert new.shape_grips_ and not old.shape_grips_
