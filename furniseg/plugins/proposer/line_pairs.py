@@ -151,12 +151,12 @@ class LinePairs(Proposer):
         rdt: int = 4,
         min_spacing: float = 5.0,
         min_size: float = 0.064,
-        min_border_fraction: float = 0.55,
-        cluster_iou: float = 0.8,
+        min_border_fraction: float = 0.7,
+        cluster_iou: float = 0.95,
         max_proposals: int = 700,
         accept_layers: tuple[str, ...] = ("ridge",),
         rank: Literal["min", "mean"] = "min",
-        cross_max: float = 0.9,
+        cross_max: float = 0.0,
     ) -> None:
         self.rdt = rdt
         self.min_spacing = min_spacing
