@@ -4,8 +4,8 @@ name: learned
 fit_images: 80       # training fronts whose pools are generated for it (evenly spaced)
 iou: 0.65            # a proposal is an element if its IoU with a true one exceeds this
 max_rows: 40000      # training rows, randomly subsampled above this (with context: each half fit gets half)
-iterations: 150      # boosted trees (300 at 0.1: the same F1, 14 % more fit time; docs/objectness.md)
-learning_rate: 0.2
+iterations: 300      # boosted trees (150 at 0.2: main job -1.0 F1 for -7 % time; docs/objectness.md)
+learning_rate: 0.1
 leaves: 63           # max leaf nodes per tree
 valleys: true        # signed thin-valley cues (gaps farther/darker than their sides)
 context: true        # stacked second stage over the pool's relations (parents, children, twins, rivals)
