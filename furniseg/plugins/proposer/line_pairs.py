@@ -58,10 +58,12 @@ def side_fractions(
     xs: np.ndarray,
     hp: tuple[np.ndarray, np.ndarray],
     vp: tuple[np.ndarray, np.ndarray],
+    cov: dict[str, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Near-edge fraction of the top, bottom, left and right side of every (horizontal
-    pair, vertical pair) rectangle -> (4, n_hpairs, n_vpairs); 1.0 = the side is near."""
-    cov = side_coverage(near, ys, xs)
+    pair, vertical pair) rectangle -> (4, n_hpairs, n_vpairs); 1.0 = the side is near.
+    ``cov``: the lines' ``side_coverage``, when the caller already has it."""
+    cov = side_coverage(near, ys, xs) if cov is None else cov
     rows, cols, ry, cx = cov["rows"], cov["cols"], cov["ry"], cov["cx"]
     top, bot = hp
     left, right = vp
@@ -75,18 +77,6 @@ def side_fractions(
     f_left = (cols[left][:, r1[:, 0]] - cols[left][:, r0[:, 0]]).T / height
     f_right = (cols[right][:, r1[:, 0]] - cols[right][:, r0[:, 0]]).T / height
     return np.stack([f_top, f_bot, f_left, f_right])
-
-
-def score_quadruples(
-    near: np.ndarray,
-    ys: np.ndarray,
-    xs: np.ndarray,
-    hp: tuple[np.ndarray, np.ndarray],
-    vp: tuple[np.ndarray, np.ndarray],
-) -> np.ndarray:
-    """Smallest near-edge fraction over the four sides of every (horizontal pair,
-    vertical pair) rectangle -> (n_hpairs, n_vpairs); 1.0 = the whole border is near."""
-    return side_fractions(near, ys, xs, hp, vp).min(axis=0)
 
 
 def _crossing(
@@ -118,12 +108,14 @@ def crossing_fraction(
     hp: tuple[np.ndarray, np.ndarray],
     vp: tuple[np.ndarray, np.ndarray],
     margin: float,
+    cov: dict[str, np.ndarray] | None = None,
 ) -> np.ndarray:
     """How completely the rectangle's inside is cut by a line of its own: the largest
     near-edge share of a horizontal line across its width or a vertical line across its
     height -> (n_hpairs, n_vpairs). A union of two elements is cut by their shared border
-    (near 1.0); a single element is not (objectness's "straddling", Alexe et al.)."""
-    cov = side_coverage(near, ys, xs)
+    (near 1.0); a single element is not (objectness's "straddling", Alexe et al.).
+    ``cov`` as in :func:`side_fractions`."""
+    cov = side_coverage(near, ys, xs) if cov is None else cov
     across_h = _crossing(cov["rows"], ys, cov["cx"], hp, vp, margin)
     across_v = _crossing(cov["cols"], xs, cov["ry"], vp, hp, margin)
     return np.maximum(across_h, across_v.T)
@@ -177,7 +169,6 @@ class LinePairs(Proposer):
         hp = _pairs(ys, self.min_spacing, min_size)
         vp = _pairs(xs, self.min_spacing, min_size)
         boxes = np.zeros((0, 4))
-        score = np.zeros(0)
         if hp[0].size and vp[0].size:
             support = edges.binary
             for name in self.accept_layers:
@@ -186,7 +177,8 @@ class LinePairs(Proposer):
                     layer = edges.layers[name]
                     support = support | (layer if layer.dtype == bool else layer >= 0.5)
             near = near_edge_mask(support, self.rdt)
-            sides = side_fractions(near, ys, xs, hp, vp)
+            cov = side_coverage(near, ys, xs)
+            sides = side_fractions(near, ys, xs, hp, vp, cov)
             frac = sides.min(axis=0)
             a, b = np.nonzero(frac >= self.min_border_fraction - 1e-9)
             boxes = np.stack([xs[vp[0][b]], ys[hp[0][a]], xs[vp[1][b]], ys[hp[1][a]]], axis=1)
@@ -195,7 +187,7 @@ class LinePairs(Proposer):
             # best supported first: the cluster representative is the sharpest
             keys = [-area, -score] if self.rank == "min" else [-score, -sides.mean(axis=0)[a, b]]
             if self.cross_max > 0:
-                cut = crossing_fraction(near, ys, xs, hp, vp, 2.0 * self.rdt)[a, b]
+                cut = crossing_fraction(near, ys, xs, hp, vp, 2.0 * self.rdt, cov)[a, b]
                 keys.append(cut >= self.cross_max)
             order = np.lexsort(keys)
             boxes = boxes[order]
