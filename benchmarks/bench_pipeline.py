@@ -36,7 +36,7 @@ from furniseg.core import evaluation as ev
 from furniseg.core.config import compose, group_options
 from furniseg.core.energy import EnergyContext, State, entry_weights, total_energy
 from furniseg.core.experiment import cv_folds
-from furniseg.core.geometry import box_iou
+from furniseg.core.geometry import box_area, box_intersection, box_iou
 from furniseg.core.pipeline import Pipeline, build_components, image_seed
 from furniseg.core.registry import DATASETS, ENERGY_TERMS, MOVES, OPTIMIZERS
 from furniseg.core.types import N_LABELS
@@ -143,13 +143,8 @@ def error_kinds(
         fp["other"] += len(boxes)
         return fp, fn, []
     iou = box_iou(boxes, gt)
-    ix = np.clip(np.minimum(boxes[:, None, 2], gt[None, :, 2])
-                 - np.maximum(boxes[:, None, 0], gt[None, :, 0]), 0, None)  # fmt: skip
-    iy = np.clip(np.minimum(boxes[:, None, 3], gt[None, :, 3])
-                 - np.maximum(boxes[:, None, 1], gt[None, :, 1]), 0, None)  # fmt: skip
-    inter = ix * iy
-    area_b = np.prod(boxes[:, 2:] - boxes[:, :2], axis=1)
-    area_g = np.prod(gt[:, 2:] - gt[:, :2], axis=1)
+    inter = box_intersection(boxes, gt)
+    area_b, area_g = box_area(boxes), box_area(gt)
     holds = inter / area_g[None, :] > 0.5  # box holds most of the element
     inside = inter / np.maximum(area_b[:, None], 1e-9) > 0.8
     kind_of = {}
