@@ -123,7 +123,7 @@ class Pipeline:
         for key, _ in STAGES:
             t0 = time.perf_counter()
             self.plugins[key].fit(fronts)
-            self.fit_seconds_[key] = self.fit_seconds_.get(key, 0.0) + time.perf_counter() - t0
+            self.fit_seconds_[key] = time.perf_counter() - t0
         t0 = time.perf_counter()
         self.plugins["objectness"].fit_pools(fronts, self.proposals)
         self.fit_seconds_["objectness"] += time.perf_counter() - t0
