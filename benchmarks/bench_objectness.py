@@ -37,6 +37,7 @@ from bench_pipeline import HEAD, build_cache, row, run_selection, with_params  #
 
 from furniseg.core.config import compose  # noqa: E402
 from furniseg.core.experiment import cv_folds  # noqa: E402
+from furniseg.core.geometry import box_area, box_intersection  # noqa: E402
 from furniseg.core.pipeline import Pipeline, build_components  # noqa: E402
 from furniseg.core.registry import DATASETS, MOVES, OBJECTNESS  # noqa: E402
 
@@ -76,12 +77,8 @@ VARIANTS = {
 
 def overlap_kinds(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """Per proposal: 0 element (IoU > 0.65), 1 fragment, 2 merge, 3 shifted, 4 other."""
-    a, b = boxes[:, None, :], gt[None, :, :]
-    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
-    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
-    inter = iw * ih
-    area_a = (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-    area_g = (gt[:, 2] - gt[:, 0]) * (gt[:, 3] - gt[:, 1])
+    inter = box_intersection(boxes, gt)
+    area_a, area_g = box_area(boxes), box_area(gt)
     iou = inter / (area_a[:, None] + area_g[None] - inter)
     inside, holds = inter / area_a[:, None], inter / area_g[None]
     kind = np.full(len(boxes), 4)
