@@ -77,7 +77,9 @@ class Objectness(Plugin):
         """Learn from real proposal pools: called after every stage's ``fit`` with the
         training fronts and ``propose(front) -> (edge map, proposal boxes)``, which runs the
         fitted edge/line/proposal/augmentation stages on a front (pick the fronts to spend
-        it on). Default: nothing to learn."""
+        it on). The pipeline's ``propose`` also has ``propose.boxes(fronts) -> [boxes]``,
+        which runs several fronts in the run's ``n_jobs`` worker processes. Default:
+        nothing to learn."""
         return self
 
     def score(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> np.ndarray | None:

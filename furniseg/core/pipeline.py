@@ -76,6 +76,7 @@ class Pipeline:
         self.use_depth = bool(cfg.get("depth", {}).get("enabled", False))
         self.long_side = int(cfg.get("front", {}).get("long_side", 500))
         self.seed = int(cfg.get("seed", 0))
+        self.n_jobs = int(cfg.get("n_jobs", 1))
         self.plugins: dict[str, Any] = {}
         # models saved before the objectness stage existed have no such group
         cfg.setdefault("objectness", {"name": "none"})
@@ -84,7 +85,10 @@ class Pipeline:
                 raise ConfigError(
                     f"{key}: missing config group; choose one of: {', '.join(reg.names())}"
                 )
-            self.plugins[key] = reg.build(cfg[key], where=key, use_depth=self.use_depth)
+            # n_jobs reaches plugins that ask for it (parallel training), like use_depth
+            self.plugins[key] = reg.build(
+                cfg[key], where=key, use_depth=self.use_depth, n_jobs=self.n_jobs
+            )
         energy = cfg["energy"]
         if not isinstance(energy, Mapping) or set(energy) - {"terms"}:
             raise ConfigError(
@@ -125,7 +129,7 @@ class Pipeline:
             self.plugins[key].fit(fronts)
             self.fit_seconds_[key] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        self.plugins["objectness"].fit_pools(fronts, self.proposals)
+        self.plugins["objectness"].fit_pools(fronts, _Propose(self))
         self.fit_seconds_["objectness"] += time.perf_counter() - t0
         self.fitted_ = True
         return self
@@ -134,6 +138,24 @@ class Pipeline:
         """The edge map and the augmented proposal boxes of a front (fitted stages)."""
         edges, _, pool = self._propose(front)
         return edges, pool.boxes
+
+    def proposal_boxes(self, fronts: Sequence[Front]) -> list[np.ndarray]:
+        """The augmented proposal boxes of each front, in ``n_jobs`` worker processes when
+        that is > 1: one chunk per worker, so the fitted models are shipped once per worker,
+        and only boxes come back (no edge maps held for all fronts at once). Same result
+        as the serial loop (no proposal stage draws random numbers)."""
+        from joblib import effective_n_jobs
+
+        n = min(effective_n_jobs(self.n_jobs), len(fronts))
+        if n <= 1:
+            return [self.proposals(f)[1] for f in fronts]
+        from joblib import Parallel, delayed
+
+        parts = Parallel(n_jobs=n)(delayed(_boxes_of)(self, fronts[i::n]) for i in range(n))
+        out: list[np.ndarray] = [np.zeros((0, 4))] * len(fronts)
+        for i, part in enumerate(parts):
+            out[i::n] = part
+        return out
 
     def _propose(
         self, front: Front, lap: Callable[[str], None] = lambda name: None
@@ -235,3 +257,22 @@ class Pipeline:
         from furniseg.core.model import load_model
 
         return load_model(path_or_run_id)
+
+
+def _boxes_of(pipe: Pipeline, fronts: Sequence[Front]) -> list[np.ndarray]:
+    return [pipe.proposals(f)[1] for f in fronts]
+
+
+class _Propose:
+    """The ``propose`` handed to ``Objectness.fit_pools``: ``propose(front)`` runs the fitted
+    proposal stages on one front; ``propose.boxes(fronts)`` gives several fronts' boxes,
+    in parallel with ``n_jobs``."""
+
+    def __init__(self, pipe: Pipeline) -> None:
+        self.pipe = pipe
+
+    def __call__(self, front: Front) -> tuple[EdgeMap, np.ndarray]:
+        return self.pipe.proposals(front)
+
+    def boxes(self, fronts: Sequence[Front]) -> list[np.ndarray]:
+        return self.pipe.proposal_boxes(fronts)

@@ -13,6 +13,7 @@ Cost control: features are whole-image filters, but the forest only runs on *can
 pixels (cheap gradient above ``candidate_threshold``, at most ``max_candidates`` of the
 front: a σ=1 gradient is still high 1-2 px off a border); every other pixel is "no edge". Tree size is bounded by
 ``max_depth`` / ``min_samples_leaf`` so a trained detector stays well under 50 MB.
+``n_jobs`` (the run's, passed in by the pipeline) grows the trees in that many threads.
 """
 
 from __future__ import annotations
@@ -96,6 +97,7 @@ class ForestEdges(EdgeDetector):
         ridge_k: float = 5.0,
         seed: int = 0,
         use_depth: bool = False,
+        n_jobs: int = 1,
     ) -> None:
         self.estimator = estimator
         self.n_estimators = n_estimators
@@ -117,6 +119,7 @@ class ForestEdges(EdgeDetector):
         self.ridge_k = ridge_k
         self.seed = seed
         self.use_depth = use_depth
+        self.n_jobs = n_jobs
 
     def _channels(self) -> list[_Channel]:
         chans = [_Channel("rgb", self.candidate_threshold)]
@@ -180,7 +183,10 @@ class ForestEdges(EdgeDetector):
                     f"edges=forest: no training front has ground-truth boxes{' and depth' if ch.name == 'depth' else ''}"
                 )
             X, y = np.concatenate(xs), np.concatenate(ys)
-            self.forests_[ch.name] = self._new_forest(len(y)).fit(X, y)
+            # trees grown in n_jobs threads (the same trees: each has its own seed), then
+            # back to one thread: detect() runs inside the run's per-image workers
+            forest = self._new_forest(len(y)).set_params(n_jobs=self.n_jobs)
+            self.forests_[ch.name] = forest.fit(X, y).set_params(n_jobs=1)
         return self
 
     def _probability(self, front: Front, ch: _Channel) -> np.ndarray:

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from joblib import Parallel, delayed, effective_n_jobs
 from sklearn.ensemble import HistGradientBoostingClassifier
 from threadpoolctl import threadpool_limits
 
@@ -73,8 +74,10 @@ class LearnedObjectness(Objectness):
     positive; ``max_rows`` caps the training rows (random subsample); ``iterations``,
     ``learning_rate`` and ``leaves`` are the ensemble's size; ``seed`` fixes it; ``valleys``
     switches the signed thin-valley cues (off: gradient cues only, for the ablation);
-    ``context`` the stacked second stage over the pool's relations (off: one stage). Untrained
-    (or trained without both classes), the score is 1 for every box: no opinion."""
+    ``context`` the stacked second stage over the pool's relations (off: one stage);
+    ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage halves
+    at once. Untrained (or trained without both classes), the score is 1 for every box: no
+    opinion."""
 
     def __init__(
         self,
@@ -88,6 +91,7 @@ class LearnedObjectness(Objectness):
         valleys: bool = True,
         context: bool = True,
         seed: int = 0,
+        n_jobs: int = 1,
     ) -> None:
         self.use_depth = use_depth
         self.fit_images = fit_images
@@ -99,6 +103,7 @@ class LearnedObjectness(Objectness):
         self.valleys = valleys
         self.context = context
         self.seed = seed
+        self.n_jobs = n_jobs
         self.first_: list[HistGradientBoostingClassifier] = []
         self.second_: HistGradientBoostingClassifier | None = None
 
@@ -112,11 +117,14 @@ class LearnedObjectness(Objectness):
         if not fronts:
             return self
         pick = np.unique(np.linspace(0, len(fronts) - 1, min(self.fit_images, len(fronts))))
+        picked = [fronts[i] for i in pick.astype(int)]
+        # the pipeline's propose gives many fronts' boxes at once, in parallel with n_jobs;
+        # a plain callable runs them one by one
+        many = getattr(propose, "boxes", None)
+        proposed = many(picked) if many is not None else [propose(f)[1] for f in picked]
         pools: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []
-        for i in pick.astype(int):
-            front = fronts[i]
+        for front, boxes in zip(picked, proposed, strict=True):
             gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
-            _, boxes = propose(front)
             boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
             n_pool = len(boxes)
             boxes = np.concatenate([boxes, gt])
@@ -134,9 +142,13 @@ class LearnedObjectness(Objectness):
         """Both stages on (boxes, features, positives, real pool size) per image; False
         when a stage lacks one class."""
         halves = [pools[0::2], pools[1::2]]
-        first = [
-            self._fit([p[1] for p in h], [p[2] for p in h], self.max_rows // 2) for h in halves
-        ]
+        jobs = [([p[1] for p in h], [p[2] for p in h], self.max_rows // 2) for h in halves]
+        if effective_n_jobs(self.n_jobs) > 1:
+            # the two halves' ensembles are independent: one thread each (the boosting
+            # loops release the GIL; each keeps its one OpenMP thread)
+            first = Parallel(n_jobs=2, prefer="threads")(delayed(self._fit)(*j) for j in jobs)
+        else:
+            first = [self._fit(*j) for j in jobs]
         if any(c is None for c in first):
             return False
         # each half's pools scored by the model that never saw them: honest first-stage scores.
