@@ -3,11 +3,14 @@
     python benchmarks/bench_pipeline.py [--n 40] [--folds 2] [--depth on] [--cache PATH]
                                         [--tune] [--seeds 1] [--tune-seeds 3]
                                         [--presets full,cover] [--set KEY=VALUE ...]
+                                        [--pool-set KEY=VALUE ...]
 
 The real pipeline (``compose(["+energy=full", "depth=on"])``, the config's default stages)
 is fit per fold (cross-validation over the built-in synthetic set, folds fixed by seed 0 as
 the experiment runner makes them) and run once per test image up to the weighted pool; the
-pools are pickled to ``--cache`` (reused when present, so only the selection is re-run).
+pools are pickled to ``--cache`` (reused when present, so only the selection is re-run);
+``--pool-set`` overrides the config the pools are built with (e.g. proposer settings; the
+cache remembers them and refuses to be reused with others).
 Then only the selection (``optimizer=rjmcmc``, its default schedule) runs per energy preset
 in ``conf/energy/`` and prints, in the front frame against ``front.gt_boxes``:
 structure P/R/F1, label accuracies, ``segmentation/combined``, mean K predicted vs true and
@@ -47,8 +50,13 @@ def build_cache(args: argparse.Namespace) -> list[dict[str, Any]]:
     path = Path(args.cache)
     if path.exists():
         with path.open("rb") as f:
-            return pickle.load(f)
-    cfg = compose(["+energy=full", f"depth={args.depth}"])
+            items = pickle.load(f)
+        # caches of --pool-set runs say how they were built; older ones are plain lists
+        built = items.get("pool_set", []) if isinstance(items, dict) else []
+        if built != args.pool_set:
+            raise SystemExit(f"{path}: built with --pool-set {built}, not {args.pool_set}")
+        return items["items"] if isinstance(items, dict) else items
+    cfg = compose(["+energy=full", f"depth={args.depth}", *args.pool_set])
     t0 = time.perf_counter()
     data = DATASETS.build(cfg["data"] | {"n": args.n}).load()
     print(f"{len(data)} images loaded in {time.perf_counter() - t0:.1f} s", flush=True)
@@ -69,7 +77,7 @@ def build_cache(args: argparse.Namespace) -> list[dict[str, Any]]:
                           "gt_labels": front.gt_labels})  # fmt: skip
         print(f"fold {fold}: {len(te)} pools in {time.perf_counter() - t0:.0f} s", flush=True)
     with path.open("wb") as f:
-        pickle.dump(items, f)
+        pickle.dump({"pool_set": args.pool_set, "items": items} if args.pool_set else items, f)
     return items
 
 
@@ -288,6 +296,14 @@ def main() -> None:
         default=[],
         metavar="KEY=VALUE",
         help="config overrides for the selection (e.g. optimizer.steps_per_temp=3000)",
+    )
+    ap.add_argument(
+        "--pool-set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config overrides for building the pools (proposer, augment, objectness, ...); "
+        "a new --cache path per setting",
     )
     args = ap.parse_args()
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")

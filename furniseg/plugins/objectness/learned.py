@@ -144,9 +144,10 @@ class LearnedObjectness(Objectness):
         halves = [pools[0::2], pools[1::2]]
         jobs = [([p[1] for p in h], [p[2] for p in h], self.max_rows // 2) for h in halves]
         if effective_n_jobs(self.n_jobs) > 1:
-            # the two halves' ensembles are independent: one thread each (the boosting
-            # loops release the GIL; each keeps its one OpenMP thread)
-            first = Parallel(n_jobs=2, prefer="threads")(delayed(self._fit)(*j) for j in jobs)
+            # the two halves' ensembles are independent: one worker process each (threads
+            # measured 3x slower per fit: the boosting loop holds the GIL between its
+            # compiled parts)
+            first = Parallel(n_jobs=2)(delayed(self._fit)(*j) for j in jobs)
         else:
             first = [self._fit(*j) for j in jobs]
         if any(c is None for c in first):
@@ -185,7 +186,8 @@ class LearnedObjectness(Objectness):
             random_state=self.seed,
         )
         # one thread: OpenMP workers spin on a shared, busy machine (50x slower predictions
-        # measured at load 7 on 2 cores), and the runner parallelises over images instead
+        # measured at load 7 on 2 cores; 2 threads fit 10 % slower than 1 here even when
+        # quiet), and the runner parallelises over images and the stack's halves instead
         with threadpool_limits(1):
             return clf.fit(x, y)
 
