@@ -17,7 +17,8 @@ defaults:
   - _self_
 
 seed: 0
-n_jobs: 1               # worker processes for per-image work inside one run
+n_jobs: 1               # cores for one run (-1: all): per-image work and the parallel parts of
+                        # training; the result does not change (docs/experiments.md)
 front:
   long_side: 500        # the rectified front is resized so that its longer side has this many px
 artifacts:
