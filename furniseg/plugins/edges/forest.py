@@ -26,12 +26,12 @@ import numpy as np
 from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
 
 from furniseg.core.errors import InputError
+from furniseg.core.evaluation import border_mask
 from furniseg.core.interfaces import EdgeDetector
 from furniseg.core.registry import EDGES
 from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.edges.common import add_border, canny_multiscale
 from furniseg.plugins.edges.features import depth_features, gather, rgb_features
-from furniseg.plugins.edges.quality import border_mask
 from furniseg.plugins.edges.ridge import ridge_mask
 
 

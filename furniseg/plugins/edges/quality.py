@@ -5,19 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-
-def border_mask(gt_boxes: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """Pixels on the outline of each true box (front frame). A box ``[x0, y0, x1, y1]``
-    (x1 exclusive) has its outline on columns x0 and x1 - 1 and rows y0 and y1 - 1."""
-    h, w = shape
-    mask = np.zeros((h, w), dtype=np.uint8)
-    for x0, y0, x1, y1 in np.asarray(gt_boxes, dtype=np.float64).reshape(-1, 4):
-        a = int(np.clip(round(x0), 0, w - 1))
-        b = int(np.clip(round(y0), 0, h - 1))
-        c = int(np.clip(round(x1) - 1, 0, w - 1))
-        d = int(np.clip(round(y1) - 1, 0, h - 1))
-        cv2.rectangle(mask, (a, b), (c, d), 1, thickness=1)
-    return mask.astype(bool)
+from furniseg.core.evaluation import border_mask
 
 
 def _near(mask: np.ndarray, tol: int) -> np.ndarray:
