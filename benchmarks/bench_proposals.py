@@ -5,7 +5,9 @@ size, edges/f1 and seconds per image, for depth on and off (issue 4's targets).
         [--set lines.score=count ...] [--perturb] [--images DIR] [--root DATASET_DIR]
         [--variants "base:" "cap1000: proposer.max_proposals=1000" ...] [--cache DIR]
 
-Recall counts a true IE as found when some proposal has IoU > 0.65 with it. Times are per
+Recall counts a true IE as found when some proposal has IoU > 0.65 with it; edges/f1 is the
+run's metric (pixels pooled over all test images; before session 5 this benchmark printed
+the mean of per-image F-measures without the front's outline, 0.07 higher). Times are per
 image on one core: CPU seconds of this process (wall-clock is printed too; the machine is
 shared, so wall time is noisy). ``--perturb`` also scores the test fronts after extra
 blur, noise and contrast loss the models never saw in training (robustness, not tuning).
@@ -30,12 +32,12 @@ import cv2
 import numpy as np
 import yaml
 
+from furniseg.core import evaluation as ev
 from furniseg.core.evaluation import proposal_hits
 from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import rectify
 from furniseg.core.registry import AUGMENTERS, DATASETS, EDGES, LINES, PROPOSERS
 from furniseg.core.types import Front
-from furniseg.plugins.edges.quality import edge_f1
 
 CONF = Path(__file__).resolve().parents[1] / "furniseg" / "conf"
 
@@ -133,11 +135,11 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
         )
     keys = ("gt", "hit0", "hit1", "p_hit0", "p_hit1")
     tots = [{k: 0 for k in keys} | {"pool": [], "cpu": [], "wall": []} for _ in variants]
-    f1s = []
+    edge_c = ev.Counts()
     for fold, test in enumerate(ems["folds"]):
         for i in test:
             f, em = fronts[i], ems["em"][i]
-            f1s.append(edge_f1(em.binary, f.gt_boxes, (f.height, f.width)))
+            edge_c += ev.edge_counts(em.binary, f.gt_boxes)
             for v, (lines, prop, aug) in enumerate(stages):
                 tot = tots[v]
                 w0, c0 = time.perf_counter(), time.process_time()
@@ -178,7 +180,7 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
             "recall": tot["hit1"] / tot["gt"],
             "pool": float(np.mean(tot["pool"])),
             "pool_max": int(np.max(tot["pool"])),
-            "f1": float(np.mean(f1s)),
+            "f1": float(ev.metrics(edge_c)["edges/f1"]),
             "cpu": float(np.mean(tot["cpu"])),
             "edges_cpu": edges_cpu,
             "wall": float(np.median(tot["wall"])),
