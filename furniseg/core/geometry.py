@@ -136,7 +136,9 @@ def rectify(sample: Sample, long_side: int = 500, use_depth: bool = False) -> Fr
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=0.0,
         )
-    gt = transform_boxes(sample.boxes, H)
+    # the annotated boxes are image-space bounds: the front-frame rectangles with exactly
+    # those bounds, not the (larger) bounds of the boxes' mapped corners
+    gt = boxes_from_image_bounds(sample.boxes, H)
     if len(gt):
         gt[:, [0, 2]] = np.clip(gt[:, [0, 2]], 0, fw)
         gt[:, [1, 3]] = np.clip(gt[:, [1, 3]], 0, fh)
@@ -170,6 +172,52 @@ def transform_boxes(boxes: np.ndarray, H: np.ndarray) -> np.ndarray:
         return boxes.copy()
     q = transform_points(box_corners(boxes), H)
     return np.concatenate([q.min(axis=1), q.max(axis=1)], axis=1)
+
+
+def boxes_from_image_bounds(
+    bounds: np.ndarray, H: np.ndarray, iterations: int = 20, tol: float = 1e-6
+) -> np.ndarray:
+    """Front-frame rectangles whose images (through H⁻¹) have exactly the given image-space
+    bounds: the inverse of ``front_to_image``'s boxes.
+
+    An annotated box (COCO ``bbox``) is the axis-aligned bound of an element's image. Seen in
+    perspective, the element is a tilted quadrilateral, so the bounds of the *box's* mapped
+    corners (``transform_boxes``) would be a rectangle larger than the element on every
+    slanted side -- enough to push a thin drawer's IoU with itself below 0.65 at a 10 %
+    keystone. Each rectangle is solved from its four bounds by Newton's method (numerical
+    Jacobian, ``iterations`` at most), starting from those bounds; a box that does not
+    converge to within 0.5 px, or degenerates, keeps them. Without perspective (a scaled,
+    shifted front) the bounds are already exact and nothing is iterated."""
+    b = np.asarray(bounds, dtype=np.float64).reshape(-1, 4)
+    r = transform_boxes(b, H)
+    if not len(b):
+        return r
+    h_inv = np.linalg.inv(np.asarray(H, dtype=np.float64))
+    start = r.copy()
+    res = transform_boxes(r, h_inv) - b
+    todo = np.abs(res).max(axis=1) > tol
+    eps = 1e-4 * max(float(np.abs(r).max()), 1.0)
+    for _ in range(iterations):
+        if not todo.any():
+            break
+        rt, ft, bt = r[todo], res[todo], b[todo]
+        jac = np.empty((len(rt), 4, 4))
+        for j in range(4):
+            d = rt.copy()
+            d[:, j] += eps
+            jac[:, :, j] = (transform_boxes(d, h_inv) - bt - ft) / eps
+        ok = np.abs(np.linalg.det(jac)) > 1e-12
+        step = np.zeros_like(rt)
+        if ok.any():
+            step[ok] = np.linalg.solve(jac[ok], ft[ok][..., None])[..., 0]
+        idx = np.flatnonzero(todo)
+        r[idx] = rt - step
+        res[idx] = transform_boxes(r[idx], h_inv) - bt
+        todo[idx[~ok]] = False
+        todo[idx] &= np.abs(res[idx]).max(axis=1) > tol
+    bad = (np.abs(res).max(axis=1) > 0.5) | (r[:, 2] <= r[:, 0]) | (r[:, 3] <= r[:, 1])
+    r[bad] = start[bad]
+    return r
 
 
 def front_to_image(front_boxes: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

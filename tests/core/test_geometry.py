@@ -21,6 +21,7 @@ from furniseg.core.geometry import (  # noqa: E402
     box_area,
     box_corners,
     box_iou,
+    boxes_from_image_bounds,
     check_quad,
     front_size,
     front_to_image,
@@ -93,8 +94,28 @@ def test_boxes_map_back_as_quads_through_the_inverse():
     np.testing.assert_allclose(quads[0], quad, atol=1e-6)
     np.testing.assert_allclose(transform_points(quads[1], f.H), box_corners(fboxes)[1], atol=1e-6)
     np.testing.assert_allclose(boxes[1], [*quads[1].min(0), *quads[1].max(0)])
-    # ground truth goes the other way: axis-aligned bounds of the mapped corners
-    np.testing.assert_allclose(f.gt_boxes, transform_boxes(boxes_img, f.H), atol=1e-9)
+    # ground truth goes the other way: the front rectangle whose image has the annotated
+    # bounds (smaller than the bounds of the box's mapped corners: the quad is in perspective)
+    _, back = front_to_image(f.gt_boxes, f.H)
+    np.testing.assert_allclose(back, boxes_img, atol=1e-6)
+    corners = transform_boxes(boxes_img, f.H)
+    assert box_area(f.gt_boxes)[0] < 0.97 * box_area(corners)[0]
+
+
+def test_image_bounds_invert_front_to_image_in_perspective_and_keep_plain_fronts_exact():
+    quad = np.float32([[60, 40], [560, 90], [540, 400], [80, 450]])
+    dst = np.float32([[0, 0], [500, 0], [500, 350], [0, 350]])
+    H = cv2.getPerspectiveTransform(quad, dst).astype(np.float64)
+    rects = np.array([[10, 20, 110, 220], [300, 10, 490, 50], [0, 0, 500, 350]], float)
+    _, bounds = front_to_image(rects, H)
+    np.testing.assert_allclose(boxes_from_image_bounds(bounds, H), rects, atol=1e-6)
+    # the old mapping (bounds of the mapped corners) would lose the thin drawer at IoU 0.65
+    assert box_iou(transform_boxes(bounds, H)[1:2], rects[1:2])[0, 0] < 0.65
+    # a scaled, shifted front: the corners' bounds are exact and returned unchanged
+    plain = np.array([[0.8, 0, -10], [0, 0.8, 5], [0, 0, 1]])
+    _, b2 = front_to_image(rects, plain)
+    np.testing.assert_array_equal(boxes_from_image_bounds(b2, plain), transform_boxes(b2, plain))
+    assert boxes_from_image_bounds(np.zeros((0, 4)), H).shape == (0, 4)
 
 
 @pytest.mark.parametrize(
