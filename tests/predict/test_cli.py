@@ -71,7 +71,15 @@ def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_mod
         f"out={out}",
     ]
     proc = subprocess.Popen(
-        args, cwd=tmp_path, env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        args,
+        cwd=tmp_path,
+        env=env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a user's Ctrl-C: Python ignores SIGINT for good when it starts with it ignored,
+        # which is how a test run started under `time` or `nohup ... &` leaves it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
