@@ -31,6 +31,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from furniseg.core.geometry import transform_boxes, transform_points, whole_image_quad
+
 KEYS = [
     ("structure/precision", "P"),
     ("structure/recall", "R"),
@@ -57,10 +59,6 @@ def keystone(w: int, h: int, rng: np.random.Generator, lo: float, hi: float) -> 
     return cv2.getPerspectiveTransform(src, dst).astype(np.float64)
 
 
-def warp_points(p: np.ndarray, H: np.ndarray) -> np.ndarray:
-    return cv2.perspectiveTransform(np.float64(p).reshape(-1, 1, 2), H).reshape(-1, 2)
-
-
 def write_pair(root: Path, out: Path, n: int, lo: float, hi: float, seed: int) -> None:
     ann = json.loads((root / "annotations.json").read_text())
     images = sorted(ann["images"], key=lambda im: im["id"])[:n]
@@ -82,14 +80,14 @@ def write_pair(root: Path, out: Path, n: int, lo: float, hi: float, seed: int) -
         shutil.copy(root / im["file_name"], out / "plain" / im["file_name"])
         warped = cv2.warpPerspective(rgb, H, (w, h), borderMode=cv2.BORDER_REPLICATE)
         cv2.imwrite(str(out / "warped" / im["file_name"]), warped)
-        quad = im.get("front_quad") or [[0, 0], [w, 0], [w, h], [0, h]]
-        plain_imgs.append(base | {"front_quad": quad})
-        warped_imgs.append(base | {"front_quad": warp_points(quad, H).tolist()})
+        quad = np.asarray(im.get("front_quad") or whole_image_quad(w, h), dtype=np.float64)
+        plain_imgs.append(base | {"front_quad": quad.tolist()})
+        warped_imgs.append(base | {"front_quad": transform_points(quad, H).tolist()})
     warped_boxes = []
     for a in boxes:
+        # an annotator's box of the warped element: the bounds of its warped corners
         x, y, bw, bh = a["bbox"]
-        q = warp_points([[x, y], [x + bw, y], [x + bw, y + bh], [x, y + bh]], homs[a["image_id"]])
-        (x0, y0), (x1, y1) = q.min(axis=0), q.max(axis=0)
+        x0, y0, x1, y1 = transform_boxes(np.array([x, y, x + bw, y + bh]), homs[a["image_id"]])[0]
         bbox = [float(x0), float(y0), float(x1 - x0), float(y1 - y0)]
         warped_boxes.append(a | {"bbox": bbox, "area": bbox[2] * bbox[3]})
     for name, imgs, anns in (("plain", plain_imgs, boxes), ("warped", warped_imgs, warped_boxes)):

@@ -148,7 +148,7 @@ class Pipeline:
 
         n = min(effective_n_jobs(self.n_jobs), len(fronts))
         if n <= 1:
-            return [self.proposals(f)[1] for f in fronts]
+            return _boxes_of(self, fronts)
         from joblib import Parallel, delayed
 
         parts = Parallel(n_jobs=n)(delayed(_boxes_of)(self, fronts[i::n]) for i in range(n))
