@@ -113,6 +113,7 @@ def main() -> None:
     }
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.fit_folds = args.folds
+    args.pool_set = []  # build_cache's pool overrides: the default pools here
     args.cache = args.cache or f"/tmp/furniseg_bench_pools_n{args.n}_{args.depth}.pkl"
     items = {int(it["id"]): it for it in build_cache(args)}
     cfg = compose(["+energy=full", f"depth={args.depth}"])
