@@ -72,6 +72,13 @@ VARIANTS = {
         "learning_rate": 0.2,
         "max_rows": 80000,
     },
+    # regularisation: 1,000 correlated proposals per image, so a leaf of 20 rows may be one
+    # image's quirk
+    "+ pool context, min leaf 200": {"min_leaf": 200},
+    "+ pool context, l2 1": {"l2": 1.0},
+    "+ pool context, 31 leaves": {"leaves": 31},
+    # a third stage re-reads the pool's relations from the second stage's scores
+    "+ pool context, 2 rounds": {"rounds": 2},
 }
 
 

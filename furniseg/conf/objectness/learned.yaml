@@ -7,6 +7,9 @@ max_rows: 40000      # training rows, randomly subsampled above this (with conte
 iterations: 300      # boosted trees (150 at 0.2: main job -1.0 F1 for -7 % time; docs/objectness.md)
 learning_rate: 0.1
 leaves: 63           # max leaf nodes per tree
+min_leaf: 20         # min training rows per leaf (HGB default)
+l2: 0.0              # L2 regularisation of the leaf values
 valleys: true        # signed thin-valley cues (gaps farther/darker than their sides)
 context: true        # stacked second stage over the pool's relations (parents, children, twins, rivals)
+rounds: 1            # context stages (2: a third re-reads the relations from the second's scores)
 seed: 0

@@ -72,9 +72,12 @@ class LearnedObjectness(Objectness):
 
     ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
     positive; ``max_rows`` caps the training rows (random subsample); ``iterations``,
-    ``learning_rate`` and ``leaves`` are the ensemble's size; ``seed`` fixes it; ``valleys``
+    ``learning_rate`` and ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf) and
+    ``l2`` its regularisation; ``seed`` fixes it; ``valleys``
     switches the signed thin-valley cues (off: gradient cues only, for the ablation);
-    ``context`` the stacked second stage over the pool's relations (off: one stage);
+    ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
+    how many context stages (2: a third stage re-reads the pool's relations from the
+    second's scores);
     ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage halves
     at once. Untrained (or trained without both classes), the score is 1 for every box: no
     opinion."""
@@ -88,8 +91,11 @@ class LearnedObjectness(Objectness):
         iterations: int = 300,
         learning_rate: float = 0.1,
         leaves: int = 63,
+        min_leaf: int = 20,
+        l2: float = 0.0,
         valleys: bool = True,
         context: bool = True,
+        rounds: int = 1,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -100,11 +106,15 @@ class LearnedObjectness(Objectness):
         self.iterations = iterations
         self.learning_rate = learning_rate
         self.leaves = leaves
+        self.min_leaf = min_leaf
+        self.l2 = l2
         self.valleys = valleys
         self.context = context
+        self.rounds = rounds
         self.seed = seed
         self.n_jobs = n_jobs
         self.first_: list[HistGradientBoostingClassifier] = []
+        self.middle_: list[list[HistGradientBoostingClassifier]] = []
         self.second_: HistGradientBoostingClassifier | None = None
 
     def fit_pools(
@@ -112,7 +122,9 @@ class LearnedObjectness(Objectness):
     ) -> LearnedObjectness:
         if self.fit_images < 1:
             raise ConfigError(f"objectness.fit_images: expected >= 1, got {self.fit_images}")
-        self.first_, self.second_ = [], None
+        if self.rounds < 1:
+            raise ConfigError(f"objectness.rounds: expected >= 1, got {self.rounds}")
+        self.first_, self.middle_, self.second_ = [], [], None
         fronts = [f for f in fronts if len(f.gt_boxes)]
         if not fronts:
             return self
@@ -139,32 +151,47 @@ class LearnedObjectness(Objectness):
         return self
 
     def _fit_stacked(self, pools: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> bool:
-        """Both stages on (boxes, features, positives, real pool size) per image; False
-        when a stage lacks one class."""
+        """Every stage on (boxes, features, positives, real pool size) per image; False
+        when a stage lacks one class.
+
+        Stage 0 reads the per-box cues; each later stage the cues plus ``context_cues`` of
+        the previous stage's scores. A stage whose scores feed another is fitted twice, on
+        each half of the images, and each half's pools are scored by the other half's
+        model, so that the next stage trains on scores that look like test scores; the
+        last stage is fitted once, on all pools."""
         halves = [pools[0::2], pools[1::2]]
-        jobs = [([p[1] for p in h], [p[2] for p in h], self.max_rows // 2) for h in halves]
-        if effective_n_jobs(self.n_jobs) > 1:
-            # the two halves' ensembles are independent: one worker process each (threads
-            # measured 3x slower per fit: the boosting loop holds the GIL between its
-            # compiled parts)
-            first = Parallel(n_jobs=2)(delayed(self._fit)(*j) for j in jobs)
-        else:
-            first = [self._fit(*j) for j in jobs]
-        if any(c is None for c in first):
+        # stage 0 also learns from the true boxes appended to each pool; the later stages
+        # from the real pools only (the true boxes would be near-duplicates no test pool has)
+        inputs = [[(x, y) for _, x, y, _ in h] for h in halves]
+        stacks: list[list[HistGradientBoostingClassifier]] = []
+        for _ in range(self.rounds):
+            jobs = [([x for x, _ in h], [y for _, y in h], self.max_rows // 2) for h in inputs]
+            if effective_n_jobs(self.n_jobs) > 1:
+                # the two halves' ensembles are independent: one worker process each
+                # (threads measured 3x slower per fit: the boosting loop holds the GIL
+                # between its compiled parts)
+                pair = Parallel(n_jobs=2)(delayed(self._fit)(*j) for j in jobs)
+            else:
+                pair = [self._fit(*j) for j in jobs]
+            if any(c is None for c in pair):
+                return False
+            stacks.append(pair)
+            # each half's pools scored by the model that never saw them: honest scores
+            inputs = [
+                [
+                    (np.c_[x[:n], context_cues(boxes[:n], _proba(other, xin[:n]))], y[:n])
+                    for (boxes, x, y, n), (xin, _) in zip(half, done, strict=True)
+                ]
+                for half, done, other in (
+                    (halves[0], inputs[0], pair[1]),
+                    (halves[1], inputs[1], pair[0]),
+                )
+            ]
+        last = self._fit([x for h in inputs for x, _ in h], [y for h in inputs for _, y in h],
+                         self.max_rows)  # fmt: skip
+        if last is None:
             return False
-        # each half's pools scored by the model that never saw them: honest first-stage scores.
-        # The second stage learns from the real pools only (the true boxes appended for the
-        # first stage would be near-duplicates no test pool has).
-        xs, ys = [], []
-        for half, other in ((halves[0], first[1]), (halves[1], first[0])):
-            for boxes, x, y, n in half:
-                s1 = _proba(other, x[:n])
-                xs.append(np.c_[x[:n], context_cues(boxes[:n], s1)])
-                ys.append(y[:n])
-        second = self._fit(xs, ys, self.max_rows)
-        if second is None:
-            return False
-        self.first_, self.second_ = first, second
+        self.first_, self.middle_, self.second_ = stacks[0], stacks[1:], last
         return True
 
     def _fit(
@@ -181,6 +208,8 @@ class LearnedObjectness(Objectness):
             max_iter=self.iterations,
             learning_rate=self.learning_rate,
             max_leaf_nodes=self.leaves,
+            min_samples_leaf=self.min_leaf,
+            l2_regularization=self.l2,
             class_weight="balanced",
             early_stopping=False,
             random_state=self.seed,
@@ -196,10 +225,12 @@ class LearnedObjectness(Objectness):
         if not self.first_ or not len(boxes):
             return np.ones(len(boxes))
         x = features(front, boxes, self.use_depth, self.valleys)
-        s1 = np.mean([_proba(c, x) for c in self.first_], axis=0)
+        s = np.mean([_proba(c, x) for c in self.first_], axis=0)
         if self.second_ is None:
-            return s1
-        return _proba(self.second_, np.c_[x, context_cues(boxes, s1)])
+            return s
+        for pair in self.middle_:  # empty for one context stage (and in older saved models)
+            s = np.mean([_proba(c, np.c_[x, context_cues(boxes, s)]) for c in pair], axis=0)
+        return _proba(self.second_, np.c_[x, context_cues(boxes, s)])
 
 
 def _proba(clf: HistGradientBoostingClassifier, x: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from furniseg.core.config import compose
+from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import Front
@@ -74,25 +75,32 @@ def propose_confusions(front: Front) -> tuple[None, np.ndarray]:
     return None, np.concatenate([gt + 2.0, conf])
 
 
-@pytest.mark.parametrize(("use_depth", "context"), [(True, True), (False, True), (True, False)])
-def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth, context):
+@pytest.mark.parametrize(
+    ("use_depth", "context", "rounds"),
+    [(True, True, 1), (False, True, 1), (True, False, 1), (True, True, 2)],
+)
+def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth, context, rounds):
     train = [chest(s, depth=use_depth)[0] for s in range(1, 9)]
     model = OBJECTNESS.build(
-        {"name": "learned", "fit_images": 8, "iterations": 40, "context": context},
+        {"name": "learned", "fit_images": 8, "iterations": 40, "context": context,
+         "rounds": rounds},
         use_depth=use_depth,
-    )
+    )  # fmt: skip
     fresh = model.score(train[0], None, train[0].gt_boxes)
     assert np.array_equal(fresh, np.ones(6))  # untrained: no opinion
     model.fit_pools(train, propose_confusions)
     assert len(model.first_) == (2 if context else 1)
     assert (model.second_ is not None) == context
+    assert len(model.middle_) == (rounds - 1 if context else 0)
+    assert all(len(pair) == 2 for pair in model.middle_)  # cross-fitted, like the first
     front, gt, conf = chest(9, depth=use_depth)
     pool = np.concatenate([gt, conf])  # scored together: the second stage reads the pool
     s = model.score(front, None, pool)
     s_gt, s_conf = s[: len(gt)], s[len(gt) :]
     assert np.all((s >= 0) & (s <= 1))
     assert s_gt.min() > 0.5 > s_conf.max()
-    again = OBJECTNESS.build({"name": "learned", "context": context}, use_depth=use_depth)
+    again = OBJECTNESS.build({"name": "learned", "context": context, "rounds": rounds},
+                             use_depth=use_depth)  # fmt: skip
     again.set_state(model.get_state())
     assert np.array_equal(again.score(front, None, pool), s)
 
@@ -179,3 +187,10 @@ def test_depth_valleys_tell_a_gap_from_a_full_width_handle_bar():
     weakest_gradient, weakest_valley = cues[:, 0], cues[:, 14]
     assert weakest_gradient[1] > 0.6 * weakest_gradient[0]  # unsigned: the cut looks whole
     assert weakest_valley[0] > 0.5 > 0.1 > weakest_valley[1]  # signed: it does not
+
+
+@pytest.mark.parametrize("bad", [{"fit_images": 0}, {"rounds": 0}])
+def test_bad_stack_settings_are_config_errors(bad):
+    model = OBJECTNESS.build({"name": "learned"} | bad, use_depth=False)
+    with pytest.raises(ConfigError, match=f"objectness.{next(iter(bad))}"):
+        model.fit_pools([chest(1)[0]], propose_confusions)
