@@ -79,6 +79,8 @@ VARIANTS = {
     "+ pool context, 31 leaves": {"leaves": 31},
     # a third stage re-reads the pool's relations from the second stage's scores
     "+ pool context, 2 rounds": {"rounds": 2},
+    # signed depth steps at the sides: a shelf is a recess on all four
+    "+ pool context, depth steps": {"steps": True},
 }
 
 

@@ -12,4 +12,5 @@ l2: 0.0              # L2 regularisation of the leaf values
 valleys: true        # signed thin-valley cues (gaps farther/darker than their sides)
 context: true        # stacked second stage over the pool's relations (parents, children, twins, rivals)
 rounds: 1            # context stages (2: a third re-reads the relations from the second's scores)
+steps: false         # with depth: signed depth steps at the sides (a shelf is a recess on every side)
 seed: 0

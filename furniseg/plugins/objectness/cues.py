@@ -156,3 +156,78 @@ def geometry(boxes: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     h = np.maximum(b[:, 3] - b[:, 1], 1e-6)
     gap = np.minimum.reduce([b[:, 0] / fw, b[:, 1] / fh, (fw - b[:, 2]) / fw, (fh - b[:, 3]) / fh])
     return np.c_[w / fw, h / fh, np.log(w / h), w * h / (fw * fh), gap]
+
+
+STEP_NEAR, STEP_FAR = 2, 8  # px from a side: the bands either side of it that are compared
+STEP_CLIP = 0.2  # m: steps beyond this are the same evidence
+N_STEPS = 6
+
+
+@njit(cache=True)
+def _band_mean(ii, r0, r1, c0, c1):  # noqa: ANN001, ANN202
+    """Mean of the image over rows [r0, r1) and columns [c0, c1) (clipped), from its 2-D
+    integral image; nan when the band is empty."""
+    h, w = ii.shape[0] - 1, ii.shape[1] - 1
+    r0, r1 = max(r0, 0), min(r1, h)
+    c0, c1 = max(c0, 0), min(c1, w)
+    if r1 <= r0 or c1 <= c0:
+        return np.nan
+    s = ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
+    return s / ((r1 - r0) * (c1 - c0))
+
+
+@njit(cache=True)
+def _steps(ii, boxes, near, far, end):  # noqa: ANN001, ANN202
+    """(N, 4): per side (top, bottom, left, right), the mean depth of the band just inside
+    minus that of the band just outside; nan where the outside band leaves the image."""
+    n = boxes.shape[0]
+    out = np.zeros((n, 4))
+    for b in range(n):
+        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        bw, bh = x1 - x0, y1 - y0
+        xa, xb = int(round(x0 + end * bw)), int(round(x1 - end * bw))
+        ya, yb = int(round(y0 + end * bh)), int(round(y1 - end * bh))
+        t, bo = int(round(y0)), int(round(y1))
+        le, ri = int(round(x0)), int(round(x1))
+        out[b, 0] = _band_mean(ii, t + near, t + far, xa, xb) - _band_mean(
+            ii, t - far, t - near, xa, xb
+        )
+        out[b, 1] = _band_mean(ii, bo - far, bo - near, xa, xb) - _band_mean(
+            ii, bo + near, bo + far, xa, xb
+        )
+        out[b, 2] = _band_mean(ii, ya, yb, le + near, le + far) - _band_mean(
+            ii, ya, yb, le - far, le - near
+        )
+        out[b, 3] = _band_mean(ii, ya, yb, ri - far, ri - near) - _band_mean(
+            ii, ya, yb, ri + near, ri + far
+        )
+    return out
+
+
+def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N, N_STEPS) signed depth steps at a box's sides: inside minus outside, in metres,
+    clipped to ±``STEP_CLIP`` -- the four sides sorted (smallest first; a side at the front's
+    border, with nothing outside, counts as 0), the box's mean depth minus the front's
+    median, and the mean of the four steps.
+
+    An open shelf is a recess: on every side the inside is farther than the panel around
+    it. A box cut through a shelf's contents has one side with the contents (nearer) or
+    the back wall on both sides of it; a door or drawer has the front plane on both sides
+    (its border is a thin gap, read by the valley cues). Physical units are renderer-free.
+    ``depth`` must be filled (no zeros)."""
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    d = np.ascontiguousarray(depth, dtype=np.float64)
+    ii = np.zeros((d.shape[0] + 1, d.shape[1] + 1))
+    ii[1:, 1:] = d.cumsum(axis=0).cumsum(axis=1)
+    steps = np.nan_to_num(_steps(ii, boxes, STEP_NEAR, STEP_FAR, END), nan=0.0)
+    steps = np.sort(np.clip(steps, -STEP_CLIP, STEP_CLIP), axis=1)
+    med = float(np.median(d))
+    h, w = d.shape
+    c0, r0 = (
+        np.clip(np.round(boxes[:, k]).astype(np.int64), 0, n - 1) for k, n in ((0, w), (1, h))
+    )
+    c1 = np.clip(np.round(boxes[:, 2]).astype(np.int64), c0 + 1, w)
+    r1 = np.clip(np.round(boxes[:, 3]).astype(np.int64), r0 + 1, h)
+    inside = (ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]) / ((r1 - r0) * (c1 - c0))
+    return np.c_[steps, np.clip(np.nan_to_num(inside - med), -STEP_CLIP, STEP_CLIP),
+                 steps.mean(axis=1)]  # fmt: skip

@@ -14,7 +14,7 @@ from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import Front
 from furniseg.plugins.objectness.context import context_cues
-from furniseg.plugins.objectness.cues import map_cues
+from furniseg.plugins.objectness.cues import depth_steps, map_cues
 from furniseg.plugins.objectness.learned import features
 
 
@@ -194,3 +194,19 @@ def test_bad_stack_settings_are_config_errors(bad):
     model = OBJECTNESS.build({"name": "learned"} | bad, use_depth=False)
     with pytest.raises(ConfigError, match=f"objectness.{next(iter(bad))}"):
         model.fit_pools([chest(1)[0]], propose_confusions)
+
+
+def test_depth_steps_tell_a_shelf_recess_from_a_box_cut_through_it():
+    depth = np.full((200, 300), 1.0)
+    depth[50:150, 60:240] = 1.3  # an open shelf: its back wall 30 cm behind the front
+    depth[90:150, 150:180] = 1.05  # a box standing in it, nearly at the front plane
+    shelf = np.array([[60.0, 50.0, 240.0, 150.0]])
+    cut = np.array([[60.0, 50.0, 120.0, 150.0]])  # its right side cuts the empty back wall
+    door = np.array([[0.0, 0.0, 300.0, 50.0]])  # the panel above: front plane on both sides
+    s_shelf, s_cut, s_door = (depth_steps(depth, b)[0] for b in (shelf, cut, door))
+    assert s_shelf[0] > 0.15  # every side: inside farther than outside (clipped at 0.2)
+    assert s_cut[0] < 0.05 < s_cut[3]  # one side has the back wall on both sides
+    # the panel's sides at the front's border have nothing outside (0); the one over the
+    # shelf steps *down* into it, the opposite of a recess's sides
+    assert s_door[0] < -0.15 and np.all(s_door[1:4] == 0.0)
+    assert s_shelf[4] > 0.15 > abs(s_door[4])  # mean depth inside vs the front's median
