@@ -4,9 +4,13 @@ one bad file costs one line and the batch goes on (SPEC: exit codes and bad inpu
 from __future__ import annotations
 
 import os
+import signal
 import statistics
 import sys
 import traceback
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -26,6 +30,7 @@ KEYS: dict[str, Any] = {
     "depth_scale": "",  # units per metre of integer depth files (default 1000 = mm)
     "depth_nan": "error",  # error | zero: NaN/inf in float depth files
     "max_mp": str(MAX_PIXELS // 1_000_000),  # largest image accepted, in megapixels
+    "n_jobs": "1",  # images segmented at once, one worker process each (-1: all cores)
 }
 EXIT_INTERRUPTED = 130
 
@@ -49,6 +54,79 @@ def _float(key: str, text: str, minimum: float = 0.0) -> float:
     return v
 
 
+def _n_jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n == -1:
+        return os.cpu_count() or 1
+    if n < 1:
+        raise InputError(f"n_jobs={text}: expected a whole number >= 1, or -1 for all cores")
+    return n
+
+
+def _segment(
+    pipe: Any, item: Any, max_pixels: int, depth_nan: str, has_truth: bool
+) -> tuple[Any, ...]:
+    """One image read, checked, segmented and scored: ``("ok", loaded, prediction, counts)``,
+    ``("input", message)`` for bad input, ``("internal", message, traceback)`` for a bug."""
+    from furniseg.core.experiment import score_prediction
+
+    try:
+        loaded = load(item, pipe.use_depth, max_pixels, depth_nan, has_truth)
+        pred = pipe.predict(loaded.sample)
+        counts = score_prediction(loaded.sample, pred, pipe) if has_truth else None
+        return ("ok", loaded, pred, counts)
+    except InputError as exc:
+        return ("input", str(exc).splitlines()[0])
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except Exception as exc:  # one image's internal failure must not end the batch
+        if interrupt_in(exc):  # Ctrl-C inside compiled code
+            raise KeyboardInterrupt from exc
+        return ("internal", f"{item.image}: internal error ({type(exc).__name__}: {exc})",
+                traceback.format_exc())  # fmt: skip
+
+
+_WORKER_PIPE: Any = None
+
+
+def _worker_init(pipe: Any) -> None:
+    """A worker holds the pipeline for the whole batch (sent once, not with every image)
+    and leaves Ctrl-C to the main process, which stops the batch."""
+    global _WORKER_PIPE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER_PIPE = pipe
+
+
+def _worker_segment(job: tuple[Any, int, str, bool]) -> tuple[Any, ...]:
+    return _segment(_WORKER_PIPE, *job)
+
+
+def _results(
+    pipe: Any, todo: list[Any], n_jobs: int, job: tuple[int, str, bool]
+) -> Iterator[tuple[Any, ...]]:
+    """``_segment``'s result of every item of ``todo``, in order, as each is ready: in this
+    process, or in ``n_jobs`` fresh worker processes (spawned: the parent's threads and
+    compiled state are not forked)."""
+    if n_jobs == 1 or len(todo) < 2:
+        yield from (_segment(pipe, item, *job) for item in todo)
+        return
+    pool = ProcessPoolExecutor(
+        max_workers=min(n_jobs, len(todo)),
+        mp_context=get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(pipe,),
+    )
+    try:
+        yield from pool.map(_worker_segment, [(item, *job) for item in todo])
+    finally:
+        # an interrupt (or the caller stopping early) drops the images not yet started;
+        # the workers finish the one in hand, which is not written
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def default_out(input_path: str) -> Path:
     p = Path(input_path).expanduser().resolve()
     return Path.cwd() / "predictions" / (p.stem if p.is_file() else p.name)
@@ -58,7 +136,6 @@ def predict_batch(
     args: dict[str, Any], out: TextIO | None = None, err: TextIO | None = None
 ) -> int:
     """Run the batch described by the parsed ``key=value`` arguments; the exit code."""
-    from furniseg.core.experiment import score_prediction
     from furniseg.core.model import load_model
 
     out, err = out or sys.stdout, err or sys.stderr
@@ -83,52 +160,49 @@ def predict_batch(
     if not pipe.use_depth and any(it.depth is not None for it in inputs.items):
         print("note: the model was trained without depth; depth files are not read", file=out)
     items = inputs.items
+    n_jobs = _n_jobs(args["n_jobs"])
     n_failed = n_internal = n_skipped = 0
     total, per_image = ev.Counts(), []
+
+    def keep(item: Any, rec: dict[str, Any]) -> None:
+        nonlocal total
+        writer.add(item, rec)
+        writer.flush(items)
+        if "eval" in rec:
+            total += counts_from_json(rec["eval"])
+        per_image.append(float(rec.get("timings", {}).get("total", 0.0)))
+
+    todo = []
+    for item in items:
+        rec = writer.done(item)
+        if rec is None:
+            todo.append(item)
+        else:
+            n_skipped += 1
+            keep(item, rec)
+    number = {id(item): k for k, item in enumerate(items, 1)}
+    job = (max_pixels, args["depth_nan"], inputs.has_truth)
     try:
-        for k, item in enumerate(items, 1):
-            rec = writer.done(item)
-            if rec is not None:
-                n_skipped += 1
-            else:
-                try:
-                    loaded = load(
-                        item, pipe.use_depth, max_pixels, args["depth_nan"], inputs.has_truth
-                    )
-                    pred = pipe.predict(loaded.sample)
-                    counts = (
-                        score_prediction(loaded.sample, pred, pipe) if inputs.has_truth else None
-                    )
-                    rec = writer.write(item, loaded, pred, counts)
-                except InputError as exc:
-                    n_failed += 1
-                    print(f"error: {str(exc).splitlines()[0]}", file=err, flush=True)
-                    continue
-                except (KeyboardInterrupt, SystemExit):
-                    raise
-                except Exception as exc:  # one image's internal failure must not end the batch
-                    if interrupt_in(exc):  # Ctrl-C inside compiled code
-                        raise KeyboardInterrupt from exc
-                    n_internal += 1
-                    print(
-                        f"error: {item.image}: internal error ({type(exc).__name__}: {exc})",
-                        file=err,
-                        flush=True,
-                    )
-                    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-                        traceback.print_exc(file=err)
-                    continue
-                print(
-                    f"[{k}/{len(items)}] {item.file_name}: {rec['n_elements']} elements "
-                    f"({rec['timings'].get('total', 0.0):.2f} s)",
-                    file=out,
-                    flush=True,
-                )
-            writer.add(item, rec)
-            writer.flush(items)
-            if "eval" in rec:
-                total += counts_from_json(rec["eval"])
-            per_image.append(float(rec.get("timings", {}).get("total", 0.0)))
+        for item, res in zip(todo, _results(pipe, todo, n_jobs, job), strict=True):
+            if res[0] == "input":
+                n_failed += 1
+                print(f"error: {res[1]}", file=err, flush=True)
+                continue
+            if res[0] == "internal":
+                n_internal += 1
+                print(f"error: {res[1]}", file=err, flush=True)
+                if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                    print(res[2], file=err, end="", flush=True)
+                continue
+            _, loaded, pred, counts = res
+            rec = writer.write(item, loaded, pred, counts)
+            print(
+                f"[{number[id(item)]}/{len(items)}] {item.file_name}: {rec['n_elements']} "
+                f"elements ({rec['timings'].get('total', 0.0):.2f} s)",
+                file=out,
+                flush=True,
+            )
+            keep(item, rec)
     except KeyboardInterrupt:
         done = len(writer.records)
         print(

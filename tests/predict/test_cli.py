@@ -58,7 +58,8 @@ def test_exit_codes_and_one_line_per_bad_file(tmp_path, real_model):
     assert r.returncode == 0 and "model=" in r.stdout and "front=" in r.stdout
 
 
-def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_model):
+@pytest.mark.parametrize("n_jobs", ["1", "2"])
+def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_model, n_jobs):
     n = 8
     d = picture_folder(tmp_path / "imgs", n)
     out = tmp_path / "out"
@@ -69,6 +70,7 @@ def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_mod
         f"model={real_model}",
         f"input={d}",
         f"out={out}",
+        f"n_jobs={n_jobs}",
     ]
     proc = subprocess.Popen(
         args,

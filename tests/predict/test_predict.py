@@ -86,6 +86,36 @@ def test_another_model_does_not_reuse_old_results(tmp_path, tiny_model, tiny_dep
     assert _recs(tmp_path / "o")["a"]["depth_file"].endswith("a.npy")
 
 
+def test_n_jobs_writes_what_one_process_writes(tmp_path, tiny_model, tiny_depth_model, predict):
+    """Worker processes (spawned, holding the model for the batch) give the same records,
+    COCO results, metrics and error lines as the serial batch, in input order."""
+    root = T.write_dataset(tmp_path / "set", [T.furniture(i) for i in range(40, 45)])
+    loose = tmp_path / "loose"
+    loose.mkdir()
+    for i in range(3):
+        cv2.imwrite(str(loose / f"p{i}.png"), T.furniture(50 + i).rgb[..., ::-1])
+    (loose / "p1b.png").write_bytes(b"not a picture")
+    runs = {}
+    for n in ("1", "2"):
+        out = tmp_path / f"out{n}"
+        code, stdout, err = predict(model=tiny_depth_model, input=root, out=out, n_jobs=n)
+        assert code == 0, err
+        order = [line.split("]")[0] for line in stdout.splitlines() if line.startswith("[")]
+        recs = {k: {**r, "timings": None} for k, r in _recs(out).items()}
+        runs[n] = (recs, order, (out / "predictions_coco.json").read_text(),
+                   _no_time(json.loads((out / "metrics.json").read_text())))  # fmt: skip
+    assert runs["1"] == runs["2"]
+    assert runs["2"][1] == [f"[{k}/5" for k in range(1, 6)]
+    errs = {}
+    for n in ("1", "2"):  # bad input in a worker: one line, the batch goes on, exit 2
+        code, stdout, errs[n] = predict(model=tiny_model, input=loose, out=tmp_path / f"l{n}",
+                                        n_jobs=n)  # fmt: skip
+        assert code == 2 and "3 of 4 images segmented" in stdout
+    assert errs["1"] == errs["2"] and errs["2"].count("p1b.png") == 1
+    code, _, err = predict(model=tiny_depth_model, input=root, out=tmp_path / "c", n_jobs="0")
+    assert code == 2 and "n_jobs=0" in err
+
+
 def perspective_view(seed: int = 41) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """An upright 200x150 front seen at an angle in a 320x240 picture: (image, quad, H)
     with H mapping front pixels to picture pixels."""
