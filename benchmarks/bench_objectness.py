@@ -3,7 +3,7 @@ what that is worth to selection.
 
     python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
                                           [--cache PATH] [--fit-images 80] [--perturb]
-                                          [--variants "gradients + valleys,+ pool context"]
+                                          [--variants "gradients + valleys;+ pool context, 2 rounds"]
                                           [--save PATH]
 
 Pools come from ``bench_pipeline.py``'s cache (built there if missing: the real pipeline fit
@@ -112,11 +112,13 @@ def main() -> None:
     ap.add_argument("--cache", default="")
     ap.add_argument("--fit-images", type=int, default=80)
     ap.add_argument("--perturb", action="store_true")
-    ap.add_argument("--variants", default="", help="comma-separated variant names (all)")
+    ap.add_argument("--variants", default="", help="variant names or their beginnings, "
+                    "separated by ';' (or by ',' when no name has one); default all")  # fmt: skip
     ap.add_argument("--save", default="", help="pickle the pools with the first variant's "
                     "cross-fold objectness here (a bench_pipeline.py --cache)")  # fmt: skip
     args = ap.parse_args()
-    wanted = [w.strip() for w in args.variants.split(",") if w.strip()]
+    sep = ";" if ";" in args.variants else ","
+    wanted = [w.strip() for w in args.variants.split(sep) if w.strip()]
     variants = {
         k: v for k, v in VARIANTS.items() if not wanted or any(k.startswith(w) for w in wanted)
     }
