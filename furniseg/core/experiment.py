@@ -20,6 +20,7 @@ from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core import visualize as vis
 from furniseg.core.errors import ConfigError, interrupt_in
+from furniseg.core.parallel import ordered_map
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.results import coco_results, element_records
 from furniseg.core.summary import summary_table
@@ -259,13 +260,14 @@ def peak_rss_mb() -> float:
     return kib / 1024.0
 
 
-def predict_many(pipe: Pipeline, samples: Sequence[Sample], n_jobs: int) -> Iterator[Prediction]:
-    if n_jobs == 1 or len(samples) < 2:
-        return (pipe.predict(s) for s in samples)
-    from joblib import Parallel, delayed
+def _predict(pipe: Pipeline, sample: Sample) -> Prediction:
+    return pipe.predict(sample)
 
-    par = Parallel(n_jobs=n_jobs, return_as="generator")
-    return par(delayed(pipe.predict)(s) for s in samples)
+
+def predict_many(pipe: Pipeline, samples: Sequence[Sample], n_jobs: int) -> Iterator[Prediction]:
+    """Predictions in order; with ``n_jobs`` > 1 from worker processes that receive the
+    fitted pipeline once per fold, not with every image."""
+    return ordered_map(_predict, pipe, [(s,) for s in samples], n_jobs)
 
 
 def _write_final_artifacts(rec: Recorder, out: Path) -> None:

@@ -4,18 +4,15 @@ one bad file costs one line and the batch goes on (SPEC: exit codes and bad inpu
 from __future__ import annotations
 
 import os
-import signal
 import statistics
 import sys
 import traceback
-from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any, TextIO
 
 from furniseg.core import evaluation as ev
 from furniseg.core.errors import InputError, interrupt_in
+from furniseg.core.parallel import ordered_map
 from furniseg.predict.inputs import Inputs, discover, load
 from furniseg.predict.outputs import Writer, counts_from_json
 from furniseg.predict.reading import MAX_PIXELS, parse_quad
@@ -59,9 +56,7 @@ def _n_jobs(text: str) -> int:
         n = int(text)
     except ValueError:
         n = 0
-    if n == -1:
-        return os.cpu_count() or 1
-    if n < 1:
+    if n < 1 and n != -1:
         raise InputError(f"n_jobs={text}: expected a whole number >= 1, or -1 for all cores")
     return n
 
@@ -87,44 +82,6 @@ def _segment(
             raise KeyboardInterrupt from exc
         return ("internal", f"{item.image}: internal error ({type(exc).__name__}: {exc})",
                 traceback.format_exc())  # fmt: skip
-
-
-_WORKER_PIPE: Any = None
-
-
-def _worker_init(pipe: Any) -> None:
-    """A worker holds the pipeline for the whole batch (sent once, not with every image)
-    and leaves Ctrl-C to the main process, which stops the batch."""
-    global _WORKER_PIPE
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _WORKER_PIPE = pipe
-
-
-def _worker_segment(job: tuple[Any, int, str, bool]) -> tuple[Any, ...]:
-    return _segment(_WORKER_PIPE, *job)
-
-
-def _results(
-    pipe: Any, todo: list[Any], n_jobs: int, job: tuple[int, str, bool]
-) -> Iterator[tuple[Any, ...]]:
-    """``_segment``'s result of every item of ``todo``, in order, as each is ready: in this
-    process, or in ``n_jobs`` fresh worker processes (spawned: the parent's threads and
-    compiled state are not forked)."""
-    if n_jobs == 1 or len(todo) < 2:
-        yield from (_segment(pipe, item, *job) for item in todo)
-        return
-    pool = ProcessPoolExecutor(
-        max_workers=min(n_jobs, len(todo)),
-        mp_context=get_context("spawn"),
-        initializer=_worker_init,
-        initargs=(pipe,),
-    )
-    try:
-        yield from pool.map(_worker_segment, [(item, *job) for item in todo])
-    finally:
-        # an interrupt (or the caller stopping early) drops the images not yet started;
-        # the workers finish the one in hand, which is not written
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def default_out(input_path: str) -> Path:
@@ -183,7 +140,9 @@ def predict_batch(
     number = {id(item): k for k, item in enumerate(items, 1)}
     job = (max_pixels, args["depth_nan"], inputs.has_truth)
     try:
-        for item, res in zip(todo, _results(pipe, todo, n_jobs, job), strict=True):
+        # n_jobs > 1: worker processes that hold the model for the whole batch
+        results = ordered_map(_segment, pipe, [(item, *job) for item in todo], n_jobs)
+        for item, res in zip(todo, results, strict=True):
             if res[0] == "input":
                 n_failed += 1
                 print(f"error: {res[1]}", file=err, flush=True)
