@@ -81,6 +81,9 @@ VARIANTS = {
     "+ pool context, 2 rounds": {"rounds": 2},
     # signed depth steps at the sides: a shelf is a recess on all four
     "+ pool context, depth steps": {"steps": True},
+    # where the handles sit inside the box (unlearned detectors of the weighting)
+    "+ pool context, handles": {"handles": True},
+    "+ pool context, handles, depth steps": {"handles": True, "steps": True},
 }
 
 

@@ -13,4 +13,5 @@ valleys: true        # signed thin-valley cues (gaps farther/darker than their s
 context: true        # stacked second stage over the pool's relations (parents, children, twins, rivals)
 rounds: 1            # context stages (2: a third re-reads the relations from the second's scores)
 steps: false         # with depth: signed depth steps at the sides (a shelf is a recess on every side)
+handles: false       # handle layout inside the box (weighting.handles detectors, unlearned)
 seed: 0

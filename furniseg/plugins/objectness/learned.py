@@ -42,15 +42,23 @@ from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.context import context_cues
 from furniseg.plugins.objectness.cues import depth_steps, geometry, map_cues
+from furniseg.plugins.weighting.handles import depth_handle_cues, rgb_handle_cues
 
 
 def features(
-    front: Front, boxes: np.ndarray, use_depth: bool, valleys: bool = True, steps: bool = False
+    front: Front,
+    boxes: np.ndarray,
+    use_depth: bool,
+    valleys: bool = True,
+    steps: bool = False,
+    handles: bool = False,
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
     the signed thin-valley cues to the gradient ones, ``steps`` (with depth) the signed
-    depth steps at the sides (``cues.depth_steps``)."""
+    depth steps at the sides (``cues.depth_steps``), ``handles`` the handle layout inside
+    the box (the weighting's unlearned handle detectors: a fragment or merge holds its
+    handles off where an element's sit)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     feats = [map_cues(front.gray, boxes, valley_sign=-1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
@@ -60,6 +68,10 @@ def features(
         feats.append(map_cues(d, boxes, valley_sign=1.0 if valleys else 0.0))  # farther
         if steps:
             feats.append(depth_steps(d, boxes))
+        if handles:
+            feats.append(depth_handle_cues(front.depth, boxes))
+    if handles:
+        feats.append(rgb_handle_cues(front.gray, boxes))
     feats.append(geometry(boxes, (front.height, front.width)))
     return np.concatenate(feats, axis=1)
 
@@ -82,7 +94,8 @@ class LearnedObjectness(Objectness):
     switches the signed thin-valley cues (off: gradient cues only, for the ablation);
     ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
     how many context stages (2: a third stage re-reads the pool's relations from the
-    second's scores); ``steps`` adds the signed depth steps at the sides (with depth);
+    second's scores); ``steps`` adds the signed depth steps at the sides (with depth),
+    ``handles`` the handle layout inside the box;
     ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage halves
     at once. Untrained (or trained without both classes), the score is 1 for every box: no
     opinion."""
@@ -102,6 +115,7 @@ class LearnedObjectness(Objectness):
         context: bool = True,
         rounds: int = 1,
         steps: bool = False,
+        handles: bool = False,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -118,6 +132,7 @@ class LearnedObjectness(Objectness):
         self.context = context
         self.rounds = rounds
         self.steps = steps
+        self.handles = handles
         self.seed = seed
         self.n_jobs = n_jobs
         self.first_: list[HistGradientBoostingClassifier] = []
@@ -147,7 +162,7 @@ class LearnedObjectness(Objectness):
             boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
             n_pool = len(boxes)
             boxes = np.concatenate([boxes, gt])
-            x = features(front, boxes, self.use_depth, self.valleys, self.steps)
+            x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
             pools.append((boxes, x, iou_to_truth(boxes, gt) > self.iou, n_pool))
         if self.context and len(pools) >= 2 and self._fit_stacked(pools):
             return self
@@ -231,7 +246,7 @@ class LearnedObjectness(Objectness):
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         if not self.first_ or not len(boxes):
             return np.ones(len(boxes))
-        x = features(front, boxes, self.use_depth, self.valleys, self.steps)
+        x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
         s = np.mean([_proba(c, x) for c in self.first_], axis=0)
         if self.second_ is None:
             return s

@@ -14,8 +14,9 @@ from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import Front
 from furniseg.plugins.objectness.context import context_cues
-from furniseg.plugins.objectness.cues import depth_steps, map_cues
+from furniseg.plugins.objectness.cues import N_STEPS, depth_steps, map_cues
 from furniseg.plugins.objectness.learned import features
+from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
 
 def chest(seed: int, depth: bool = True) -> tuple[Front, np.ndarray, np.ndarray]:
@@ -76,16 +77,22 @@ def propose_confusions(front: Front) -> tuple[None, np.ndarray]:
 
 
 @pytest.mark.parametrize(
-    ("use_depth", "context", "rounds"),
-    [(True, True, 1), (False, True, 1), (True, False, 1), (True, True, 2)],
+    ("use_depth", "context", "rounds", "extra"),
+    [
+        (True, True, 1, {}),
+        (False, True, 1, {}),
+        (True, False, 1, {}),
+        (True, True, 2, {}),
+        (True, True, 1, {"steps": True, "handles": True}),
+        (False, True, 1, {"handles": True}),
+    ],
 )
-def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth, context, rounds):
+def test_learned_objectness_scores_held_out_elements_above_confusions(
+    use_depth, context, rounds, extra
+):
     train = [chest(s, depth=use_depth)[0] for s in range(1, 9)]
-    model = OBJECTNESS.build(
-        {"name": "learned", "fit_images": 8, "iterations": 40, "context": context,
-         "rounds": rounds},
-        use_depth=use_depth,
-    )  # fmt: skip
+    cfg = {"name": "learned", "context": context, "rounds": rounds} | extra
+    model = OBJECTNESS.build(cfg | {"fit_images": 8, "iterations": 40}, use_depth=use_depth)
     fresh = model.score(train[0], None, train[0].gt_boxes)
     assert np.array_equal(fresh, np.ones(6))  # untrained: no opinion
     model.fit_pools(train, propose_confusions)
@@ -99,8 +106,7 @@ def test_learned_objectness_scores_held_out_elements_above_confusions(use_depth,
     s_gt, s_conf = s[: len(gt)], s[len(gt) :]
     assert np.all((s >= 0) & (s <= 1))
     assert s_gt.min() > 0.5 > s_conf.max()
-    again = OBJECTNESS.build({"name": "learned", "context": context, "rounds": rounds},
-                             use_depth=use_depth)  # fmt: skip
+    again = OBJECTNESS.build(cfg, use_depth=use_depth)
     again.set_state(model.get_state())
     assert np.array_equal(again.score(front, None, pool), s)
 
@@ -210,3 +216,15 @@ def test_depth_steps_tell_a_shelf_recess_from_a_box_cut_through_it():
     # shelf steps *down* into it, the opposite of a recess's sides
     assert s_door[0] < -0.15 and np.all(s_door[1:4] == 0.0)
     assert s_shelf[4] > 0.15 > abs(s_door[4])  # mean depth inside vs the front's median
+
+
+def test_optional_cues_add_their_columns():
+    front, gt, _ = chest(3, depth=True)
+    base = features(front, gt, True).shape[1]
+    assert features(front, gt, True, steps=True).shape[1] == base + N_STEPS
+    both = features(front, gt, True, steps=True, handles=True)
+    assert both.shape[1] == base + N_STEPS + 2 * len(HANDLE_FEATURES)  # depth and image
+    assert features(front, gt, False, handles=True).shape[1] == features(front, gt, False).shape[
+        1
+    ] + len(HANDLE_FEATURES)
+    assert np.isfinite(both).all()
