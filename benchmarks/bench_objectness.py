@@ -84,6 +84,9 @@ VARIANTS = {
     # where the handles sit inside the box (unlearned detectors of the weighting)
     "+ pool context, handles": {"handles": True},
     "+ pool context, handles, depth steps": {"handles": True, "steps": True},
+    # photometric copies of the training fronts: more varied rows for the same pools
+    "+ pool context, 1 copy": {"copies": 1},
+    "+ pool context, depth steps, 1 copy": {"steps": True, "copies": 1},
 }
 
 

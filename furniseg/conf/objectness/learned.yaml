@@ -14,4 +14,5 @@ context: true        # stacked second stage over the pool's relations (parents, 
 rounds: 1            # context stages (2: a third re-reads the relations from the second's scores)
 steps: false         # with depth: signed depth steps at the sides (a shelf is a recess on every side)
 handles: false       # handle layout inside the box (weighting.handles detectors, unlearned)
+copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 seed: 0

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import cv2
 import numpy as np
 from joblib import Parallel, delayed, effective_n_jobs
 from sklearn.ensemble import HistGradientBoostingClassifier
@@ -76,6 +77,31 @@ def features(
     return np.concatenate(feats, axis=1)
 
 
+Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]  # boxes, features, positives, real size
+
+
+def jittered(front: Front, rng: np.random.Generator) -> Front:
+    """A photometric copy of a training front, as another camera, light or sensor would see
+    it: contrast ×0.6–1.4, brightness ±30, gamma 0.7–1.4, blur σ 0–1.5 px, noise σ 0–8
+    grey levels and, with depth, noise σ 0–5 mm and 0–10 % dropouts. The boxes do not move,
+    so the pool and its labels stay those of the original."""
+    img = front.rgb.astype(np.float32)
+    sigma = rng.uniform(0.0, 1.5)
+    if sigma > 0.3:
+        img = cv2.GaussianBlur(img, (0, 0), sigma)
+    mean = float(img.mean())
+    img = (img - mean) * rng.uniform(0.6, 1.4) + mean + rng.uniform(-30.0, 30.0)
+    img = 255.0 * (np.clip(img, 0.0, 255.0) / 255.0) ** rng.uniform(0.7, 1.4)
+    img = img + rng.normal(0.0, rng.uniform(0.0, 8.0), img.shape)
+    rgb = np.clip(np.round(img), 0, 255).astype(np.uint8)
+    depth = front.depth
+    if depth is not None:
+        d = depth + rng.normal(0.0, rng.uniform(0.0, 0.005), depth.shape).astype(np.float32)
+        d[(depth <= 0) | (rng.random(depth.shape) < rng.uniform(0.0, 0.1))] = 0.0
+        depth = np.maximum(d, 0.0).astype(np.float32)
+    return Front(front.sample_id, rgb, depth, front.H, front.gt_boxes, front.gt_labels)
+
+
 def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """(N,) the best IoU of each box with a true box (0 without true boxes)."""
     if not len(gt) or not len(boxes):
@@ -95,7 +121,8 @@ class LearnedObjectness(Objectness):
     ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
     how many context stages (2: a third stage re-reads the pool's relations from the
     second's scores); ``steps`` adds the signed depth steps at the sides (with depth),
-    ``handles`` the handle layout inside the box;
+    ``handles`` the handle layout inside the box; ``copies`` adds that many photometric
+    copies of every training front (``jittered``: same boxes and labels, new cue values);
     ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage halves
     at once. Untrained (or trained without both classes), the score is 1 for every box: no
     opinion."""
@@ -116,6 +143,7 @@ class LearnedObjectness(Objectness):
         rounds: int = 1,
         steps: bool = False,
         handles: bool = False,
+        copies: int = 0,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -133,6 +161,7 @@ class LearnedObjectness(Objectness):
         self.rounds = rounds
         self.steps = steps
         self.handles = handles
+        self.copies = copies
         self.seed = seed
         self.n_jobs = n_jobs
         self.first_: list[HistGradientBoostingClassifier] = []
@@ -156,32 +185,40 @@ class LearnedObjectness(Objectness):
         # a plain callable runs them one by one
         many = getattr(propose, "boxes", None)
         proposed = many(picked) if many is not None else [propose(f)[1] for f in picked]
-        pools: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []
+        # per training image: its pool, then its photometric copies (kept together, so the
+        # stack's halves never score an image with a model that saw a copy of it)
+        groups: list[list[Pool]] = []
+        rng = np.random.default_rng(self.seed)
         for front, boxes in zip(picked, proposed, strict=True):
             gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
             boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
             n_pool = len(boxes)
             boxes = np.concatenate([boxes, gt])
-            x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
-            pools.append((boxes, x, iou_to_truth(boxes, gt) > self.iou, n_pool))
-        if self.context and len(pools) >= 2 and self._fit_stacked(pools):
+            y = iou_to_truth(boxes, gt) > self.iou
+            group = []
+            for view in [front] + [jittered(front, rng) for _ in range(self.copies)]:
+                x = features(view, boxes, self.use_depth, self.valleys, self.steps, self.handles)
+                group.append((boxes, x, y, n_pool))
+            groups.append(group)
+        if self.context and len(groups) >= 2 and self._fit_stacked(groups):
             return self
         # one stage: asked for, or the stack could not learn (a half, or the real pools
         # alone, without both classes -- e.g. no proposal matching any element)
+        pools = [p for g in groups for p in g]
         clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
         self.first_ = [clf] if clf is not None else []
         return self
 
-    def _fit_stacked(self, pools: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int]]) -> bool:
-        """Every stage on (boxes, features, positives, real pool size) per image; False
-        when a stage lacks one class.
+    def _fit_stacked(self, groups: Sequence[Sequence[Pool]]) -> bool:
+        """Every stage on (boxes, features, positives, real pool size) per pool, the pools
+        grouped by training image; False when a stage lacks one class.
 
         Stage 0 reads the per-box cues; each later stage the cues plus ``context_cues`` of
         the previous stage's scores. A stage whose scores feed another is fitted twice, on
         each half of the images, and each half's pools are scored by the other half's
         model, so that the next stage trains on scores that look like test scores; the
         last stage is fitted once, on all pools."""
-        halves = [pools[0::2], pools[1::2]]
+        halves = [[p for g in groups[k::2] for p in g] for k in (0, 1)]
         # stage 0 also learns from the true boxes appended to each pool; the later stages
         # from the real pools only (the true boxes would be near-duplicates no test pool has)
         inputs = [[(x, y) for _, x, y, _ in h] for h in halves]

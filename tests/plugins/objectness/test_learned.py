@@ -15,7 +15,7 @@ from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import Front
 from furniseg.plugins.objectness.context import context_cues
 from furniseg.plugins.objectness.cues import N_STEPS, depth_steps, map_cues
-from furniseg.plugins.objectness.learned import features
+from furniseg.plugins.objectness.learned import features, jittered
 from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
 
@@ -85,6 +85,7 @@ def propose_confusions(front: Front) -> tuple[None, np.ndarray]:
         (True, True, 2, {}),
         (True, True, 1, {"steps": True, "handles": True}),
         (False, True, 1, {"handles": True}),
+        (True, True, 1, {"copies": 1}),
     ],
 )
 def test_learned_objectness_scores_held_out_elements_above_confusions(
@@ -228,3 +229,14 @@ def test_optional_cues_add_their_columns():
         1
     ] + len(HANDLE_FEATURES)
     assert np.isfinite(both).all()
+
+
+def test_jittered_copy_changes_the_pixels_not_the_truth():
+    front, gt, _ = chest(4, depth=True)
+    front.depth[:5] = 0.0  # no readings stay no readings
+    copy = jittered(front, np.random.default_rng(0))
+    assert copy.rgb.shape == front.rgb.shape and copy.rgb.dtype == np.uint8
+    assert np.abs(copy.rgb.astype(int) - front.rgb).mean() > 1.0
+    assert np.array_equal(copy.gt_boxes, front.gt_boxes) and copy.H is front.H
+    assert (copy.depth[:5] == 0).all() and (copy.depth >= 0).all()
+    assert np.abs(copy.depth - front.depth)[copy.depth > 0].mean() < 0.01
