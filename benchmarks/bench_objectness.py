@@ -87,6 +87,8 @@ VARIANTS = {
     # photometric copies of the training fronts: more varied rows for the same pools
     "+ pool context, 1 copy": {"copies": 1},
     "+ pool context, depth steps, 1 copy": {"steps": True, "copies": 1},
+    "+ pool context, handles, 1 copy": {"handles": True, "copies": 1},
+    "+ pool context, handles, 60k rows": {"handles": True, "max_rows": 60000},
 }
 
 
