@@ -2,7 +2,7 @@
 what that is worth to selection.
 
     python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
-                                          [--cache PATH] [--fit-images 80] [--perturb]
+                                          [--cache PATH] [--fit-images N] [--perturb]
                                           [--variants "gradients + valleys;+ pool context, 2 rounds"]
                                           [--save PATH]
 
@@ -118,7 +118,7 @@ def main() -> None:
     ap.add_argument("--folds", type=int, default=4)
     ap.add_argument("--depth", default="on", choices=["on", "off"])
     ap.add_argument("--cache", default="")
-    ap.add_argument("--fit-images", type=int, default=80)
+    ap.add_argument("--fit-images", type=int, default=None, help="default: the config's")
     ap.add_argument("--perturb", action="store_true")
     ap.add_argument("--variants", default="", help="variant names or their beginnings, "
                     "separated by ';' (or by ',' when no name has one); default all")  # fmt: skip
@@ -152,7 +152,9 @@ def main() -> None:
         scored, bent = {}, {}
         for tr, te in cv_folds(len(data), args.folds, int(cfg.get("seed", 0))):
             model = OBJECTNESS.build(
-                cfg["objectness"] | params | {"fit_images": args.fit_images},
+                cfg["objectness"]
+                | params
+                | ({"fit_images": args.fit_images} if args.fit_images else {}),
                 use_depth=args.depth == "on",
             )
             train = [fronts[int(data[i].id)] for i in tr]

@@ -72,4 +72,5 @@ def quick_overrides(small_dataset: Path) -> list[str]:
         "optimizer.alpha=0.5",
         "optimizer.steps_per_temp=100",
         "artifacts.overlays=2",
+        "n_jobs=1",  # worker processes cost more than they save on runs this small
     ]

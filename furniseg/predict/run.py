@@ -154,7 +154,13 @@ def predict_batch(
                     print(res[2], file=err, end="", flush=True)
                 continue
             _, loaded, pred, counts = res
-            rec = writer.write(item, loaded, pred, counts)
+            try:
+                rec = writer.write(item, loaded, pred, counts)
+            except Exception as exc:  # e.g. a full disk: this image fails, the batch goes on
+                n_internal += 1
+                print(f"error: {item.image}: internal error ({type(exc).__name__}: {exc})",
+                      file=err, flush=True)  # fmt: skip
+                continue
             print(
                 f"[{number[id(item)]}/{len(items)}] {item.file_name}: {rec['n_elements']} "
                 f"elements ({rec['timings'].get('total', 0.0):.2f} s)",

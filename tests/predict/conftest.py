@@ -22,6 +22,7 @@ REAL_OVERRIDES = [
     # test_cli.py trains the configured defaults
     "edges=canny",
     "weighting=shape_only",
+    "n_jobs=1",
 ]
 
 

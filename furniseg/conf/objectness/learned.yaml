@@ -1,7 +1,7 @@
 # P(proposal is one whole element), learned on the training images' real proposal pools
 # (furniseg/plugins/objectness/learned.py); multiplied into the entry weights of E_w.
 name: learned
-fit_images: 80       # training fronts whose pools are generated for it (evenly spaced)
+fit_images: 120      # training fronts whose pools are generated for it (evenly spaced; 80: -1.7 F1, docs/objectness.md)
 iou: 0.65            # a proposal is an element if its IoU with a true one exceeds this
 max_rows: 40000      # training rows, randomly subsampled above this (with context: each half fit gets half)
 iterations: 300      # boosted trees (150 at 0.2: main job -1.0 F1 for -7 % time; docs/objectness.md)

@@ -130,7 +130,7 @@ class LearnedObjectness(Objectness):
     def __init__(
         self,
         use_depth: bool = False,
-        fit_images: int = 80,
+        fit_images: int = 120,
         iou: float = 0.65,
         max_rows: int = 40000,
         iterations: int = 300,
