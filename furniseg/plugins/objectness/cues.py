@@ -20,6 +20,8 @@ import cv2
 import numpy as np
 from numba import njit
 
+from furniseg.plugins.weighting.features import box_sums, integral
+
 BAND = 2  # px either side of a side in which its edge may lie
 END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
 COVER_LEVEL = 0.3  # a side pixel "has an edge" above this share of the 95th percentile
@@ -217,8 +219,7 @@ def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     ``depth`` must be filled (no zeros)."""
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     d = np.ascontiguousarray(depth, dtype=np.float64)
-    ii = np.zeros((d.shape[0] + 1, d.shape[1] + 1))
-    ii[1:, 1:] = d.cumsum(axis=0).cumsum(axis=1)
+    ii = integral(d)
     steps = np.nan_to_num(_steps(ii, boxes, STEP_NEAR, STEP_FAR, END), nan=0.0)
     steps = np.sort(np.clip(steps, -STEP_CLIP, STEP_CLIP), axis=1)
     med = float(np.median(d))
@@ -228,6 +229,6 @@ def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     )
     c1 = np.clip(np.round(boxes[:, 2]).astype(np.int64), c0 + 1, w)
     r1 = np.clip(np.round(boxes[:, 3]).astype(np.int64), r0 + 1, h)
-    inside = (ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]) / ((r1 - r0) * (c1 - c0))
+    inside = box_sums(ii, r0, r1, c0, c1) / ((r1 - r0) * (c1 - c0))
     return np.c_[steps, np.clip(np.nan_to_num(inside - med), -STEP_CLIP, STEP_CLIP),
                  steps.mean(axis=1)]  # fmt: skip
