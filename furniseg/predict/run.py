@@ -61,6 +61,10 @@ def _n_jobs(text: str) -> int:
     return n
 
 
+def _internal(item: Any, exc: BaseException) -> str:
+    return f"{item.image}: internal error ({type(exc).__name__}: {exc})"
+
+
 def _segment(
     pipe: Any, item: Any, max_pixels: int, depth_nan: str, has_truth: bool
 ) -> tuple[Any, ...]:
@@ -80,8 +84,7 @@ def _segment(
     except Exception as exc:  # one image's internal failure must not end the batch
         if interrupt_in(exc):  # Ctrl-C inside compiled code
             raise KeyboardInterrupt from exc
-        return ("internal", f"{item.image}: internal error ({type(exc).__name__}: {exc})",
-                traceback.format_exc())  # fmt: skip
+        return ("internal", _internal(item, exc), traceback.format_exc())
 
 
 def default_out(input_path: str) -> Path:
@@ -158,8 +161,7 @@ def predict_batch(
                 rec = writer.write(item, loaded, pred, counts)
             except Exception as exc:  # e.g. a full disk: this image fails, the batch goes on
                 n_internal += 1
-                print(f"error: {item.image}: internal error ({type(exc).__name__}: {exc})",
-                      file=err, flush=True)  # fmt: skip
+                print(f"error: {_internal(item, exc)}", file=err, flush=True)
                 continue
             print(
                 f"[{number[id(item)]}/{len(items)}] {item.file_name}: {rec['n_elements']} "
