@@ -2,7 +2,8 @@
 what that is worth to selection.
 
     python benchmarks/bench_objectness.py [--n 160] [--folds 4] [--depth on]
-                                          [--cache PATH] [--fit-images N] [--perturb]
+                                          [--cache PATH] [--edge-cache PATH]
+                                          [--fit-images N] [--perturb]
                                           [--variants "gradients + valleys;+ pool context, 2 rounds"]
                                           [--save PATH]
 
@@ -40,6 +41,7 @@ from furniseg.core.experiment import cv_folds  # noqa: E402
 from furniseg.core.geometry import box_area, box_intersection  # noqa: E402
 from furniseg.core.pipeline import Pipeline, build_components  # noqa: E402
 from furniseg.core.registry import DATASETS, MOVES, OBJECTNESS  # noqa: E402
+from furniseg.core.types import EdgeMap  # noqa: E402
 
 
 def perturb(front, seed: int):  # noqa: ANN001, ANN201
@@ -89,7 +91,47 @@ VARIANTS = {
     "+ pool context, depth steps, 1 copy": {"steps": True, "copies": 1},
     "+ pool context, handles, 1 copy": {"handles": True, "copies": 1},
     "+ pool context, handles, 60k rows": {"handles": True, "max_rows": 60000},
+    # cues read from the learned edge map (held-out: the fold's edge stage never saw the
+    # image); the default since session 7, so "(default)" above has them
+    "+ pool context, no edge cues": {"edge_cues": False},
+    "+ pool context, edge cues": {"edge_cues": True},
 }
+
+
+def held_out_edges(args: argparse.Namespace, cfg: dict, data: list, fronts: dict) -> dict:
+    """Per image, the layers of its edge map from an edge stage fitted on the other folds
+    (what a test image gets), cached in ``--edge-cache``: the edge cues' input."""
+    import pickle
+
+    from furniseg.core.registry import EDGES
+
+    path = Path(args.edge_cache)
+    if path.exists():
+        with path.open("rb") as f:
+            return pickle.load(f)
+    maps: dict[int, dict[str, np.ndarray]] = {}
+    for tr, te in cv_folds(len(data), args.folds, int(cfg.get("seed", 0))):
+        t0 = time.perf_counter()
+        edges = EDGES.build(cfg["edges"], where="edges", use_depth=args.depth == "on",
+                            n_jobs=int(cfg.get("n_jobs", 1)))  # fmt: skip
+        edges.fit([fronts[int(data[i].id)] for i in tr])
+        for i in te:
+            sid = int(data[i].id)
+            e = edges.detect(fronts[sid])
+            maps[sid] = {k: v.astype(np.float16) for k, v in e.layers.items()
+                         if k in ("rgb", "depth")} | {"strength": e.strength.astype(np.float16)}  # fmt: skip
+        print(f"held-out edge maps of {len(te)} images in {time.perf_counter() - t0:.0f} s",
+              flush=True)  # fmt: skip
+    with path.open("wb") as f:
+        pickle.dump(maps, f)
+    return maps
+
+
+def edge_map(layers: dict[str, np.ndarray]) -> EdgeMap:
+    """An EdgeMap of cached layers (what ``edge_cues`` reads; no binary map)."""
+    strength = layers["strength"].astype(np.float32)
+    return EdgeMap(strength, strength > 0.5,
+                   {k: v.astype(np.float32) for k, v in layers.items() if k != "strength"})  # fmt: skip
 
 
 def overlap_kinds(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
@@ -122,6 +164,8 @@ def main() -> None:
     ap.add_argument("--perturb", action="store_true")
     ap.add_argument("--variants", default="", help="variant names or their beginnings, "
                     "separated by ';' (or by ',' when no name has one); default all")  # fmt: skip
+    ap.add_argument("--edge-cache", default="", help="held-out edge maps (built if missing; "
+                    "default: next to --cache)")  # fmt: skip
     ap.add_argument("--save", default="", help="pickle the pools with the first variant's "
                     "cross-fold objectness here (a bench_pipeline.py --cache)")  # fmt: skip
     args = ap.parse_args()
@@ -139,6 +183,14 @@ def main() -> None:
     data = DATASETS.build(cfg["data"] | {"n": args.n}).load()
     pipe = Pipeline(cfg)
     fronts = {int(s.id): pipe.front(s) for s in data if int(s.id) in items}
+    args.edge_cache = args.edge_cache or f"{args.cache}.edges{args.folds}.pkl"
+    uses_edges = any((cfg["objectness"] | p).get("edge_cues") for p in variants.values())
+    emaps = held_out_edges(args, cfg, data, fronts) if uses_edges else {}
+
+    def edge_of(front):  # noqa: ANN001, ANN202
+        layers = emaps.get(int(front.sample_id))
+        return edge_map(layers) if layers is not None else None
+
     kinds = {i: overlap_kinds(it["weighted"].boxes, it["gt_boxes"]) for i, it in items.items()}
     moves = build_components(cfg["moves"]["kernels"], MOVES, "moves.kernels")
     full = cfg["energy"]
@@ -158,13 +210,19 @@ def main() -> None:
                 use_depth=args.depth == "on",
             )
             train = [fronts[int(data[i].id)] for i in tr]
-            model.fit_pools(train, lambda f: (None, items[int(f.sample_id)]["weighted"].boxes))
+            model.fit_pools(
+                train, lambda f: (edge_of(f), items[int(f.sample_id)]["weighted"].boxes)
+            )
             for i in te:
                 sid = int(data[i].id)
-                scored[sid] = model.score(fronts[sid], None, items[sid]["weighted"].boxes)
-                if args.perturb:
+                scored[sid] = model.score(
+                    fronts[sid], edge_of(fronts[sid]), items[sid]["weighted"].boxes
+                )
+                if args.perturb:  # (edge cues: the clean image's edge map)
                     bent[sid] = model.score(
-                        perturb(fronts[sid], sid), None, items[sid]["weighted"].boxes
+                        perturb(fronts[sid], sid),
+                        edge_of(fronts[sid]),
+                        items[sid]["weighted"].boxes,
                     )
         secs = time.perf_counter() - t0
         s = np.concatenate([scored[i] for i in items])

@@ -6,6 +6,7 @@ sample -> front (rectify) -> edges -> lines -> proposals -> augmentation -> weig
 
 from __future__ import annotations
 
+import copy
 import time
 import zlib
 from collections.abc import Callable, Mapping, Sequence
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from furniseg.core import registry as R
-from furniseg.core.errors import ConfigError
+from furniseg.core.errors import ConfigError, InputError
 from furniseg.core.geometry import front_to_image, rectify
 from furniseg.core.types import (
     N_LABELS,
@@ -129,7 +130,7 @@ class Pipeline:
             self.plugins[key].fit(fronts)
             self.fit_seconds_[key] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        self.plugins["objectness"].fit_pools(fronts, _Propose(self))
+        self.plugins["objectness"].fit_pools(fronts, _Propose(self, fronts))
         self.fit_seconds_["objectness"] += time.perf_counter() - t0
         self.fitted_ = True
         return self
@@ -140,19 +141,28 @@ class Pipeline:
         return edges, pool.boxes
 
     def proposal_boxes(self, fronts: Sequence[Front]) -> list[np.ndarray]:
-        """The augmented proposal boxes of each front, in ``n_jobs`` worker processes when
-        that is > 1: one chunk per worker, so the fitted models are shipped once per worker,
-        and only boxes come back (no edge maps held for all fronts at once). Same result
-        as the serial loop (no proposal stage draws random numbers)."""
+        """The augmented proposal boxes of each front (``map_pools`` without a reader)."""
+        return self.map_pools(fronts)
+
+    def map_pools(
+        self,
+        fronts: Sequence[Front],
+        read: Callable[[Front, EdgeMap, np.ndarray], Any] | None = None,
+    ) -> list[Any]:
+        """``read(front, edge map, augmented proposal boxes)`` of each front (the boxes
+        themselves without ``read``), in ``n_jobs`` worker processes when that is > 1: one
+        chunk per worker, so the fitted models (and ``read``, pickled) are shipped once per
+        worker, and only what ``read`` returns comes back (no edge maps held for all fronts
+        at once). Same result as the serial loop (no proposal stage draws random numbers)."""
         from joblib import effective_n_jobs
 
         n = min(effective_n_jobs(self.n_jobs), len(fronts))
         if n <= 1:
-            return _boxes_of(self, fronts)
+            return _pools_of(self, fronts, read)
         from joblib import Parallel, delayed
 
-        parts = Parallel(n_jobs=n)(delayed(_boxes_of)(self, fronts[i::n]) for i in range(n))
-        out: list[np.ndarray] = [np.zeros((0, 4))] * len(fronts)
+        parts = Parallel(n_jobs=n)(delayed(_pools_of)(self, fronts[i::n], read) for i in range(n))
+        out: list[Any] = [None] * len(fronts)
         for i, part in enumerate(parts):
             out[i::n] = part
         return out
@@ -259,20 +269,77 @@ class Pipeline:
         return load_model(path_or_run_id)
 
 
-def _boxes_of(pipe: Pipeline, fronts: Sequence[Front]) -> list[np.ndarray]:
-    return [pipe.proposals(f)[1] for f in fronts]
+def _pools_of(
+    pipe: Pipeline, fronts: Sequence[Front], read: Callable[..., Any] | None
+) -> list[Any]:
+    out = []
+    for f in fronts:
+        edges, _, pool = pipe._propose(f)
+        out.append(pool.boxes if read is None else read(f, edges, pool.boxes))
+    return out
 
 
 class _Propose:
     """The ``propose`` handed to ``Objectness.fit_pools``: ``propose(front)`` runs the fitted
-    proposal stages on one front; ``propose.boxes(fronts)`` gives several fronts' boxes,
-    in parallel with ``n_jobs``."""
+    proposal stages on one front; ``propose.boxes(fronts)`` gives several fronts' boxes and
+    ``propose.pools(fronts, read, held_out)`` what ``read(front, edges, boxes)`` makes of
+    each, both in parallel with ``n_jobs``.
 
-    def __init__(self, pipe: Pipeline) -> None:
+    ``held_out=True`` gives every training front the edge map (and so the lines and
+    proposals) of an edge stage that never saw it, as a test front gets: the training
+    fronts are split in two halves (every other one), an edge stage of the configured kind
+    is fitted on each, and each half's fronts are run with the other half's. Cues read from
+    a learned edge map then look on the training fronts as they will on new ones (the
+    pipeline's own edge stage, fitted on all of them, is overconfident there). A front not
+    among the training fronts, fewer than four training fronts, or a half whose edge stage
+    cannot be fitted (no front with true boxes) fall back to the pipeline's own edges."""
+
+    def __init__(self, pipe: Pipeline, fronts: Sequence[Front] = ()) -> None:
         self.pipe = pipe
+        self.fronts = list(fronts)
+        self._held: list[tuple[set[int], Pipeline]] | None = None
 
     def __call__(self, front: Front) -> tuple[EdgeMap, np.ndarray]:
         return self.pipe.proposals(front)
 
     def boxes(self, fronts: Sequence[Front]) -> list[np.ndarray]:
-        return self.pipe.proposal_boxes(fronts)
+        return self.pipe.map_pools(fronts)
+
+    def pools(
+        self,
+        fronts: Sequence[Front],
+        read: Callable[[Front, EdgeMap, np.ndarray], Any],
+        held_out: bool = False,
+    ) -> list[Any]:
+        if not held_out:
+            return self.pipe.map_pools(fronts, read)
+        out: list[Any] = [None] * len(fronts)
+        rest = list(range(len(fronts)))
+        for members, pipe in self._held_out():
+            idx = [i for i in rest if id(fronts[i]) in members]
+            rest = [i for i in rest if id(fronts[i]) not in members]
+            for i, r in zip(idx, pipe.map_pools([fronts[i] for i in idx], read), strict=True):
+                out[i] = r
+        for i, r in zip(rest, self.pipe.map_pools([fronts[i] for i in rest], read), strict=True):
+            out[i] = r
+        return out
+
+    def _held_out(self) -> list[tuple[set[int], Pipeline]]:
+        """(ids of one half's fronts, a copy of the pipeline whose edge stage was fitted on
+        the other half), fitted once."""
+        if self._held is None:
+            self._held = []
+            if len(self.fronts) >= 4:
+                p = self.pipe
+                for k in (0, 1):
+                    edges = R.EDGES.build(
+                        p.cfg["edges"], where="edges", use_depth=p.use_depth, n_jobs=p.n_jobs
+                    )
+                    try:
+                        edges.fit(self.fronts[1 - k :: 2])
+                    except InputError:
+                        continue
+                    twin = copy.copy(p)
+                    twin.plugins = dict(p.plugins, edges=edges)
+                    self._held.append(({id(f) for f in self.fronts[k::2]}, twin))
+        return self._held

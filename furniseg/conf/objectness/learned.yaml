@@ -15,4 +15,5 @@ rounds: 1            # context stages (2: a third re-reads the relations from th
 steps: false         # with depth: signed depth steps at the sides (a shelf is a recess on every side)
 handles: false       # handle layout inside the box (weighting.handles detectors, unlearned)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
+edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 from numba import njit
 
+from furniseg.core.types import EdgeMap
 from furniseg.plugins.weighting.features import box_sums, integral
 
 BAND = 2  # px either side of a side in which its edge may lie
@@ -232,3 +233,25 @@ def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     inside = box_sums(ii, r0, r1, c0, c1) / ((r1 - r0) * (c1 - c0))
     return np.c_[steps, np.clip(np.nan_to_num(inside - med), -STEP_CLIP, STEP_CLIP),
                  steps.mean(axis=1)]  # fmt: skip
+
+
+def edge_layers(edges: EdgeMap) -> list[np.ndarray]:
+    """The probability maps of a learned edge map that ``edge_cues`` reads: the per-channel
+    layers (``rgb``, ``depth``) when the detector keeps them, else its fused ``strength``."""
+    maps = [edges.layers[k] for k in ("rgb", "depth") if k in edges.layers]
+    return maps or [edges.strength]
+
+
+def edge_cues(edges: EdgeMap, boxes: np.ndarray) -> np.ndarray:
+    """(N, 2 × N_PER_MAP × maps) border support, coverage and interior crossing read
+    directly from each ``edge_layers`` map (an edge probability in [0, 1] is already the
+    across-side strength a gradient map only approximates; coverage counts the side pixels
+    above 0.3). The learned edges tell a gap from wood grain, a print or a shadow, which the
+    gradient cues cannot: trained on held-out edge maps (``_Propose.pools(held_out=True)``),
+    never on the edge stage's own training fronts, where it is overconfident."""
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    out = []
+    for m in edge_layers(edges):
+        p = np.clip(np.ascontiguousarray(m, dtype=np.float32), 0.0, 1.0)
+        out.append(_cues_of(p, p, boxes))
+    return np.concatenate(out, axis=1)

@@ -13,9 +13,11 @@ positive when its IoU with a true element exceeds ``iou`` (the evaluation's crit
 and the true boxes are added as positives. The features are renderer-independent cues
 (``cues.py``: border support, coverage and interior crossing lines of the image's
 gradients and thin dark lines and, with depth, of the depth map's gradients and recesses,
-plus the box's shape relative to the front), deliberately not the learned edge map: on
-its own training images the edge forest is overconfident, so a cue read from it would be
-trusted more than it deserves on new images. The classifier is a
+plus the box's shape relative to the front) and, with ``edge_cues``, the same cues read
+from the learned edge map, which tells a gap from texture. On its own training images the
+edge forest is overconfident, so those cues are learned from pools whose edge maps come
+from edge stages fitted on the other half of the training fronts (the pools themselves
+then look like test pools too). The classifier is a
 gradient-boosted tree ensemble (scikit-learn's HistGradientBoosting), balanced so that a
 typical element scores above 0.5.
 
@@ -39,10 +41,11 @@ from threadpoolctl import threadpool_limits
 from furniseg.core.errors import ConfigError
 from furniseg.core.geometry import box_iou
 from furniseg.core.interfaces import Objectness
+from furniseg.core.pipeline import image_seed
 from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.context import context_cues
-from furniseg.plugins.objectness.cues import depth_steps, geometry, map_cues
+from furniseg.plugins.objectness.cues import depth_steps, edge_cues, geometry, map_cues
 from furniseg.plugins.weighting.handles import depth_handle_cues, rgb_handle_cues
 
 
@@ -123,6 +126,11 @@ class LearnedObjectness(Objectness):
     second's scores); ``steps`` adds the signed depth steps at the sides (with depth),
     ``handles`` the handle layout inside the box; ``copies`` adds that many photometric
     copies of every training front (``jittered``: same boxes and labels, new cue values);
+    ``edge_cues`` adds border and crossing cues read from the edge stage's map
+    (``cues.edge_cues``), trained on pools the pipeline builds with held-out edge stages
+    (``propose.pools(..., held_out=True)``), so that the training fronts' edge maps are as
+    trustworthy as a new front's (off by default in the constructor: models saved before the
+    option read no edge map; the YAML turns it on);
     ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage halves
     at once. Untrained (or trained without both classes), the score is 1 for every box: no
     opinion."""
@@ -144,6 +152,7 @@ class LearnedObjectness(Objectness):
         steps: bool = False,
         handles: bool = False,
         copies: int = 0,
+        edge_cues: bool = False,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -162,6 +171,7 @@ class LearnedObjectness(Objectness):
         self.steps = steps
         self.handles = handles
         self.copies = copies
+        self.edge_cues = edge_cues
         self.seed = seed
         self.n_jobs = n_jobs
         self.first_: list[HistGradientBoostingClassifier] = []
@@ -181,25 +191,14 @@ class LearnedObjectness(Objectness):
             return self
         pick = np.unique(np.linspace(0, len(fronts) - 1, min(self.fit_images, len(fronts))))
         picked = [fronts[i] for i in pick.astype(int)]
-        # the pipeline's propose gives many fronts' boxes at once, in parallel with n_jobs;
-        # a plain callable runs them one by one
-        many = getattr(propose, "boxes", None)
-        proposed = many(picked) if many is not None else [propose(f)[1] for f in picked]
         # per training image: its pool, then its photometric copies (kept together, so the
-        # stack's halves never score an image with a model that saw a copy of it)
-        groups: list[list[Pool]] = []
-        rng = np.random.default_rng(self.seed)
-        for front, boxes in zip(picked, proposed, strict=True):
-            gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
-            boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-            n_pool = len(boxes)
-            boxes = np.concatenate([boxes, gt])
-            y = iou_to_truth(boxes, gt) > self.iou
-            group = []
-            for view in [front] + [jittered(front, rng) for _ in range(self.copies)]:
-                x = features(view, boxes, self.use_depth, self.valleys, self.steps, self.handles)
-                group.append((boxes, x, y, n_pool))
-            groups.append(group)
+        # stack's halves never score an image with a model that saw a copy of it); the
+        # pipeline's propose reads them in its n_jobs workers, a plain callable one by one
+        many = getattr(propose, "pools", None)
+        if many is not None:
+            groups: list[list[Pool]] = many(picked, self._rows, held_out=self.edge_cues)
+        else:
+            groups = [self._rows(f, *propose(f)) for f in picked]
         if self.context and len(groups) >= 2 and self._fit_stacked(groups):
             return self
         # one stage: asked for, or the stack could not learn (a half, or the real pools
@@ -208,6 +207,28 @@ class LearnedObjectness(Objectness):
         clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
         self.first_ = [clf] if clf is not None else []
         return self
+
+    def _rows(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> list[Pool]:
+        """The training pools of one front: its proposals and true boxes (positives: IoU
+        above ``iou`` with a true box) with their features, on the front and on its
+        ``copies`` photometric copies (drawn from a per-image seed: the same copies in any
+        worker and order; the edge cues are the front's own for every copy)."""
+        gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
+        boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+        n_pool = len(boxes)
+        boxes = np.concatenate([boxes, gt])
+        y = iou_to_truth(boxes, gt) > self.iou
+        rng = np.random.default_rng(image_seed(self.seed, front.sample_id))
+        views = [front] + [jittered(front, rng) for _ in range(self.copies)]
+        return [(boxes, self._features(v, edges, boxes), y, n_pool) for v in views]
+
+    def _features(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
+        x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
+        if not getattr(self, "edge_cues", False):
+            return x
+        if edges is None:
+            raise ConfigError("objectness.edge_cues: needs the edge map (got none)")
+        return np.c_[x, edge_cues(edges, boxes)]
 
     def _fit_stacked(self, groups: Sequence[Sequence[Pool]]) -> bool:
         """Every stage on (boxes, features, positives, real pool size) per pool, the pools
@@ -283,7 +304,7 @@ class LearnedObjectness(Objectness):
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         if not self.first_ or not len(boxes):
             return np.ones(len(boxes))
-        x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
+        x = self._features(front, edges, boxes)
         s = np.mean([_proba(c, x) for c in self.first_], axis=0)
         if self.second_ is None:
             return s

@@ -12,9 +12,9 @@ from furniseg.core.config import compose
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
-from furniseg.core.types import Front
+from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.context import context_cues
-from furniseg.plugins.objectness.cues import N_STEPS, depth_steps, map_cues
+from furniseg.plugins.objectness.cues import N_PER_MAP, N_STEPS, depth_steps, edge_cues, map_cues
 from furniseg.plugins.objectness.learned import features, jittered
 from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
@@ -240,3 +240,75 @@ def test_jittered_copy_changes_the_pixels_not_the_truth():
     assert np.array_equal(copy.gt_boxes, front.gt_boxes) and copy.H is front.H
     assert (copy.depth[:5] == 0).all() and (copy.depth >= 0).all()
     assert np.abs(copy.depth - front.depth)[copy.depth > 0].mean() < 0.01
+
+
+def gap_edges(front: Front) -> EdgeMap:
+    """A learned-looking edge map of ``chest``: probability 0.9 on its gaps, 0 elsewhere
+    (the handle bars, which the gradient cues see as edges, are not borders)."""
+    p = np.zeros((front.height, front.width), np.float32)
+    gray = front.gray.astype(np.float32)
+    p[gray < np.median(gray) - 40] = 0.9  # gaps and handles are dark ...
+    _, gt, conf = chest(int(front.sample_id))
+    for x0, y0, x1, y1 in gt.astype(int):  # ... but only the gaps lie on the borders
+        p[y0 + 4 : y1 - 4, x0 + 4 : x1 - 4] = 0.0
+    return EdgeMap(strength=p, binary=p > 0.5, layers={"rgb": p})
+
+
+def test_edge_cues_read_the_learned_map_not_the_gradients():
+    front, gt, conf = chest(0)
+    cues = edge_cues(gap_edges(front), np.concatenate([gt, conf]))
+    assert cues.shape == (len(gt) + len(conf), 2 * N_PER_MAP)
+    c_gt, c_frag, c_merge = cues[: len(gt)], cues[len(gt) : len(gt) + 6], cues[len(gt) + 6 :]
+    # coverage of the weakest side: a fragment's cut along the handle is no border here
+    assert c_gt[:, 7].min() > 0.8 > 0.1 > c_frag[:, 7].max()
+    assert c_merge[:, 4:6].max(axis=1).min() > 0.7 > c_gt[:, 4:6].max(axis=1).max()
+    # without per-channel layers the fused strength is read
+    plain = gap_edges(front)
+    plain.layers = {}
+    assert np.array_equal(edge_cues(plain, gt), edge_cues(gap_edges(front), gt))
+
+
+def test_edge_cues_option_trains_on_and_scores_with_the_edge_map():
+    train = [chest(s)[0] for s in range(1, 9)]
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "edge_cues": True}
+    model = OBJECTNESS.build(cfg, use_depth=True)
+    model.fit_pools(train, lambda f: (gap_edges(f), propose_confusions(f)[1]))
+    n_plain = features(train[0], train[0].gt_boxes, True).shape[1]
+    assert model.first_[0].n_features_in_ == n_plain + 2 * N_PER_MAP
+    front, gt, conf = chest(9)
+    s = model.score(front, gap_edges(front), np.concatenate([gt, conf]))
+    assert s[: len(gt)].min() > 0.5 > s[len(gt) :].max()
+    with pytest.raises(ConfigError, match="objectness.edge_cues"):
+        model.score(front, None, gt)
+    # a model configured before the option existed (no key) reads no edge map
+    old = OBJECTNESS.build({"name": "learned"}, use_depth=True)
+    assert old.edge_cues is False
+
+
+def _edge_sum(front: Front, edges: EdgeMap, boxes: np.ndarray) -> tuple[float, int]:
+    return float(edges.strength.sum()), len(boxes)
+
+
+def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dataset: Path):
+    from furniseg.core.pipeline import _Propose
+    from furniseg.core.registry import EDGES
+
+    cfg = compose(["+energy=full", "depth=on", "data=coco", f"data.root={small_dataset}",
+                   "edges.n_estimators=4", "objectness=none", "n_jobs=1"])  # fmt: skip
+    samples = DATASETS.build(cfg["data"]).load()
+    pipe = Pipeline(cfg).fit(samples[:6])
+    fronts = [pipe.front(s) for s in samples[:6]]
+    propose = _Propose(pipe, fronts)
+    own = propose.pools(fronts, _edge_sum)
+    held = propose.pools(fronts, _edge_sum, held_out=True)
+    assert own == [_edge_sum(f, *pipe.proposals(f)) for f in fronts]
+    for k in (0, 1):  # each half's fronts get the edges of a stage fitted on the other half
+        other = EDGES.build(cfg["edges"], use_depth=True, n_jobs=1).fit(fronts[1 - k :: 2])
+        for i in range(k, 6, 2):
+            assert held[i][0] == pytest.approx(float(other.detect(fronts[i]).strength.sum()))
+    assert all(h[0] != o[0] for h, o in zip(held, own, strict=True))
+    # a front the pipeline was not trained on, and too few fronts, use the pipeline's edges
+    new = pipe.front(samples[7])
+    assert propose.pools([new], _edge_sum, held_out=True) == [_edge_sum(new, *pipe.proposals(new))]
+    few = _Propose(pipe, fronts[:3])
+    assert few.pools(fronts[:3], _edge_sum, held_out=True) == own[:3]
