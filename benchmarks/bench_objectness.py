@@ -12,7 +12,9 @@ per fold, every test image run up to the weighted pool). Each proposal is labell
 element when its IoU with a true one exceeds 0.65. For each feature variant the
 objectness classifier (``objectness=learned``'s) is trained across folds -- on
 ``--fit-images`` pools of the other folds' images, as ``fit`` would on its training
-images -- and scores the held-out fold's pools. Printed: ROC AUC over all proposals and
+images -- and scores the held-out fold's pools; variants with ``edge_cues`` (the default)
+read each image's edge layers from the configured edge stage fitted on the other folds'
+images (``--edge-cache``, built if missing: about 30 s per fold). Printed: ROC AUC over all proposals and
 against each kind of confusion (fragment: > 80% inside one true element; merge: holds two
 or more; shifted; other), then structure/label figures of the selection with the paper's
 mean E_w (``+energy=paper``'s form, with full's state size) and with ``full``'s summed E_w,
@@ -162,7 +164,7 @@ def main() -> None:
     ap.add_argument("--cache", default="")
     ap.add_argument("--fit-images", type=int, default=None, help="default: the config's")
     ap.add_argument("--perturb", action="store_true")
-    ap.add_argument("--variants", default="", help="variant names or their beginnings, "
+    ap.add_argument("--variants", default="", help="variant names (exact: that one) or their beginnings, "
                     "separated by ';' (or by ',' when no name has one); default all")  # fmt: skip
     ap.add_argument("--edge-cache", default="", help="held-out edge maps (built if missing; "
                     "default: next to --cache)")  # fmt: skip
@@ -171,9 +173,11 @@ def main() -> None:
     args = ap.parse_args()
     sep = ";" if ";" in args.variants else ","
     wanted = [w.strip() for w in args.variants.split(sep) if w.strip()]
-    variants = {
-        k: v for k, v in VARIANTS.items() if not wanted or any(k.startswith(w) for w in wanted)
-    }
+    # a full name picks that variant alone, a beginning every variant it begins
+    picked = [k for k in VARIANTS if not wanted or k in wanted]
+    picked += [k for k in VARIANTS if k not in picked
+               and any(w not in VARIANTS and k.startswith(w) for w in wanted)]  # fmt: skip
+    variants = {k: VARIANTS[k] for k in VARIANTS if k in picked}
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     args.fit_folds = args.folds
     args.pool_set = []  # build_cache's pool overrides: the default pools here
