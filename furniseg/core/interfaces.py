@@ -78,8 +78,11 @@ class Objectness(Plugin):
         training fronts and ``propose(front) -> (edge map, proposal boxes)``, which runs the
         fitted edge/line/proposal/augmentation stages on a front (pick the fronts to spend
         it on). The pipeline's ``propose`` also has ``propose.boxes(fronts) -> [boxes]``,
-        which runs several fronts in the run's ``n_jobs`` worker processes. Default:
-        nothing to learn."""
+        which runs several fronts in the run's ``n_jobs`` worker processes, and
+        ``propose.pools(fronts, read, held_out=False) -> [read(front, edges, boxes)]``,
+        which calls a picklable ``read`` in those processes (only its results come back);
+        ``held_out=True`` gives each training front the edge map of an edge stage fitted
+        without it, as a new front would get. Default: nothing to learn."""
         return self
 
     def score(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> np.ndarray | None:
