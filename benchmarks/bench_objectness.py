@@ -14,8 +14,8 @@ objectness classifier (``objectness=learned``'s) is trained across folds -- on
 ``--fit-images`` pools of the other folds' images, as ``fit`` would on its training
 images -- and scores the held-out fold's pools; variants with ``edge_cues`` (the default)
 read each image's edge layers from the configured edge stage fitted on the other folds'
-images (``--edge-cache``, built if missing: about 30 s per fold). Printed: ROC AUC over all proposals and
-against each kind of confusion (fragment: > 80% inside one true element; merge: holds two
+images (``--edge-cache``, built if missing: about 30 s per fold). Printed: ROC AUC over
+all proposals and against each kind of confusion (fragment: > 80% inside one true element; merge: holds two
 or more; shifted; other), then structure/label figures of the selection with the paper's
 mean E_w (``+energy=paper``'s form, with full's state size) and with ``full``'s summed E_w,
 and with an oracle objectness (1 for elements, 0 otherwise) as the ceiling. ``--perturb``
@@ -130,7 +130,8 @@ def held_out_edges(args: argparse.Namespace, cfg: dict, data: list, fronts: dict
 
 
 def edge_map(layers: dict[str, np.ndarray]) -> EdgeMap:
-    """An EdgeMap of cached layers (what ``edge_cues`` reads; no binary map)."""
+    """An EdgeMap of cached layers, for ``edge_cues`` (which reads only the probability
+    layers; the binary map is the strength thresholded at 0.5, a stand-in)."""
     strength = layers["strength"].astype(np.float32)
     return EdgeMap(strength, strength > 0.5,
                    {k: v.astype(np.float32) for k, v in layers.items() if k != "strength"})  # fmt: skip

@@ -224,7 +224,7 @@ class LearnedObjectness(Objectness):
 
     def _features(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
         x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
-        if not getattr(self, "edge_cues", False):
+        if not self.edge_cues:
             return x
         if edges is None:
             raise ConfigError("objectness.edge_cues: needs the edge map (got none)")
