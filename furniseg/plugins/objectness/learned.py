@@ -19,7 +19,8 @@ edge forest is overconfident, so those cues are learned from pools whose edge ma
 from edge stages fitted on the other half of the training fronts (the pools themselves
 then look like test pools too). The classifier is a
 gradient-boosted tree ensemble (scikit-learn's HistGradientBoosting), balanced so that a
-typical element scores above 0.5.
+typical element scores above 0.5, on features binned beforehand (``binned.py``: fitting
+time, not the model, is what that changes).
 
 With ``context`` (default) a second, stacked stage re-scores every box from its own cues and
 what the rest of the pool says about it (``context.py``: the scores of its parents, children,
@@ -44,6 +45,7 @@ from furniseg.core.interfaces import Objectness
 from furniseg.core.pipeline import image_seed
 from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
+from furniseg.plugins.objectness.binned import BinnedBoosting
 from furniseg.plugins.objectness.context import context_cues
 from furniseg.plugins.objectness.cues import depth_steps, edge_cues, geometry, map_cues
 from furniseg.plugins.weighting.handles import depth_handle_cues, rgb_handle_cues
@@ -80,6 +82,7 @@ def features(
     return np.concatenate(feats, axis=1)
 
 
+Classifier = BinnedBoosting | HistGradientBoostingClassifier
 Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]  # boxes, features, positives, real size
 
 
@@ -174,9 +177,10 @@ class LearnedObjectness(Objectness):
         self.edge_cues = edge_cues
         self.seed = seed
         self.n_jobs = n_jobs
-        self.first_: list[HistGradientBoostingClassifier] = []
-        self.middle_: list[list[HistGradientBoostingClassifier]] = []
-        self.second_: HistGradientBoostingClassifier | None = None
+        # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
+        self.first_: list[Classifier] = []
+        self.middle_: list[list[Classifier]] = []
+        self.second_: Classifier | None = None
 
     def fit_pools(
         self, fronts: Sequence[Front], propose: Callable[[Front], tuple[EdgeMap, np.ndarray]]
@@ -243,7 +247,7 @@ class LearnedObjectness(Objectness):
         # stage 0 also learns from the true boxes appended to each pool; the later stages
         # from the real pools only (the true boxes would be near-duplicates no test pool has)
         inputs = [[(x, y) for _, x, y, _ in h] for h in halves]
-        stacks: list[list[HistGradientBoostingClassifier]] = []
+        stacks: list[list[Classifier]] = []
         for _ in range(self.rounds):
             jobs = [([x for x, _ in h], [y for _, y in h], self.max_rows // 2) for h in inputs]
             if effective_n_jobs(self.n_jobs) > 1:
@@ -276,7 +280,7 @@ class LearnedObjectness(Objectness):
 
     def _fit(
         self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int
-    ) -> HistGradientBoostingClassifier | None:
+    ) -> BinnedBoosting | None:
         """One boosted ensemble on at most ``rows`` random rows; None without both classes."""
         x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
         if len(np.unique(y)) < 2:
@@ -284,13 +288,14 @@ class LearnedObjectness(Objectness):
         if len(y) > rows:
             keep = np.random.default_rng(self.seed).choice(len(y), rows, replace=False)
             x, y = x[keep], y[keep]
-        clf = HistGradientBoostingClassifier(
+        # balanced HGB on features binned beforehand (binned.py: scikit-learn's own binning
+        # of class-weighted rows cost more than the boosting)
+        clf = BinnedBoosting(
             max_iter=self.iterations,
             learning_rate=self.learning_rate,
             max_leaf_nodes=self.leaves,
             min_samples_leaf=self.min_leaf,
             l2_regularization=self.l2,
-            class_weight="balanced",
             early_stopping=False,
             random_state=self.seed,
         )
@@ -313,6 +318,6 @@ class LearnedObjectness(Objectness):
         return _proba(self.second_, np.c_[x, context_cues(boxes, s)])
 
 
-def _proba(clf: HistGradientBoostingClassifier, x: np.ndarray) -> np.ndarray:
+def _proba(clf: Classifier, x: np.ndarray) -> np.ndarray:
     with threadpool_limits(1):
         return clf.predict_proba(x)[:, 1]
