@@ -93,6 +93,10 @@ VARIANTS = {
     "+ pool context, depth steps, 1 copy": {"steps": True, "copies": 1},
     "+ pool context, handles, 1 copy": {"handles": True, "copies": 1},
     "+ pool context, handles, 60k rows": {"handles": True, "max_rows": 60000},
+    # more of the ~120,000 pool rows (session 8: the fits are a third cheaper, binned.py)
+    "+ pool context, 60k rows": {"max_rows": 60000},
+    "+ pool context, 80k rows": {"max_rows": 80000},
+    "+ pool context, 1 copy, 80k rows": {"copies": 1, "max_rows": 80000},
     # cues read from the learned edge map (held-out: the fold's edge stage never saw the
     # image); the default since session 7, so "(default)" above has them
     "+ pool context, no edge cues": {"edge_cues": False},
