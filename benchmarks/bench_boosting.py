@@ -8,7 +8,8 @@ thread) on the same rows, alternating, ``--repeats`` times each: the side-by-sid
 seconds (median), the held-out AUC of each and the correlation of their scores. The rows
 are synthetic (``--features`` columns, ~15 % positives as in real pools, a few
 low-cardinality columns) unless ``--pools`` names a ``bench_objectness.py --save`` file,
-whose pools' cues (the plain objectness features, depth on) are used instead.
+whose pools' cues (the plain objectness features, depth on) are used instead -- rows of the
+same images on both sides of the split, so there the AUC only compares the two models.
 """
 
 from __future__ import annotations

@@ -67,5 +67,6 @@ def test_same_model_quality_as_hgb_with_class_weight():
     assert ours.n_features_in_ == 6 and ours.classes_.tolist() == [0, 1]
     assert abs(roc_auc_score(yt, a) - roc_auc_score(yt, b)) < 0.005
     assert np.corrcoef(a, b)[0, 1] > 0.99
-    # balanced: the mean score sits near 0.5 although positives are the minority
+    # the same balanced model: positives are the minority, both score them alike
     assert y.mean() < 0.3 and abs(b.mean() - a.mean()) < 0.02
+    assert abs(b[yt == 1].mean() - a[yt == 1].mean()) < 0.02
