@@ -161,6 +161,20 @@ def _with_objectness(item: dict, scores: np.ndarray) -> dict:
     return item | {"weighted": w}
 
 
+def parse_variants(spec: str) -> list[str]:
+    """``--variants`` -> the names or beginnings asked for: split at ';' when there is one;
+    else the whole string when it is a variant's name or begins one (names hold commas:
+    "+ pool context, 1 copy" is one variant, not three beginnings), else split at ','."""
+    spec = spec.strip()
+    if ";" in spec:
+        parts = spec.split(";")
+    elif not spec or any(k.startswith(spec) for k in VARIANTS):
+        parts = [spec]
+    else:
+        parts = spec.split(",")
+    return [w.strip() for w in parts if w.strip()]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=160)
@@ -170,14 +184,13 @@ def main() -> None:
     ap.add_argument("--fit-images", type=int, default=None, help="default: the config's")
     ap.add_argument("--perturb", action="store_true")
     ap.add_argument("--variants", default="", help="variant names (exact: that one) or their beginnings, "
-                    "separated by ';' (or by ',' when no name has one); default all")  # fmt: skip
+                    "separated by ';' (by ',' when the string is no name nor a name's beginning); default all")  # fmt: skip
     ap.add_argument("--edge-cache", default="", help="held-out edge maps (built if missing; "
                     "default: next to --cache)")  # fmt: skip
     ap.add_argument("--save", default="", help="pickle the pools with the first variant's "
                     "cross-fold objectness here (a bench_pipeline.py --cache)")  # fmt: skip
     args = ap.parse_args()
-    sep = ";" if ";" in args.variants else ","
-    wanted = [w.strip() for w in args.variants.split(sep) if w.strip()]
+    wanted = parse_variants(args.variants)
     # a full name picks that variant alone, a beginning every variant it begins
     picked = [k for k in VARIANTS if not wanted or k in wanted]
     picked += [k for k in VARIANTS if k not in picked
