@@ -312,3 +312,32 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
     assert propose.pools([new], _edge_sum, held_out=True) == [_edge_sum(new, *pipe.proposals(new))]
     few = _Propose(pipe, fronts[:3])
     assert few.pools(fronts[:3], _edge_sum, held_out=True) == own[:3]
+
+
+def test_a_model_with_plain_hgb_classifiers_still_scores_alike():
+    """Models saved before ``BinnedBoosting`` hold plain class-weighted HGB classifiers;
+    they still score, and like a model fitted now on the same rows (the same bins)."""
+    import copy
+
+    from sklearn.ensemble import HistGradientBoostingClassifier
+
+    train = [chest(s)[0] for s in range(1, 9)]
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "context": False}
+    model = OBJECTNESS.build(cfg, use_depth=True)
+    model.fit_pools(train, propose_confusions)
+    rows = [p for f in train for p in model._rows(f, *propose_confusions(f))]
+    x, y = np.concatenate([p[1] for p in rows]), np.concatenate([p[2] for p in rows])
+    assert len(y) < model.max_rows  # no subsample: both see the same rows
+    old = copy.deepcopy(model)
+    old.first_ = [
+        HistGradientBoostingClassifier(
+            max_iter=40, max_leaf_nodes=model.leaves, min_samples_leaf=model.min_leaf,
+            class_weight="balanced", early_stopping=False, random_state=model.seed,
+        ).fit(x, y.astype(np.int64))
+    ]  # fmt: skip
+    front, gt, conf = chest(9)
+    boxes = np.concatenate([gt, conf])
+    new_s, old_s = model.score(front, None, boxes), old.score(front, None, boxes)
+    assert type(model.first_[0]).__name__ == "BinnedBoosting"
+    assert np.allclose(new_s, old_s, atol=0.02)
+    assert old_s[: len(gt)].min() > 0.5 > old_s[len(gt) :].max()
