@@ -97,6 +97,8 @@ VARIANTS = {
     "+ pool context, 60k rows": {"max_rows": 60000},
     "+ pool context, 80k rows": {"max_rows": 80000},
     "+ pool context, 1 copy, 80k rows": {"copies": 1, "max_rows": 80000},
+    "+ pool context, 500 trees": {"iterations": 500},
+    "+ pool context, 600 trees, lr 0.05": {"iterations": 600, "learning_rate": 0.05},
     # cues read from the learned edge map (held-out: the fold's edge stage never saw the
     # image); the default since session 7, so "(default)" above has them
     "+ pool context, no edge cues": {"edge_cues": False},
