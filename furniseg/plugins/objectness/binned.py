@@ -1,15 +1,16 @@
 """A class-balanced HistGradientBoosting classifier whose features are binned here first.
 
-scikit-learn (1.6 to at least 1.9.1) bins sample-weighted training data -- and
+Recent scikit-learn (PR #29641; still in 1.9.1) bins sample-weighted training data -- and
 ``class_weight="balanced"`` is sample weights -- with one ``_weighted_percentile`` call per
-threshold per feature, which on the objectness's 20,000-row fits costs about as much as
-the 300 boosting iterations themselves (``benchmarks/bench_boosting.py``: 1.75-2x; scikit-learn
-PR #34248 addresses it, 1.9.1 is still slow). HGB bins a feature with at most ``max_bins`` distinct values by
-the midpoints between them, without percentiles. So :class:`BinnedBoosting` computes the
-same kind of bins itself -- the class-weighted quantiles of each feature, vectorised over
-all features at once -- maps every row to its bin index and hands HGB the bin indices;
-``predict_proba`` maps new rows with the same thresholds. The trees, the balanced loss
-and every other setting are HGB's own; the model is the one HGB would fit on these bins.
+threshold per feature, which on the objectness's 20,000-row fits costs about as much as the
+300 boosting iterations themselves (``benchmarks/bench_boosting.py``: the fit takes 1.75-2x
+as long; scikit-learn PR #34248 addresses it). HGB bins a feature with at most
+``max_bins`` distinct values by the midpoints between them, without percentiles. So
+:class:`BinnedBoosting` computes the same kind of bins itself -- the class-weighted
+quantiles of each feature, vectorised over all features at once -- maps every row to its
+bin index and hands HGB the bin indices; ``predict_proba`` maps new rows with the same
+thresholds. The trees, the balanced loss and every other setting are HGB's own; the model
+is the one HGB would fit on these bins.
 """
 
 from __future__ import annotations
