@@ -4,6 +4,7 @@ size, edges/f1 and seconds per image, for depth on and off (issue 4's targets).
     python benchmarks/bench_proposals.py [--n 160] [--folds 4] [--edges forest canny]
         [--set lines.score=count ...] [--perturb] [--images DIR] [--root DATASET_DIR]
         [--variants "base:" "cap1000: proposer.max_proposals=1000" ...] [--cache DIR]
+        [--misses]
 
 Recall counts a true IE as found when some proposal has IoU > 0.65 with it; edges/f1 is the
 run's metric (pixels pooled over all test images; before session 5 this benchmark printed
@@ -17,6 +18,8 @@ side on the same edge maps: each image's edge map is computed once and every var
 on it in turn, so the time ratios are not skewed by the shared machine's load drifting
 between runs. ``--cache DIR`` keeps the edge maps (clean and perturbed) on disk between
 runs (keyed by the edge settings), so a new variant costs no forest training.
+``--misses`` prints, per variant, why the final pool misses true boxes (``miss_causes``:
+a side without a detected line, or all four lines there but no box).
 """
 
 from __future__ import annotations
@@ -74,6 +77,34 @@ def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
         group, param = key.split(".", 1)
         cfg[group][param] = yaml.safe_load(val) if val else ""
     return cfg
+
+
+def miss_causes(gt: np.ndarray, pool: np.ndarray, lines, tol: float = 3.0) -> dict[str, int]:  # noqa: ANN001
+    """Why the pool misses a true box (no proposal with IoU > 0.65): ``no line`` when at
+    least one of its four sides has no detected line within ``tol`` px (split further by
+    how many sides lack one), else ``lines, no box`` (the four lines are there, but the
+    proposer rejected, clustered away or capped the rectangle and augmentation did not
+    recover it)."""
+    from furniseg.core.geometry import box_iou
+
+    out: dict[str, int] = {}
+    if not len(gt):
+        return out
+    hit = (box_iou(pool, gt).max(axis=0) > 0.65) if len(pool) else np.zeros(len(gt), bool)
+    hor, ver = np.asarray(lines.horizontal, float), np.asarray(lines.vertical, float)
+
+    def near(pos: np.ndarray, v: float) -> bool:
+        return bool(len(pos)) and float(np.abs(pos - v).min()) <= tol
+
+    for (x0, y0, x1, y1), ok in zip(gt, hit, strict=True):
+        if ok:
+            continue
+        lacking = sum(not near(p, v) for p, v in ((hor, y0), (hor, y1), (ver, x0), (ver, x1)))
+        key = (
+            f"no line on {lacking} side{'s' if lacking > 1 else ''}" if lacking else "lines, no box"
+        )
+        out[key] = out.get(key, 0) + 1
+    return out
 
 
 def edge_maps(args: argparse.Namespace, cfg: dict, use_depth: bool, fronts: list) -> dict:
@@ -134,7 +165,8 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
             )
         )
     keys = ("gt", "hit0", "hit1", "p_hit0", "p_hit1")
-    tots = [{k: 0 for k in keys} | {"pool": [], "cpu": [], "wall": []} for _ in variants]
+    tots = [{k: 0 for k in keys} | {"pool": [], "cpu": [], "wall": [], "miss": {}}
+            for _ in variants]  # fmt: skip
     edge_c = ev.Counts()
     for fold, test in enumerate(ems["folds"]):
         for i in test:
@@ -143,7 +175,8 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
             for v, (lines, prop, aug) in enumerate(stages):
                 tot = tots[v]
                 w0, c0 = time.perf_counter(), time.process_time()
-                pool0 = prop.propose(f, em, lines.detect(f, em))
+                found = lines.detect(f, em)
+                pool0 = prop.propose(f, em, found)
                 pool = aug.augment(f, em, pool0)
                 tot["cpu"].append(time.process_time() - c0 + ems["edges_cpu"][i])
                 tot["wall"].append(time.perf_counter() - w0)
@@ -151,6 +184,9 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
                 tot["hit0"] += proposal_hits(pool0.boxes, f.gt_boxes)
                 tot["hit1"] += proposal_hits(pool.boxes, f.gt_boxes)
                 tot["pool"].append(len(pool))
+                if args.misses:
+                    for k, c in miss_causes(f.gt_boxes, pool.boxes, found).items():
+                        tot["miss"][k] = tot["miss"].get(k, 0) + c
                 if args.perturb:
                     g, em_p = perturb(f, i), ems["em_p"][i]
                     p0 = prop.propose(g, em_p, lines.detect(g, em_p))
@@ -186,6 +222,7 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
             "wall": float(np.median(tot["wall"])),
             "fit": float(np.mean(ems["fit"])),
             "mb": ems["mb"],
+            "miss": tot["miss"],
         }
         if args.perturb:
             res["p_recall_initial"] = tot["p_hit0"] / tot["gt"]
@@ -211,6 +248,7 @@ def main() -> None:
         help='"name: group.param=value ..." settings of lines/proposer/augment, side by side',
     )
     ap.add_argument("--cache", default="", help="keep the edge maps in this folder")
+    ap.add_argument("--misses", action="store_true", help="why the pool misses true boxes")
     args = ap.parse_args()
     if args.root:
         samples = DATASETS.build({"name": "coco", "root": args.root}).load()[: args.n]
@@ -238,6 +276,9 @@ def main() -> None:
                 if args.perturb:
                     line += f" {r['p_recall_initial']:.3f} / {r['p_recall']:.3f} |"
                 print(line, flush=True)
+                if args.misses:
+                    causes = ", ".join(f"{k} {v}" for k, v in sorted(r["miss"].items()))
+                    print(f"  misses of {r['variant']}: {sum(r['miss'].values())} ({causes})")
 
 
 if __name__ == "__main__":
