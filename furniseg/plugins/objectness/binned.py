@@ -19,14 +19,15 @@ from typing import Any
 
 import numpy as np
 from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.utils.class_weight import compute_sample_weight
 
 MAX_BINS = 255  # HGB's default (and maximum) number of bins for non-missing values
 
 
 def balanced_weights(y: np.ndarray) -> np.ndarray:
-    """``class_weight="balanced"`` as sample weights: n / (n_classes x count of the class)."""
-    classes, inverse, counts = np.unique(y, return_inverse=True, return_counts=True)
-    return (len(y) / (len(classes) * counts))[inverse]
+    """``class_weight="balanced"`` as sample weights (n / (n_classes x count of the class)),
+    computed by scikit-learn's own helper, as HGB computes them."""
+    return compute_sample_weight("balanced", y)
 
 
 def bin_thresholds(x: np.ndarray, w: np.ndarray, max_bins: int = MAX_BINS) -> list[np.ndarray]:
