@@ -36,11 +36,11 @@ import numpy as np
 import yaml
 
 from furniseg.core import evaluation as ev
-from furniseg.core.evaluation import proposal_hits
+from furniseg.core.evaluation import proposal_hit_mask, proposal_hits
 from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import rectify
 from furniseg.core.registry import AUGMENTERS, DATASETS, EDGES, LINES, PROPOSERS
-from furniseg.core.types import Front
+from furniseg.core.types import Front, Lines
 
 CONF = Path(__file__).resolve().parents[1] / "furniseg" / "conf"
 
@@ -79,18 +79,14 @@ def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
     return cfg
 
 
-def miss_causes(gt: np.ndarray, pool: np.ndarray, lines, tol: float = 3.0) -> dict[str, int]:  # noqa: ANN001
-    """Why the pool misses a true box (no proposal with IoU > 0.65): ``no line`` when at
-    least one of its four sides has no detected line within ``tol`` px (split further by
-    how many sides lack one), else ``lines, no box`` (the four lines are there, but the
-    proposer rejected, clustered away or capped the rectangle and augmentation did not
-    recover it)."""
-    from furniseg.core.geometry import box_iou
-
+def miss_causes(gt: np.ndarray, pool: np.ndarray, lines: Lines, tol: float = 3.0) -> dict[str, int]:
+    """Why the pool misses a true box (``proposal_hit_mask``: no proposal with IoU > 0.65,
+    the evaluation's threshold): ``no line`` when at least one of its four sides has no
+    detected line within ``tol`` px (split further by how many sides lack one), else
+    ``lines, no box`` (the four lines are there, but the proposer rejected, clustered away
+    or capped the rectangle and augmentation did not recover it)."""
     out: dict[str, int] = {}
-    if not len(gt):
-        return out
-    hit = (box_iou(pool, gt).max(axis=0) > 0.65) if len(pool) else np.zeros(len(gt), bool)
+    hit = proposal_hit_mask(pool, gt)
     hor, ver = np.asarray(lines.horizontal, float), np.asarray(lines.vertical, float)
 
     def near(pos: np.ndarray, v: float) -> bool:

@@ -37,11 +37,18 @@ def match(
     return r[keep].astype(np.int64), c[keep].astype(np.int64)
 
 
+def proposal_hit_mask(
+    pool_boxes: np.ndarray, gt_boxes: np.ndarray, thr: float = IOU_THRESHOLD
+) -> np.ndarray:
+    """Per true IE: is it matched by at least one proposal (IoU > thr)."""
+    if len(gt_boxes) == 0 or len(pool_boxes) == 0:
+        return np.zeros(len(gt_boxes), dtype=bool)
+    return (box_iou(gt_boxes, pool_boxes) > thr).any(axis=1)
+
+
 def proposal_hits(pool_boxes: np.ndarray, gt_boxes: np.ndarray, thr: float = IOU_THRESHOLD) -> int:
     """How many true IEs are matched by at least one proposal (IoU > thr)."""
-    if len(gt_boxes) == 0 or len(pool_boxes) == 0:
-        return 0
-    return int((box_iou(gt_boxes, pool_boxes) > thr).any(axis=1).sum())
+    return int(proposal_hit_mask(pool_boxes, gt_boxes, thr).sum())
 
 
 @dataclass

@@ -76,6 +76,8 @@ def test_matching_is_one_to_one_and_optimal_not_greedy():
 def test_proposal_hits_and_counts_add_up():
     pool = np.vstack([GT[:2], _boxes([0, 100, 120, 150])])  # IoU 0.6 with the shelf
     assert ev.proposal_hits(pool, GT) == 2
+    assert ev.proposal_hit_mask(pool, GT).tolist() == [True, True, False]  # which ones
+    assert ev.proposal_hit_mask(pool[:0], GT).tolist() == [False] * 3
     c = ev.Counts(n_gt=3, prop_hits=2, prop_initial_hits=1, pool_sizes=[3])
     m = ev.metrics(c)
     assert m["proposals/recall"] == pytest.approx(2 / 3) and m[
