@@ -103,8 +103,9 @@ def main() -> None:
     for name in makers:
         print(f"{name:<28} {statistics.median(secs[name]):14.2f} "
               f"{roc_auc_score(yte, scores[name]):7.4f} {scores[name].mean():10.3f}")  # fmt: skip
-    a, b = scores.values()
-    ratio = statistics.median(secs[next(iter(makers))]) / statistics.median(secs[list(makers)[1]])
+    ref, ours = makers
+    a, b = scores[ref], scores[ours]
+    ratio = statistics.median(secs[ref]) / statistics.median(secs[ours])
     print(f"\nspeed-up {ratio:.2f}x; score correlation {np.corrcoef(a, b)[0, 1]:.4f}, "
           f"max |difference| {np.abs(a - b).max():.3f}")  # fmt: skip
 

@@ -15,8 +15,8 @@ objectness classifier (``objectness=learned``'s) is trained across folds -- on
 images -- and scores the held-out fold's pools; variants with ``edge_cues`` (the default)
 read each image's edge layers from the configured edge stage fitted on the other folds'
 images (``--edge-cache``, built if missing: about 30 s per fold). Printed: ROC AUC over
-all proposals and against each kind of confusion (fragment: > 80% inside one true element; merge: holds two
-or more; shifted; other), then structure/label figures of the selection with the paper's
+all proposals and against each kind of confusion (fragment: > 80% inside one true element;
+merge: holds two or more; shifted; other), then structure/label figures of the selection with the paper's
 mean E_w (``+energy=paper``'s form, with full's state size) and with ``full``'s summed E_w,
 and with an oracle objectness (1 for elements, 0 otherwise) as the ceiling. ``--perturb``
 also scores the same boxes on the test fronts after blur, noise and halved contrast (and,
