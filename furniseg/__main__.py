@@ -22,15 +22,10 @@ def _precheck(argv: list[str]) -> None:
     flags = [a for a in argv if a.startswith("-")]
     if any(f not in ("-m", "--multirun") for f in flags):
         return  # --help, --cfg, -cd ...: Hydra's own business
-    overrides = [a for a in argv if not a.startswith("-") and not a.startswith("hydra")]
-    jobs = [overrides]
-    if flags:
-        try:
-            jobs = expand_sweep(overrides)
-        except Exception:  # e.g. glob() needs the config loader: validated per job instead
-            return
-    for job in jobs:
-        validate(compose(job))
+    overrides = [a for a in argv if not a.startswith("-")]
+    # every job of a sweep, the config's own hydra.sweeper.params (+experiment=...) included
+    for job in expand_sweep(overrides, multirun=bool(flags)):
+        validate(compose([o for o in job if not o.lstrip("+~").startswith("hydra")]))
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

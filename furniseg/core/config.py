@@ -79,11 +79,41 @@ def validate(cfg: dict[str, Any]) -> None:
         raise ConfigError(f"n_jobs: expected a non-zero int, got {cfg.get('n_jobs')!r}")
 
 
-def expand_sweep(overrides: Sequence[str]) -> list[list[str]]:
-    """The override list of every job of a sweep (``a=1,2 b=x,y`` -> 4 lists)."""
+def expand_sweep(overrides: Sequence[str], multirun: bool = False) -> list[list[str]]:
+    """The override list of every job ``python -m furniseg [-m] OVERRIDES`` launches: one
+    job unless ``multirun`` (``-m``) or the composed config's ``hydra.mode`` is MULTIRUN
+    (as ``+experiment=...`` presets set); then the config's ``hydra.sweeper.params`` and
+    the command line's sweeps combined as Hydra's basic sweeper does (the command line
+    wins per key; ``glob()`` over a config group's options): ``a=1,2 b=x,y`` -> 4 lists."""
+    from hydra import compose as hcompose
+    from hydra import initialize_config_module
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf
 
-    parsed = OverridesParser.create().parse_overrides(list(overrides))
-    batches = BasicSweeper.split_arguments(parsed, None)
-    return [list(job) for batch in batches for job in batch]
+    gh = GlobalHydra.instance()
+    if gh.is_initialized():
+        gh.clear()
+    try:
+        with initialize_config_module(CONFIG_MODULE, version_base="1.3"):
+            parser = OverridesParser.create(config_loader=gh.config_loader())
+            try:
+                parsed = parser.parse_overrides(list(overrides))
+                fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
+                hcfg = hcompose("config", overrides=fixed, return_hydra_config=True).hydra
+                mode = hcfg.mode
+                if not multirun and mode != RunMode.MULTIRUN:
+                    return [list(overrides)]
+                params = hcfg.sweeper.get("params")
+                params = OmegaConf.to_container(params) if params else {}
+                lines = [f"{k}={v}" for k, v in params.items()] + list(overrides)
+                batches = BasicSweeper.split_arguments(parser.parse_overrides(lines), None)
+            except ConfigError:
+                raise
+            except Exception as exc:  # Hydra raises many types for a bad override or sweep
+                raise ConfigError(_first_line(exc)) from exc
+            return [list(job) for batch in batches for job in batch]
+    finally:
+        GlobalHydra.instance().clear()

@@ -8,7 +8,7 @@ from importlib import resources
 import pytest
 
 from furniseg.core import registry as R
-from furniseg.core.config import compose, group_options, validate
+from furniseg.core.config import compose, expand_sweep, group_options, validate
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 
@@ -71,7 +71,7 @@ def test_depth_off_gives_no_depth_to_plugins():
         assert getattr(p, "use_depth", False) is False
 
 
-def _run(*args):
+def _run(*args, cwd=None):
     env = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
     env.pop("HYDRA_FULL_ERROR", None)
     return subprocess.run(
@@ -80,6 +80,7 @@ def _run(*args):
         text=True,
         env=env,
         timeout=120,
+        cwd=cwd,
     )
 
 
@@ -111,3 +112,40 @@ def test_bad_config_exits_2_with_one_line(tmp_path, args, pattern):
     assert len(lines) == 1, out.stderr
     assert re.search(pattern, lines[0]), lines[0]
     assert "Traceback" not in out.stderr
+
+
+def test_expand_sweep_gives_every_job_of_a_sweep():
+    assert expand_sweep(["+energy=full", "depth=on,off"]) == [["+energy=full", "depth=on,off"]]
+    assert expand_sweep(["+energy=full", "depth=on,off"], multirun=True) == [
+        ["+energy=full", "depth=on"],
+        ["+energy=full", "depth=off"],
+    ]
+    # a preset that sets hydra.mode=MULTIRUN sweeps its own hydra.sweeper.params (glob too)
+    jobs = expand_sweep(["+experiment=energy_ablation"])
+    assert sorted(j[0] for j in jobs) == [f"energy={o}" for o in group_options("energy")]
+    # the command line wins per key, as in Hydra's basic sweeper
+    assert expand_sweep(["+experiment=energy_ablation", "energy=paper,full"]) == [
+        ["energy=paper", "+experiment=energy_ablation"],
+        ["energy=full", "+experiment=energy_ablation"],
+    ]
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (("-m", "+energy=full", "objectness.iterations=10,abc"), r"objectness\.iterations"),
+        # the preset's own sweep, a value of it replaced on the command line
+        (
+            ("+experiment=energy_ablation", 'hydra.sweeper.params.energy="full,nope"'),
+            r"energy/nope",
+        ),
+    ],
+)
+def test_a_sweep_with_one_bad_job_starts_none(tmp_path, args, pattern):
+    import re
+
+    out = _run(*args, cwd=tmp_path)
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
+    assert list(tmp_path.iterdir()) == []  # no run directory, no MLflow store: nothing ran
