@@ -19,7 +19,8 @@ on it in turn, so the time ratios are not skewed by the shared machine's load dr
 between runs. ``--cache DIR`` keeps the edge maps (clean and perturbed) on disk between
 runs (keyed by the edge settings), so a new variant costs no forest training.
 ``--misses`` prints, per variant, why the final pool misses true boxes (``miss_causes``:
-a side without a detected line, or all four lines there but no box).
+a side without a detected line, or all four lines there but no box), and how many of the
+line-less misses have a side with no edge pixel the line detector could vote on.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from furniseg.core.evaluation import proposal_hit_mask, proposal_hits
 from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import rectify
 from furniseg.core.registry import AUGMENTERS, DATASETS, EDGES, LINES, PROPOSERS
-from furniseg.core.types import Front, Lines
+from furniseg.core.types import EdgeMap, Front, Lines
 
 CONF = Path(__file__).resolve().parents[1] / "furniseg" / "conf"
 
@@ -79,12 +80,46 @@ def apply_overrides(cfg: dict, overrides: list[str]) -> dict:
     return cfg
 
 
-def miss_causes(gt: np.ndarray, pool: np.ndarray, lines: Lines, tol: float = 3.0) -> dict[str, int]:
+NO_EDGE = "no line, no edge on a side"
+
+
+def side_evidence(mask: np.ndarray, box: np.ndarray, side: int, tol: float = 3.0) -> float:
+    """Share of a box side's length (its middle 80 %: corners belong to the neighbours'
+    sides too) with a pixel of ``mask`` within ``tol`` px across it; side 0-3 = top,
+    bottom, left, right."""
+    h, w = mask.shape
+    x0, y0, x1, y1 = (float(v) for v in box)
+    t = int(np.ceil(tol))
+    if side < 2:
+        pos, a, b = (y0, y1)[side], x0 + 0.1 * (x1 - x0), x1 - 0.1 * (x1 - x0)
+        c, lo, hi = int(round(pos)), int(round(a)), int(round(b))
+        band = mask[max(c - t, 0) : min(c + t + 1, h), max(lo, 0) : min(max(hi, lo + 1), w)]
+        hit = band.any(axis=0)
+    else:
+        pos, a, b = (x0, x1)[side - 2], y0 + 0.1 * (y1 - y0), y1 - 0.1 * (y1 - y0)
+        c, lo, hi = int(round(pos)), int(round(a)), int(round(b))
+        band = mask[max(lo, 0) : min(max(hi, lo + 1), h), max(c - t, 0) : min(c + t + 1, w)]
+        hit = band.any(axis=1)
+    return float(hit.mean()) if hit.size else 0.0
+
+
+def miss_causes(
+    gt: np.ndarray,
+    pool: np.ndarray,
+    lines: Lines,
+    evidence: np.ndarray | None = None,
+    tol: float = 3.0,
+    min_evidence: float = 0.5,
+) -> dict[str, int]:
     """Why the pool misses a true box (``proposal_hit_mask``: no proposal with IoU > 0.65,
     the evaluation's threshold): ``no line`` when at least one of its four sides has no
     detected line within ``tol`` px (split further by how many sides lack one), else
     ``lines, no box`` (the four lines are there, but the proposer rejected, clustered away
-    or capped the rectangle and augmentation did not recover it)."""
+    or capped the rectangle and augmentation did not recover it). With ``evidence`` (a bool
+    map: the pixels the line detector votes on), a ``no line`` miss is also counted under
+    ``NO_EDGE`` when some side without a line has edge pixels within
+    ``tol`` px along less than ``min_evidence`` of its length (``side_evidence``): nothing
+    a line detector could find there, in the edge map at least."""
     out: dict[str, int] = {}
     hit = proposal_hit_mask(pool, gt)
     hor, ver = np.asarray(lines.horizontal, float), np.asarray(lines.vertical, float)
@@ -92,15 +127,33 @@ def miss_causes(gt: np.ndarray, pool: np.ndarray, lines: Lines, tol: float = 3.0
     def near(pos: np.ndarray, v: float) -> bool:
         return bool(len(pos)) and float(np.abs(pos - v).min()) <= tol
 
-    for (x0, y0, x1, y1), ok in zip(gt, hit, strict=True):
+    for box, ok in zip(gt, hit, strict=True):
         if ok:
             continue
-        lacking = sum(not near(p, v) for p, v in ((hor, y0), (hor, y1), (ver, x0), (ver, x1)))
+        x0, y0, x1, y1 = box
+        bare = [not near(p, v) for p, v in ((hor, y0), (hor, y1), (ver, x0), (ver, x1))]
+        lacking = sum(bare)
         key = (
             f"no line on {lacking} side{'s' if lacking > 1 else ''}" if lacking else "lines, no box"
         )
         out[key] = out.get(key, 0) + 1
+        if lacking and evidence is not None:
+            if any(
+                side_evidence(evidence, box, s, tol) < min_evidence for s in range(4) if bare[s]
+            ):
+                out[NO_EDGE] = out.get(NO_EDGE, 0) + 1
     return out
+
+
+def line_evidence(em: EdgeMap, lines: object) -> np.ndarray:
+    """The pixels a ``lines=hough`` detector votes on: its main map and its extra layers."""
+    main = getattr(lines, "layer", "")
+    mask = (em.layers.get(main, em.binary) if main else em.binary).astype(bool)
+    for name in getattr(lines, "extra_layers", ()):
+        layer = em.layers.get(name)
+        if layer is not None:
+            mask = mask | (layer if layer.dtype == bool else layer >= 0.5)
+    return mask
 
 
 def edge_maps(args: argparse.Namespace, cfg: dict, use_depth: bool, fronts: list) -> dict:
@@ -181,7 +234,8 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
                 tot["hit1"] += proposal_hits(pool.boxes, f.gt_boxes)
                 tot["pool"].append(len(pool))
                 if args.misses:
-                    for k, c in miss_causes(f.gt_boxes, pool.boxes, found).items():
+                    ev_mask = line_evidence(em, lines)
+                    for k, c in miss_causes(f.gt_boxes, pool.boxes, found, ev_mask).items():
                         tot["miss"][k] = tot["miss"].get(k, 0) + c
                 if args.perturb:
                     g, em_p = perturb(f, i), ems["em_p"][i]
@@ -273,8 +327,14 @@ def main() -> None:
                     line += f" {r['p_recall_initial']:.3f} / {r['p_recall']:.3f} |"
                 print(line, flush=True)
                 if args.misses:
-                    causes = ", ".join(f"{k} {v}" for k, v in sorted(r["miss"].items()))
-                    print(f"  misses of {r['variant']}: {sum(r['miss'].values())} ({causes})")
+                    miss = dict(r["miss"])
+                    bare = miss.pop(NO_EDGE, 0)
+                    causes = ", ".join(f"{k} {v}" for k, v in sorted(miss.items()))
+                    no_line = sum(v for k, v in miss.items() if k.startswith("no line"))
+                    print(
+                        f"  misses of {r['variant']}: {sum(miss.values())} ({causes}); of the "
+                        f"{no_line} with no line, {bare} have a side with no edge pixel to vote on"
+                    )
 
 
 if __name__ == "__main__":
