@@ -103,6 +103,10 @@ VARIANTS = {
     # image); the default since session 7, so "(default)" above has them
     "+ pool context, no edge cues": {"edge_cues": False},
     "+ pool context, edge cues": {"edge_cues": True},
+    # with depth: how far behind its nearest surroundings the rest of them lie (a box cut
+    # inside an open shelf has the same cavity beyond one side); the default since session 9
+    "+ pool context, no recess": {"recess": False},
+    "+ pool context, recess": {"recess": True},
 }
 
 

@@ -235,6 +235,67 @@ def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
                  steps.mean(axis=1)]  # fmt: skip
 
 
+@njit(cache=True)
+def _outside(ii, boxes, near, far, end):  # noqa: ANN001, ANN202
+    """(N, 4): per side (top, bottom, left, right), the mean of the image over the band just
+    outside it; nan where that band leaves the image."""
+    n = boxes.shape[0]
+    out = np.zeros((n, 4))
+    for b in range(n):
+        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        bw, bh = x1 - x0, y1 - y0
+        xa, xb = int(round(x0 + end * bw)), int(round(x1 - end * bw))
+        ya, yb = int(round(y0 + end * bh)), int(round(y1 - end * bh))
+        t, bo = int(round(y0)), int(round(y1))
+        le, ri = int(round(x0)), int(round(x1))
+        out[b, 0] = _band_mean(ii, t - far, t - near, xa, xb)
+        out[b, 1] = _band_mean(ii, bo + near, bo + far, xa, xb)
+        out[b, 2] = _band_mean(ii, ya, yb, le - far, le - near)
+        out[b, 3] = _band_mean(ii, ya, yb, ri + near, ri + far)
+    return out
+
+
+N_RECESS = 4
+
+
+def depth_recess(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N, N_RECESS) how far behind a box's nearest surroundings the rest of them and its
+    own surface lie: per side, the mean depth of the band just outside it; of the three
+    farther sides, how much farther each lies than the nearest one (sorted), and the box's
+    mean depth minus the nearest side's (metres, clipped to ±``STEP_CLIP``; a band that
+    leaves the front counts as the nearest).
+
+    Whatever lies around a door, a drawer or an open shelf is the carcass or a
+    neighbour's face: at one depth all round (a shelf's own surface is far behind it). A
+    box cut inside an open shelf -- at the shadow on its back wall, at the crease between
+    back and side wall, at its contents -- has a side whose outside is the same cavity,
+    far behind the other three. ``depth`` as given (0 = missing: filled from the nearest
+    reading)."""
+    from furniseg.plugins.edges.features import front_plane_residual
+
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    # relief against the robustly fitted plane (mm -> m): a front seen at an angle has no
+    # depth slope left; which plane (the faces, or a back wall covering most of the front)
+    # does not matter, the figures are differences
+    r, _ = front_plane_residual(depth)
+    d = np.ascontiguousarray(r / 1000.0, dtype=np.float64)
+    ii = integral(d)
+    out = _outside(ii, boxes, STEP_NEAR, STEP_FAR, END)
+    near = np.nanmin(np.where(np.isnan(out), np.inf, out), axis=1)
+    near = np.where(np.isfinite(near), near, np.nan)
+    out = np.where(np.isnan(out), near[:, None], out)
+    rel = np.sort(np.nan_to_num(out - near[:, None]), axis=1)[:, 1:]
+    h, w = d.shape
+    c0, r0 = (
+        np.clip(np.round(boxes[:, k]).astype(np.int64), 0, n - 1) for k, n in ((0, w), (1, h))
+    )
+    c1 = np.clip(np.round(boxes[:, 2]).astype(np.int64), c0 + 1, w)
+    r1 = np.clip(np.round(boxes[:, 3]).astype(np.int64), r0 + 1, h)
+    inside = box_sums(ii, r0, r1, c0, c1) / ((r1 - r0) * (c1 - c0))
+    own = np.nan_to_num(inside - near)
+    return np.clip(np.c_[rel, own], -STEP_CLIP, STEP_CLIP)
+
+
 def edge_layers(edges: EdgeMap) -> list[np.ndarray]:
     """The probability maps of a learned edge map that ``edge_cues`` reads: the per-channel
     layers (``rgb``, ``depth``) when the detector keeps them, else its fused ``strength``."""

@@ -47,7 +47,13 @@ from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.binned import BinnedBoosting
 from furniseg.plugins.objectness.context import context_cues
-from furniseg.plugins.objectness.cues import depth_steps, edge_cues, geometry, map_cues
+from furniseg.plugins.objectness.cues import (
+    depth_recess,
+    depth_steps,
+    edge_cues,
+    geometry,
+    map_cues,
+)
 from furniseg.plugins.weighting.handles import depth_handle_cues, rgb_handle_cues
 
 
@@ -58,13 +64,15 @@ def features(
     valleys: bool = True,
     steps: bool = False,
     handles: bool = False,
+    recess: bool = False,
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
     the signed thin-valley cues to the gradient ones, ``steps`` (with depth) the signed
     depth steps at the sides (``cues.depth_steps``), ``handles`` the handle layout inside
     the box (the weighting's unlearned handle detectors: a fragment or merge holds its
-    handles off where an element's sit)."""
+    handles off where an element's sit), ``recess`` (with depth) how far behind its nearest
+    surroundings the rest of them and its surface lie (``cues.depth_recess``)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     feats = [map_cues(front.gray, boxes, valley_sign=-1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
@@ -74,6 +82,8 @@ def features(
         feats.append(map_cues(d, boxes, valley_sign=1.0 if valleys else 0.0))  # farther
         if steps:
             feats.append(depth_steps(d, boxes))
+        if recess:
+            feats.append(depth_recess(front.depth, boxes))
         if handles:
             feats.append(depth_handle_cues(front.depth, boxes))
     if handles:
@@ -156,6 +166,7 @@ class LearnedObjectness(Objectness):
         handles: bool = False,
         copies: int = 0,
         edge_cues: bool = False,
+        recess: bool = False,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -175,6 +186,7 @@ class LearnedObjectness(Objectness):
         self.handles = handles
         self.copies = copies
         self.edge_cues = edge_cues
+        self.recess = recess
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -227,7 +239,9 @@ class LearnedObjectness(Objectness):
         return [(boxes, self._features(v, edges, boxes), y, n_pool) for v in views]
 
     def _features(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
-        x = features(front, boxes, self.use_depth, self.valleys, self.steps, self.handles)
+        x = features(
+            front, boxes, self.use_depth, self.valleys, self.steps, self.handles, self.recess
+        )
         if not self.edge_cues:
             return x
         if edges is None:

@@ -14,7 +14,15 @@ from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.context import context_cues
-from furniseg.plugins.objectness.cues import N_PER_MAP, N_STEPS, depth_steps, edge_cues, map_cues
+from furniseg.plugins.objectness.cues import (
+    N_PER_MAP,
+    N_RECESS,
+    N_STEPS,
+    depth_recess,
+    depth_steps,
+    edge_cues,
+    map_cues,
+)
 from furniseg.plugins.objectness.learned import features, jittered
 from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
@@ -219,10 +227,29 @@ def test_depth_steps_tell_a_shelf_recess_from_a_box_cut_through_it():
     assert s_shelf[4] > 0.15 > abs(s_door[4])  # mean depth inside vs the front's median
 
 
+def test_depth_recess_tells_a_shelf_from_a_box_cut_inside_it():
+    depth = np.full((200, 300), 1.0)
+    depth[50:150, 60:240] = 1.3  # an open shelf: its back wall 30 cm behind the carcass
+    shelf = np.array([[60.0, 50.0, 240.0, 150.0]])
+    cut = np.array([[60.0, 50.0, 150.0, 150.0]])  # its right side inside the cavity
+    door = np.array([[0.0, 0.0, 300.0, 50.0]])  # the panel above it, at the front's border
+    r_shelf, r_cut, r_door = (depth_recess(depth, b)[0] for b in (shelf, cut, door))
+    assert len(r_shelf) == N_RECESS
+    assert np.all(np.abs(r_shelf[:3]) < 0.01) and r_shelf[3] > 0.15  # carcass all round
+    assert r_cut[2] > 0.15 and r_cut[3] > 0.15  # one side's outside: the same cavity
+    # bands beyond the front's border count as the nearest side:
+    # its only surroundings inside the front, the shelf below, are the nearest: it is in front
+    assert np.all(r_door[:3] == 0.0) and r_door[3] < -0.15
+    tilted = depth + np.linspace(0.0, 0.5, 300)[None, :]  # seen at an angle
+    assert np.all(np.abs(depth_recess(tilted, shelf)[0][:3]) < 0.05)
+
+
 def test_optional_cues_add_their_columns():
     front, gt, _ = chest(3, depth=True)
     base = features(front, gt, True).shape[1]
     assert features(front, gt, True, steps=True).shape[1] == base + N_STEPS
+    assert features(front, gt, True, recess=True).shape[1] == base + N_RECESS
+    assert features(front, gt, False, recess=True).shape[1] == features(front, gt, False).shape[1]
     both = features(front, gt, True, steps=True, handles=True)
     assert both.shape[1] == base + N_STEPS + 2 * len(HANDLE_FEATURES)  # depth and image
     assert features(front, gt, False, handles=True).shape[1] == features(front, gt, False).shape[
