@@ -180,11 +180,12 @@ def _band_mean(ii, r0, r1, c0, c1):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _steps(ii, boxes, near, far, end):  # noqa: ANN001, ANN202
-    """(N, 4): per side (top, bottom, left, right), the mean depth of the band just inside
-    minus that of the band just outside; nan where the outside band leaves the image."""
+def _bands(ii, boxes, near, far, end):  # noqa: ANN001, ANN202
+    """(N, 8): per side (top, bottom, left, right), the mean of the image over the band
+    ``near``-``far`` px just inside it (columns 0-3), then just outside it (4-7); nan where
+    a band is empty or leaves the image."""
     n = boxes.shape[0]
-    out = np.zeros((n, 4))
+    out = np.zeros((n, 8))
     for b in range(n):
         x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         bw, bh = x1 - x0, y1 - y0
@@ -192,19 +193,27 @@ def _steps(ii, boxes, near, far, end):  # noqa: ANN001, ANN202
         ya, yb = int(round(y0 + end * bh)), int(round(y1 - end * bh))
         t, bo = int(round(y0)), int(round(y1))
         le, ri = int(round(x0)), int(round(x1))
-        out[b, 0] = _band_mean(ii, t + near, t + far, xa, xb) - _band_mean(
-            ii, t - far, t - near, xa, xb
-        )
-        out[b, 1] = _band_mean(ii, bo - far, bo - near, xa, xb) - _band_mean(
-            ii, bo + near, bo + far, xa, xb
-        )
-        out[b, 2] = _band_mean(ii, ya, yb, le + near, le + far) - _band_mean(
-            ii, ya, yb, le - far, le - near
-        )
-        out[b, 3] = _band_mean(ii, ya, yb, ri - far, ri - near) - _band_mean(
-            ii, ya, yb, ri + near, ri + far
-        )
+        out[b, 0] = _band_mean(ii, t + near, t + far, xa, xb)
+        out[b, 1] = _band_mean(ii, bo - far, bo - near, xa, xb)
+        out[b, 2] = _band_mean(ii, ya, yb, le + near, le + far)
+        out[b, 3] = _band_mean(ii, ya, yb, ri - far, ri - near)
+        out[b, 4] = _band_mean(ii, t - far, t - near, xa, xb)
+        out[b, 5] = _band_mean(ii, bo + near, bo + far, xa, xb)
+        out[b, 6] = _band_mean(ii, ya, yb, le - far, le - near)
+        out[b, 7] = _band_mean(ii, ya, yb, ri + near, ri + far)
     return out
+
+
+def _box_means(ii: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N,) the mean of the image (its 2-D integral image ``ii``) over each box, clipped
+    to the image and at least one pixel."""
+    h, w = ii.shape[0] - 1, ii.shape[1] - 1
+    c0, r0 = (
+        np.clip(np.round(boxes[:, k]).astype(np.int64), 0, n - 1) for k, n in ((0, w), (1, h))
+    )
+    c1 = np.clip(np.round(boxes[:, 2]).astype(np.int64), c0 + 1, w)
+    r1 = np.clip(np.round(boxes[:, 3]).astype(np.int64), r0 + 1, h)
+    return box_sums(ii, r0, r1, c0, c1) / ((r1 - r0) * (c1 - c0))
 
 
 def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
@@ -221,38 +230,13 @@ def depth_steps(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     d = np.ascontiguousarray(depth, dtype=np.float64)
     ii = integral(d)
-    steps = np.nan_to_num(_steps(ii, boxes, STEP_NEAR, STEP_FAR, END), nan=0.0)
+    bands = _bands(ii, boxes, STEP_NEAR, STEP_FAR, END)
+    steps = np.nan_to_num(bands[:, :4] - bands[:, 4:], nan=0.0)
     steps = np.sort(np.clip(steps, -STEP_CLIP, STEP_CLIP), axis=1)
     med = float(np.median(d))
-    h, w = d.shape
-    c0, r0 = (
-        np.clip(np.round(boxes[:, k]).astype(np.int64), 0, n - 1) for k, n in ((0, w), (1, h))
-    )
-    c1 = np.clip(np.round(boxes[:, 2]).astype(np.int64), c0 + 1, w)
-    r1 = np.clip(np.round(boxes[:, 3]).astype(np.int64), r0 + 1, h)
-    inside = box_sums(ii, r0, r1, c0, c1) / ((r1 - r0) * (c1 - c0))
+    inside = _box_means(ii, boxes)
     return np.c_[steps, np.clip(np.nan_to_num(inside - med), -STEP_CLIP, STEP_CLIP),
                  steps.mean(axis=1)]  # fmt: skip
-
-
-@njit(cache=True)
-def _outside(ii, boxes, near, far, end):  # noqa: ANN001, ANN202
-    """(N, 4): per side (top, bottom, left, right), the mean of the image over the band just
-    outside it; nan where that band leaves the image."""
-    n = boxes.shape[0]
-    out = np.zeros((n, 4))
-    for b in range(n):
-        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
-        bw, bh = x1 - x0, y1 - y0
-        xa, xb = int(round(x0 + end * bw)), int(round(x1 - end * bw))
-        ya, yb = int(round(y0 + end * bh)), int(round(y1 - end * bh))
-        t, bo = int(round(y0)), int(round(y1))
-        le, ri = int(round(x0)), int(round(x1))
-        out[b, 0] = _band_mean(ii, t - far, t - near, xa, xb)
-        out[b, 1] = _band_mean(ii, bo + near, bo + far, xa, xb)
-        out[b, 2] = _band_mean(ii, ya, yb, le - far, le - near)
-        out[b, 3] = _band_mean(ii, ya, yb, ri + near, ri + far)
-    return out
 
 
 N_RECESS = 4
@@ -280,19 +264,12 @@ def depth_recess(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     r, _ = front_plane_residual(depth)
     d = np.ascontiguousarray(r / 1000.0, dtype=np.float64)
     ii = integral(d)
-    out = _outside(ii, boxes, STEP_NEAR, STEP_FAR, END)
+    out = _bands(ii, boxes, STEP_NEAR, STEP_FAR, END)[:, 4:]
     near = np.nanmin(np.where(np.isnan(out), np.inf, out), axis=1)
     near = np.where(np.isfinite(near), near, np.nan)
     out = np.where(np.isnan(out), near[:, None], out)
     rel = np.sort(np.nan_to_num(out - near[:, None]), axis=1)[:, 1:]
-    h, w = d.shape
-    c0, r0 = (
-        np.clip(np.round(boxes[:, k]).astype(np.int64), 0, n - 1) for k, n in ((0, w), (1, h))
-    )
-    c1 = np.clip(np.round(boxes[:, 2]).astype(np.int64), c0 + 1, w)
-    r1 = np.clip(np.round(boxes[:, 3]).astype(np.int64), r0 + 1, h)
-    inside = box_sums(ii, r0, r1, c0, c1) / ((r1 - r0) * (c1 - c0))
-    own = np.nan_to_num(inside - near)
+    own = np.nan_to_num(_box_means(ii, boxes) - near)
     return np.clip(np.c_[rel, own], -STEP_CLIP, STEP_CLIP)
 
 
