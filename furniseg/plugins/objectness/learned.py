@@ -137,7 +137,10 @@ class LearnedObjectness(Objectness):
     ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
     how many context stages (2: a third stage re-reads the pool's relations from the
     second's scores); ``steps`` adds the signed depth steps at the sides (with depth),
-    ``handles`` the handle layout inside the box; ``copies`` adds that many photometric
+    ``recess`` (with depth) how far behind the nearest of its surroundings the others and
+    the box itself lie (``cues.depth_recess``; off in the constructor so that models saved
+    before it score as before, on in the YAML), ``handles`` the handle layout inside the
+    box; ``copies`` adds that many photometric
     copies of every training front (``jittered``: same boxes and labels, new cue values);
     ``edge_cues`` adds border and crossing cues read from the edge stage's map
     (``cues.edge_cues``), trained on pools the pipeline builds with held-out edge stages
