@@ -42,6 +42,7 @@ from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import rectify
 from furniseg.core.registry import AUGMENTERS, DATASETS, EDGES, LINES, PROPOSERS
 from furniseg.core.types import EdgeMap, Front, Lines
+from furniseg.plugins.lines.hough import HoughLines
 
 CONF = Path(__file__).resolve().parents[1] / "furniseg" / "conf"
 
@@ -145,14 +146,12 @@ def miss_causes(
     return out
 
 
-def line_evidence(em: EdgeMap, lines: object) -> np.ndarray:
+def line_evidence(em: EdgeMap, lines: HoughLines) -> np.ndarray:
     """The pixels a ``lines=hough`` detector votes on: its main map and its extra layers."""
-    main = getattr(lines, "layer", "")
-    mask = (em.layers.get(main, em.binary) if main else em.binary).astype(bool)
-    for name in getattr(lines, "extra_layers", ()):
-        layer = em.layers.get(name)
-        if layer is not None:
-            mask = mask | (layer if layer.dtype == bool else layer >= 0.5)
+    main, extra = lines.voting_masks(em)
+    mask = main.astype(bool)
+    for layer in extra:
+        mask = mask | layer
     return mask
 
 

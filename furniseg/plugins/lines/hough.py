@@ -52,6 +52,11 @@ def longest_runs(mask: np.ndarray, max_gap: int) -> np.ndarray:
     return out
 
 
+def _as_mask(layer: np.ndarray) -> np.ndarray:
+    """A layer as votes: boolean as it is, a probability layer above 0.5."""
+    return layer if layer.dtype == bool else layer >= 0.5
+
+
 def select_lines(votes: np.ndarray, start: float, merge_tol: float, extent: float) -> np.ndarray:
     """``(2, n)`` positions (pixel centres) and votes of the lines with at least ``start``
     votes; near-duplicates within ``merge_tol`` dropped in favour of the stronger, and lines
@@ -140,17 +145,25 @@ class HoughLines(LineDetector):
             vs = vs[:, vs[1] >= thr]
         return hs, vs
 
+    def voting_masks(self, edges: EdgeMap) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The pixels the lines are voted from: the main map (``layer``, else the binary
+        map) and each extra layer present in ``edges``, a probability layer read as
+        ``>= 0.5`` (before, a probability layer as ``layer`` cast to 0 votes everywhere)."""
+        main = edges.layers.get(self.layer, edges.binary) if self.layer else edges.binary
+        extra = []
+        for name in self.extra_layers if self.extra_max_lines > 0 else ():
+            layer = edges.layers.get(name)
+            if layer is not None:
+                extra.append(_as_mask(layer))
+        return _as_mask(main), extra
+
     def detect(self, front: Front, edges: EdgeMap) -> Lines:
-        binary = edges.layers.get(self.layer, edges.binary) if self.layer else edges.binary
+        binary, extra = self.voting_masks(edges)
         h, w = binary.shape
         hs, vs = self._adaptive(binary, self.max_lines, self.max_gap)
         extra_gap = self.max_gap if self.extra_max_gap < 0 else self.extra_max_gap
         ys, xs = list(hs[0]), list(vs[0])
-        for name in self.extra_layers if self.extra_max_lines > 0 else ():
-            layer = edges.layers.get(name)
-            if layer is None:
-                continue
-            mask = layer if layer.dtype == bool else layer >= 0.5
+        for mask in extra:
             eh, ev = self._adaptive(mask, self.extra_max_lines, extra_gap)
             # a line already found on the main map is not a new line
             ys += [p for p in eh[0] if min(abs(p - q) for q in ys + [0.0, h]) > self.merge_tol]

@@ -109,3 +109,28 @@ def test_extra_layers_bridge_their_own_gap():
     assert np.abs(LINES.build(cfg).detect(_front(h, w), em).vertical - 150.5).min() > 3
     cfg["extra_max_gap"] = 8
     assert np.abs(LINES.build(cfg).detect(_front(h, w), em).vertical - 150.5).min() <= 1.0
+
+
+def test_voting_masks_are_what_detect_votes_on():
+    """The main map (or ``layer``), then each configured extra layer present; none when the
+    extra budget is 0; a float layer is thresholded at 0.5."""
+    h, w = 300, 400
+    b = np.zeros((h, w), bool)
+    b[120, 50:350] = True
+    ridge = np.zeros((h, w), np.float32)
+    ridge[200, 60:340] = 0.7
+    ridge[250, 60:340] = 0.3  # below the layer's threshold: not a vote
+    em = EdgeMap(b.astype(np.float32), b, layers={"ridge": ridge})
+    det = LINES.build({"name": "hough", "extra_layers": ["ridge", "depth_binary"]})
+    main, extra = det.voting_masks(em)
+    assert main is b and len(extra) == 1
+    assert extra[0][200, 100] and not extra[0][250, 100]
+    ys = det.detect(_front(h, w), em).horizontal
+    assert np.abs(ys - 200.5).min() <= 1.0 and np.abs(ys - 250.5).min() > 3
+    _, none = LINES.build({"name": "hough", "extra_max_lines": 0}).voting_masks(em)
+    assert none == []
+    # a probability layer as the main map votes where it is >= 0.5, as an extra layer does
+    on_ridge = LINES.build({"name": "hough", "layer": "ridge", "extra_max_lines": 0})
+    main_r, _ = on_ridge.voting_masks(em)
+    assert main_r.dtype == bool and main_r[200, 100] and not main_r[250, 100]
+    assert np.abs(on_ridge.detect(_front(h, w), em).horizontal - 200.5).min() <= 1.0
