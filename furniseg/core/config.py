@@ -3,7 +3,8 @@ before any job starts, and for tests and tools that need a config)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from importlib import resources
 from typing import Any
 
@@ -23,26 +24,38 @@ def group_options(group: str) -> list[str]:
     return sorted(p.name[:-5] for p in node.iterdir() if p.name.endswith(".yaml"))
 
 
-def compose(overrides: Sequence[str] = ()) -> dict[str, Any]:
-    """Compose the config tree with Hydra's compose API; errors become ConfigError."""
-    from hydra import compose as hcompose
+@contextmanager
+def _hydra_session() -> Iterator[Any]:
+    """Hydra initialised on the shipped config tree for the body (any earlier global
+    instance cleared first, and this one after); whatever the body raises other than a
+    ConfigError becomes one, with its first line (Hydra and OmegaConf raise many types for
+    a bad override, sweep or interpolation)."""
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
-    from omegaconf import OmegaConf
 
     gh = GlobalHydra.instance()
-    was = gh.is_initialized()
-    if was:
+    if gh.is_initialized():
         gh.clear()
     try:
         with initialize_config_module(CONFIG_MODULE, version_base="1.3"):
             try:
-                cfg = hcompose("config", overrides=list(overrides))
-            except Exception as exc:  # Hydra/OmegaConf raise many types for a bad override
+                yield GlobalHydra.instance()
+            except ConfigError:
+                raise
+            except Exception as exc:
                 raise ConfigError(_first_line(exc)) from exc
-            return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
     finally:
         GlobalHydra.instance().clear()
+
+
+def compose(overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Compose the config tree with Hydra's compose API; errors become ConfigError."""
+    from hydra import compose as hcompose
+    from omegaconf import OmegaConf
+
+    with _hydra_session():
+        cfg = hcompose("config", overrides=list(overrides))
+        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
 
 
 def _first_line(exc: BaseException) -> str:
@@ -86,34 +99,20 @@ def expand_sweep(overrides: Sequence[str], multirun: bool = False) -> list[list[
     the command line's sweeps combined as Hydra's basic sweeper does (the command line
     wins per key; ``glob()`` over a config group's options): ``a=1,2 b=x,y`` -> 4 lists."""
     from hydra import compose as hcompose
-    from hydra import initialize_config_module
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
     from omegaconf import OmegaConf
 
-    gh = GlobalHydra.instance()
-    if gh.is_initialized():
-        gh.clear()
-    try:
-        with initialize_config_module(CONFIG_MODULE, version_base="1.3"):
-            parser = OverridesParser.create(config_loader=gh.config_loader())
-            try:
-                parsed = parser.parse_overrides(list(overrides))
-                fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
-                hcfg = hcompose("config", overrides=fixed, return_hydra_config=True).hydra
-                mode = hcfg.mode
-                if not multirun and mode != RunMode.MULTIRUN:
-                    return [list(overrides)]
-                params = hcfg.sweeper.get("params")
-                params = OmegaConf.to_container(params) if params else {}
-                lines = [f"{k}={v}" for k, v in params.items()] + list(overrides)
-                batches = BasicSweeper.split_arguments(parser.parse_overrides(lines), None)
-            except ConfigError:
-                raise
-            except Exception as exc:  # Hydra raises many types for a bad override or sweep
-                raise ConfigError(_first_line(exc)) from exc
-            return [list(job) for batch in batches for job in batch]
-    finally:
-        GlobalHydra.instance().clear()
+    with _hydra_session() as gh:
+        parser = OverridesParser.create(config_loader=gh.config_loader())
+        parsed = parser.parse_overrides(list(overrides))
+        fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
+        hcfg = hcompose("config", overrides=fixed, return_hydra_config=True).hydra
+        if not multirun and hcfg.mode != RunMode.MULTIRUN:
+            return [list(overrides)]
+        params = hcfg.sweeper.get("params")
+        params = OmegaConf.to_container(params) if params else {}
+        lines = [f"{k}={v}" for k, v in params.items()] + list(overrides)
+        batches = BasicSweeper.split_arguments(parser.parse_overrides(lines), None)
+        return [list(job) for batch in batches for job in batch]

@@ -101,6 +101,7 @@ def _run(*args, cwd=None):
             ("+energy=full", "energy.terms.cover.weight=abc"),
             r"energy\.terms\.cover\.weight: expected a number",
         ),
+        (("+energy=full", "seed=${nope}"), r"Interpolation key 'nope' not found"),
     ],
 )
 def test_bad_config_exits_2_with_one_line(tmp_path, args, pattern):
