@@ -265,7 +265,7 @@ def depth_recess(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     d = np.ascontiguousarray(r / 1000.0, dtype=np.float64)
     ii = integral(d)
     out = _bands(ii, boxes, STEP_NEAR, STEP_FAR, END)[:, 4:]
-    near = np.nanmin(np.where(np.isnan(out), np.inf, out), axis=1)
+    near = np.where(np.isnan(out), np.inf, out).min(axis=1)
     near = np.where(np.isfinite(near), near, np.nan)
     out = np.where(np.isnan(out), near[:, None], out)
     rel = np.sort(np.nan_to_num(out - near[:, None]), axis=1)[:, 1:]

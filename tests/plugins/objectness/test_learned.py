@@ -237,8 +237,9 @@ def test_depth_recess_tells_a_shelf_from_a_box_cut_inside_it():
     assert len(r_shelf) == N_RECESS
     assert np.all(np.abs(r_shelf[:3]) < 0.01) and r_shelf[3] > 0.15  # carcass all round
     assert r_cut[2] > 0.15 and r_cut[3] > 0.15  # one side's outside: the same cavity
-    # bands beyond the front's border count as the nearest side:
-    # its only surroundings inside the front, the shelf below, are the nearest: it is in front
+    # the door's top, left and right bands lie beyond the front's border and count as its
+    # nearest side, so its only band inside the front (the bottom one, reaching into the
+    # shelf) is that nearest side: no side farther than another, the door in front of it
     assert np.all(r_door[:3] == 0.0) and r_door[3] < -0.15
     tilted = depth + np.linspace(0.0, 0.5, 300)[None, :]  # seen at an angle
     assert np.all(np.abs(depth_recess(tilted, shelf)[0][:3]) < 0.05)
