@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from furniseg.core.geometry import box_iou
+
 
 def confident_set(weights: np.ndarray, threshold: float) -> np.ndarray:
     """Sorted indices of the confident hypotheses: rows of the (N, 3) entry weights whose
@@ -206,19 +208,6 @@ def cover_number(
     return min(k for k, c in share.items() if c >= target), covers, share
 
 
-def iou_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(len(a), len(b)) intersection over union of two box sets."""
-    a = np.asarray(a, dtype=np.float64).reshape(-1, 4)
-    b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
-    ix = np.minimum(a[:, None, 2], b[None, :, 2]) - np.maximum(a[:, None, 0], b[None, :, 0])
-    iy = np.minimum(a[:, None, 3], b[None, :, 3]) - np.maximum(a[:, None, 1], b[None, :, 1])
-    inter = np.clip(ix, 0, None) * np.clip(iy, 0, None)
-    area_a = (a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1])
-    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
-    union = area_a[:, None] + area_b[None, :] - inter
-    return np.divide(inter, union, out=np.zeros_like(inter), where=union > 0)
-
-
 def modular_flags(boxes: np.ndarray, tol: float = 30.0) -> np.ndarray:
     """For each box: does another box have width and height each within ``tol`` px?"""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
@@ -244,6 +233,6 @@ def prune(
         return np.zeros(0, dtype=np.int64)
     pboxes = boxes[packing]
     need = np.where(modular_flags(pboxes, modular_tol), iou_modular, iou)
-    keep = (iou_matrix(boxes, pboxes) >= need[None, :] - 1e-12).any(axis=1)
+    keep = (box_iou(boxes, pboxes) >= need[None, :] - 1e-12).any(axis=1)
     keep[packing] = True
     return np.flatnonzero(keep).astype(np.int64)

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from furniseg.core.geometry import box_iou
 from furniseg.core.registry import AUGMENTERS
 from furniseg.core.types import EdgeMap, ProposalPool
 from furniseg.plugins.augment.split_merge import histogram_peaks
-from furniseg.plugins.proposer.boxes import iou_matrix, max_iou
+from furniseg.plugins.proposer.boxes import max_iou
 
 
 def _edges(h, w, boxes):
@@ -69,11 +70,11 @@ def test_added_boxes_respect_the_iou_rule():
     out = AUGMENTERS.build({"name": "split_merge"}).augment(None, edges, pool)
     added = out.boxes[out.n_initial :]
     assert len(added) >= 1
-    iou = iou_matrix(added, out.boxes[: out.n_initial])
+    iou = box_iou(added, out.boxes[: out.n_initial])
     assert iou.max() <= 0.85
     # among themselves too
     if len(added) > 1:
-        m = iou_matrix(added, added)
+        m = box_iou(added, added)
         np.fill_diagonal(m, 0)
         assert m.max() <= 0.85
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from furniseg.core.geometry import box_iou
 from furniseg.core.registry import EDGES, LINES, PROPOSERS
 from furniseg.core.types import EdgeMap, Lines
-from furniseg.plugins.proposer.boxes import cluster_unique, iou_matrix, max_iou
+from furniseg.plugins.proposer.boxes import cluster_unique, max_iou
 from furniseg.plugins.proposer.line_pairs import crossing_fraction, near_edge_mask
 from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
@@ -86,7 +87,7 @@ def test_cluster_unique_merges_near_duplicates_only():
     )
     keep = cluster_unique(boxes, 0.95)
     assert keep.tolist() == [0, 2]
-    assert np.allclose(np.diag(iou_matrix(boxes, boxes)), 1.0)
+    assert np.allclose(np.diag(box_iou(boxes, boxes)), 1.0)
     # a limit stops after that many representatives: the same first ones
     assert cluster_unique(boxes, 0.95, limit=1).tolist() == [0]
     assert cluster_unique(boxes, 0.95, limit=5).tolist() == [0, 2]
