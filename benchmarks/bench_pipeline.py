@@ -136,20 +136,21 @@ def oracle_entries(w: Any, gt_boxes: np.ndarray) -> list[int]:
 
 def error_kinds(
     boxes: np.ndarray, gt: np.ndarray
-) -> tuple[dict[str, int], dict[str, int], list[tuple[str, int, list[int]]]]:
+) -> tuple[dict[str, int], dict[str, int], list[tuple[str, int, list[int]]], list[tuple[str, int]]]:
     """Unmatched selected boxes (false positives) and missed true elements (false negatives)
     by kind. A false positive is a *merge* when it holds most of two or more true elements,
     a *fragment* when it lies (80 %) inside one, *shifted* at IoU 0.3-0.65 with one, a
     *duplicate* when IoU > 0.65 with an element matched to another box, else *other*. A miss
     is *merged* / *fragmented* when a selected merge / fragments cover it, *shifted* when a
     selected box overlaps it at IoU 0.3-0.65, else *uncovered*. Also, per false positive,
-    (kind, box index, the true elements it cuts or merges)."""
+    (kind, box index, the true elements it cuts or merges), and per miss (kind, element)."""
     fp = dict.fromkeys(("merge", "fragment", "shifted", "duplicate", "other"), 0)
     fn = dict.fromkeys(("merged", "fragmented", "shifted", "uncovered"), 0)
+    missed: list[tuple[str, int]] = []
     pi, gi = ev.match(boxes, gt)
     if not len(gt):
         fp["other"] += len(boxes)
-        return fp, fn, []
+        return fp, fn, [], missed
     iou = box_iou(boxes, gt)
     inter = box_intersection(boxes, gt)
     area_b, area_g = box_area(boxes), box_area(gt)
@@ -174,14 +175,16 @@ def error_kinds(
         kind_of[b] = k
     for g in sorted(set(range(len(gt))) - set(gi.tolist())):
         if any(k == "merge" and holds[b, g] for b, k in kind_of.items()):
-            fn["merged"] += 1
+            m = "merged"
         elif any(k == "fragment" and inside[b, g] for b, k in kind_of.items()):
-            fn["fragmented"] += 1
+            m = "fragmented"
         elif (iou[:, g] > 0.3).any():
-            fn["shifted"] += 1
+            m = "shifted"
         else:
-            fn["uncovered"] += 1
-    return fp, fn, which
+            m = "uncovered"
+        fn[m] += 1
+        missed.append((m, g))
+    return fp, fn, which, missed
 
 
 def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: dict[str, Any],
@@ -199,12 +202,15 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
     err_w: dict[str, list[float]] = {"fragment": [], "merge": []}
     elem_w: dict[str, list[float]] = {"fragment": [], "merge": []}
     frag_labels = np.zeros(N_LABELS, dtype=np.int64)
+    # per kind of miss: the highest weight among the element's proposals at IoU > 0.65
+    # (nan: none in the pool)
+    miss_w: dict[str, list[float]] = {}
     for it in items:
         w = it["weighted"]
         sel = opt.select(w, terms, moves, image_seed(0, it["id"]))
         rect = sel.entries // N_LABELS
         boxes = w.boxes[rect].reshape(-1, 4)
-        fp, fn, which = error_kinds(boxes, it["gt_boxes"])
+        fp, fn, which, missed = error_kinds(boxes, it["gt_boxes"])
         weights = entry_weights(w).max(axis=1)
         pp, pg = ev.match(w.boxes, it["gt_boxes"])
         best = dict(zip(pg.tolist(), pp.tolist(), strict=True))
@@ -213,6 +219,10 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
             elem_w[kind] += [float(weights[best[g]]) if g in best else np.nan for g in elems]
             if kind == "fragment":
                 frag_labels[int(it["gt_labels"][elems[0]])] += 1
+        hits = box_iou(w.boxes, it["gt_boxes"]) > 0.65
+        for kind, g in missed:
+            top = float(weights[hits[:, g]].max()) if hits[:, g].any() else np.nan
+            miss_w.setdefault(kind, []).append(top)
         for d, acc in ((fp, fp_all), (fn, fn_all)):
             for k, v in d.items():
                 acc[k] = acc.get(k, 0) + v
@@ -230,6 +240,17 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
     print(f"false positives {n_fp}: " + ", ".join(f"{k} {v}" for k, v in fp_all.items()))
     print(f"misses {n_fn}: " + ", ".join(f"{k} {v}" for k, v in fn_all.items()))
     print("fragments inside doors / drawers / shelves: " + " / ".join(map(str, frag_labels)))
+    # a miss the pool holds, weighted below what E_w charges per element, is the weighting's
+    # and objectness's false negative, not the proposals' nor the search's
+    offset = float(energy["terms"].get("weight", {}).get("offset", 0.5))
+    held = []
+    for kind, ws in miss_w.items():
+        a = np.asarray(ws)
+        n_in = int((~np.isnan(a)).sum())
+        low = int((a[~np.isnan(a)] < offset).sum())
+        med = f", median best weight {np.nanmedian(a):.2f}, {low} below {offset:g}" if n_in else ""
+        held.append(f"{kind} {n_in} of {len(a)}{med}")
+    print("misses the pool holds (a proposal at IoU > 0.65): " + "; ".join(held))
     for kind in ("fragment", "merge"):
         e = np.asarray(elem_w[kind])
         if not len(e):
