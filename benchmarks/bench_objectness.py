@@ -107,6 +107,9 @@ VARIANTS = {
     # inside an open shelf has the same cavity beyond one side); the default since session 9
     "+ pool context, no recess": {"recess": False},
     "+ pool context, recess": {"recess": True},
+    # session 10: how large a box is (relative to the front) left out of the shape cues
+    "+ pool context, scale-free shape": {"shape": "scale_free"},
+    "+ pool context, no shape": {"shape": "none"},
 }
 
 

@@ -14,6 +14,7 @@ context: true        # stacked second stage over the pool's relations (parents, 
 rounds: 1            # context stages (2: a third re-reads the relations from the second's scores)
 steps: false         # with depth: signed depth steps at the sides (a shelf is a recess on every side)
 recess: true         # with depth: how far behind its nearest surroundings the rest of them lie (cues.depth_recess; docs/objectness.md)
+shape: full          # shape cues: full (+ size relative to the front), scale_free (aspect, border distance), none
 handles: false       # handle layout inside the box (weighting.handles detectors, unlearned)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)

@@ -150,14 +150,25 @@ def map_cues(img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0) -> np
     return np.concatenate(feats, axis=1)
 
 
-def geometry(boxes: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """(N, 5): width and height relative to the front, log aspect, relative area, and the
-    smallest distance of a side to the front's border relative to the front's size."""
+SHAPES = ("full", "scale_free", "none")
+
+
+def geometry(boxes: np.ndarray, size: tuple[int, int], shape: str = "full") -> np.ndarray:
+    """The box's shape: ``full`` (N, 5) width and height relative to the front, log aspect,
+    relative area, and the smallest distance of a side to the front's border relative to
+    the front's size; ``scale_free`` (N, 2) the log aspect and that distance only (nothing
+    says how large the box is); ``none`` (N, 0)."""
+    if shape not in SHAPES:
+        raise ValueError(f"shape: expected one of {SHAPES}, got {shape!r}")
     fh, fw = size
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     w = np.maximum(b[:, 2] - b[:, 0], 1e-6)
     h = np.maximum(b[:, 3] - b[:, 1], 1e-6)
     gap = np.minimum.reduce([b[:, 0] / fw, b[:, 1] / fh, (fw - b[:, 2]) / fw, (fh - b[:, 3]) / fh])
+    if shape == "none":
+        return np.zeros((len(b), 0))
+    if shape == "scale_free":
+        return np.c_[np.log(w / h), gap]
     return np.c_[w / fw, h / fh, np.log(w / h), w * h / (fw * fh), gap]
 
 

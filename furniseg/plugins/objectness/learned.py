@@ -32,6 +32,7 @@ scored by the other half's model; at test time the first-stage score is the mean
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -65,6 +66,7 @@ def features(
     steps: bool = False,
     handles: bool = False,
     recess: bool = False,
+    shape: str = "full",
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
@@ -88,7 +90,7 @@ def features(
             feats.append(depth_handle_cues(front.depth, boxes))
     if handles:
         feats.append(rgb_handle_cues(front.gray, boxes))
-    feats.append(geometry(boxes, (front.height, front.width)))
+    feats.append(geometry(boxes, (front.height, front.width), shape))
     return np.concatenate(feats, axis=1)
 
 
@@ -170,6 +172,7 @@ class LearnedObjectness(Objectness):
         copies: int = 0,
         edge_cues: bool = False,
         recess: bool = False,
+        shape: Literal["full", "scale_free", "none"] = "full",
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -190,6 +193,7 @@ class LearnedObjectness(Objectness):
         self.copies = copies
         self.edge_cues = edge_cues
         self.recess = recess
+        self.shape = shape
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -243,7 +247,14 @@ class LearnedObjectness(Objectness):
 
     def _features(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
         x = features(
-            front, boxes, self.use_depth, self.valleys, self.steps, self.handles, self.recess
+            front,
+            boxes,
+            self.use_depth,
+            self.valleys,
+            self.steps,
+            self.handles,
+            self.recess,
+            self.shape,
         )
         if not self.edge_cues:
             return x

@@ -21,6 +21,7 @@ from furniseg.plugins.objectness.cues import (
     depth_recess,
     depth_steps,
     edge_cues,
+    geometry,
     map_cues,
 )
 from furniseg.plugins.objectness.learned import features, jittered
@@ -369,3 +370,28 @@ def test_a_model_with_plain_hgb_classifiers_still_scores_alike():
     assert type(model.first_[0]).__name__ == "BinnedBoosting"
     assert np.allclose(new_s, old_s, atol=0.02)
     assert old_s[: len(gt)].min() > 0.5 > old_s[len(gt) :].max()
+
+
+def test_shape_cues_full_scale_free_or_none():
+    """``scale_free`` keeps the log aspect and the border distance, which do not change
+    when the box and the front are scaled together, and drops how large the box is."""
+    boxes = np.array([[10.0, 20.0, 110.0, 70.0], [0.0, 0.0, 40.0, 160.0]])
+    full = geometry(boxes, (200, 300))
+    assert full.shape == (2, 5)
+    sf = geometry(boxes, (200, 300), "scale_free")
+    assert sf.shape == (2, 2) and np.allclose(sf, full[:, [2, 4]])
+    assert np.allclose(sf[0], [np.log(2.0), 10.0 / 300.0])  # the left side, 10 px of 300
+    # a small box and its twice-as-large copy: the same scale-free row, different sizes
+    small = np.array([[100.0, 50.0, 130.0, 80.0]])
+    large = np.array([[100.0, 50.0, 160.0, 110.0]])
+    assert np.allclose(geometry(small, (200, 300), "scale_free")[0, 0], 0.0)
+    assert not np.allclose(geometry(small, (200, 300))[0, :2], geometry(large, (200, 300))[0, :2])
+    assert geometry(boxes, (200, 300), "none").shape == (2, 0)
+    with pytest.raises(ValueError, match="shape"):
+        geometry(boxes, (200, 300), "sizes")
+    front, gt, _ = chest(3, depth=True)
+    n_full = features(front, gt, True).shape[1]
+    assert features(front, gt, True, shape="scale_free").shape[1] == n_full - 3
+    assert features(front, gt, True, shape="none").shape[1] == n_full - 5
+    with pytest.raises(ConfigError, match="objectness.shape"):
+        OBJECTNESS.build({"name": "learned", "shape": "sizes"})
