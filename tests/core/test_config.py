@@ -1,5 +1,6 @@
 """Every option of every config group composes and builds; bad configs stop with exit 2."""
 
+import inspect
 import os
 import subprocess
 import sys
@@ -52,6 +53,11 @@ def test_every_option_composes_and_builds(group, option):
         for key, val in node.items():
             if key != "name":
                 assert getattr(obj, key) == val, f"{group}/{option}: {key}"
+        # and every parameter is in the YAML (the pipeline fills use_depth and n_jobs), so
+        # `group.key=value` overrides it without Hydra's '+'
+        params = inspect.signature(type(obj).__init__).parameters
+        missing = sorted(set(params) - {"self", "use_depth", "n_jobs"} - set(node))
+        assert not missing, f"{group}/{option}: not in the YAML: {missing}"
     if group not in ("data", "test_data", "experiment", "protocol"):
         Pipeline(cfg)
 
