@@ -74,7 +74,9 @@ def features(
     depth steps at the sides (``cues.depth_steps``), ``handles`` the handle layout inside
     the box (the weighting's unlearned handle detectors: a fragment or merge holds its
     handles off where an element's sit), ``recess`` (with depth) how far behind its nearest
-    surroundings the rest of them and its surface lie (``cues.depth_recess``)."""
+    surroundings the rest of them and its surface lie (``cues.depth_recess``); ``shape``
+    which shape cues (``cues.geometry``: ``full``, ``scale_free`` without the box's size,
+    ``none``)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     feats = [map_cues(front.gray, boxes, valley_sign=-1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
@@ -141,8 +143,10 @@ class LearnedObjectness(Objectness):
     second's scores); ``steps`` adds the signed depth steps at the sides (with depth),
     ``recess`` (with depth) how far behind the nearest of its surroundings the others and
     the box itself lie (``cues.depth_recess``; off in the constructor so that models saved
-    before it score as before, on in the YAML), ``handles`` the handle layout inside the
-    box; ``copies`` adds that many photometric
+    before it score as before, on in the YAML), ``shape`` the shape cues (``full``: also
+    the box's size relative to the front; ``scale_free``: log aspect and border distance
+    only, so that no size the training fronts favour is learned), ``handles`` the handle
+    layout inside the box; ``copies`` adds that many photometric
     copies of every training front (``jittered``: same boxes and labels, new cue values);
     ``edge_cues`` adds border and crossing cues read from the edge stage's map
     (``cues.edge_cues``), trained on pools the pipeline builds with held-out edge stages
