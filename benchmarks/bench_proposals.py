@@ -149,10 +149,7 @@ def miss_causes(
 def line_evidence(em: EdgeMap, lines: HoughLines) -> np.ndarray:
     """The pixels a ``lines=hough`` detector votes on: its main map and its extra layers."""
     main, extra = lines.voting_masks(em)
-    mask = main.astype(bool)
-    for layer in extra:
-        mask = mask | layer
-    return mask
+    return np.logical_or.reduce([main, *extra])
 
 
 def edge_maps(args: argparse.Namespace, cfg: dict, use_depth: bool, fronts: list) -> dict:

@@ -148,7 +148,7 @@ class HoughLines(LineDetector):
     def voting_masks(self, edges: EdgeMap) -> tuple[np.ndarray, list[np.ndarray]]:
         """The pixels the lines are voted from: the main map (``layer``, else the binary
         map) and each extra layer present in ``edges``, a probability layer read as
-        ``>= 0.5`` (before, a probability layer as ``layer`` cast to 0 votes everywhere)."""
+        ``>= 0.5``."""
         main = edges.layers.get(self.layer, edges.binary) if self.layer else edges.binary
         extra = []
         for name in self.extra_layers if self.extra_max_lines > 0 else ():

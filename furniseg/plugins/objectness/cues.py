@@ -162,11 +162,11 @@ def geometry(boxes: np.ndarray, size: tuple[int, int], shape: str = "full") -> n
         raise ValueError(f"shape: expected one of {SHAPES}, got {shape!r}")
     fh, fw = size
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    if shape == "none":
+        return np.zeros((len(b), 0))
     w = np.maximum(b[:, 2] - b[:, 0], 1e-6)
     h = np.maximum(b[:, 3] - b[:, 1], 1e-6)
     gap = np.minimum.reduce([b[:, 0] / fw, b[:, 1] / fh, (fw - b[:, 2]) / fw, (fh - b[:, 3]) / fh])
-    if shape == "none":
-        return np.zeros((len(b), 0))
     if shape == "scale_free":
         return np.c_[np.log(w / h), gap]
     return np.c_[w / fw, h / fh, np.log(w / h), w * h / (fw * fh), gap]
