@@ -3,9 +3,10 @@
 # * E_w summed, not averaged (form: sum, offset 0.55): every element pays 0.55 and earns its
 #   weight p(l | r, I) x objectness, so a rectangle the objectness stage doubts is not
 #   worth adding; the paper's mean is scale-free in K and cannot refuse one. With oracle
-#   objectness the sum reaches F1 0.93 (the pool's ceiling), the mean 0.73-0.82. 0.6 until
-#   session 11; with the stricter objectness positives (objectness.iou 0.75) 0.55 takes
-#   back recall: main job F1 84.8 -> 85.1 depth on, 79.1 -> 79.2 off (docs/objectness.md).
+#   objectness the sum (offset 0.6) reaches F1 0.93 (the pool's ceiling), the mean
+#   0.73-0.82. 0.6 until session 11; with the stricter objectness positives
+#   (objectness.iou 0.75) 0.55 takes back recall: main job F1 84.8 -> 85.1 depth on,
+#   79.1 -> 79.2 off (docs/objectness.md).
 # * E_s (Eq. 11) divisor -100: a small cost per element (+K/100, +0.25 when K = 1) instead
 #   of the release's reward -K/10, which paid for every cut of a door into pieces.
 # +energy=paper is the release's energy, unchanged.
