@@ -1,0 +1,189 @@
+"""Where a finished run fails: its misses and false positives by kind, and its recall by
+label, element size, camera distance and furniture type.
+
+    python benchmarks/run_errors.py runs/outputs/RUN_ID [--root DATASET_DIR] [--fold K]
+
+Reads the run's ``predictions.jsonl`` (every test image of every fold, as the experiment
+runner writes it) and the test set's ``annotations.json`` (the SPEC's layout). The dataset
+is found from the run's ``config.json`` (``data=synthetic``: its cache folder under
+``runs/datasets/`` of the current directory or ``data.cache_dir``; ``data=coco``:
+``data.root``; ``protocol=transfer``: ``test_data.root``) unless ``--root`` names it.
+
+Boxes are compared in the image frame (the predictions' ``bbox`` against the annotations'),
+one-to-one at IoU > 0.65 as the evaluation matches them. For fronts seen head-on this is the
+evaluation's own result (the front frame is the image frame scaled), so the printed recall
+equals the run's ``structure/recall`` — printed beside it as a check; in perspective the two
+may differ a little. Error kinds as in ``bench_pipeline.py --errors`` (``error_kinds``): a
+false positive is a *merge* (holds most of two or more true elements), a *fragment* (80 %
+inside one), *shifted* (IoU 0.3-0.65), a *duplicate* or *other*; a miss is *merged*,
+*fragmented*, *shifted* or *uncovered* (nothing selected overlaps it at IoU > 0.3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_pipeline import error_kinds  # noqa: E402
+
+SIDE_BINS = [0, 20, 30, 45, 70, 100, np.inf]  # px, the element's shorter side in the image
+AREA_BINS = [0, 0.02, 0.04, 0.08, 0.16, np.inf]  # element area / front area
+DIST_BINS = [0, 1.5, 2.0, 2.5, 3.0, np.inf]  # metres (images that carry distance_m)
+
+
+def xyxy(bbox: list[float]) -> list[float]:
+    x, y, w, h = bbox
+    return [x, y, x + w, y + h]
+
+
+def dataset_root(run: Path, root: str) -> Path:
+    """The test set's folder: ``root`` if given, else what the run's config says."""
+    if root:
+        return Path(root)
+    cfg_path = run / "config.json"
+    if not cfg_path.is_file():
+        raise SystemExit(f"{run}: no config.json; name the dataset with --root DIR")
+    cfg = json.loads(cfg_path.read_text())
+    data = cfg.get("test_data") or cfg["data"]
+    if data.get("root"):
+        return Path(data["root"])
+    if data.get("name") != "synthetic":
+        raise SystemExit(f"{run}: cannot tell where data={data.get('name')} lives; use --root")
+    from furniseg.data.params import GeneratorParams
+    from furniseg.plugins.datasets.synthetic import SyntheticDataset
+
+    kw = {k: v for k, v in data.items() if k != "name"}
+    params: GeneratorParams = SyntheticDataset(**kw).params()
+    base = Path(data.get("cache_dir") or Path.cwd() / "runs" / "datasets")
+    return base / f"synthetic-{params.cache_key()}"
+
+
+def binned(values: np.ndarray, hits: np.ndarray, edges: list[float], unit: str) -> str:
+    parts = []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        sel = (values >= lo) & (values < hi)
+        if sel.any():
+            top = "" if np.isinf(hi) else f"{hi:g}"
+            parts.append(f"{lo:g}-{top}{unit}: {hits[sel].mean():.3f} ({int(sel.sum())})")
+    return " | ".join(parts)
+
+
+def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
+    """Counts and per-element rows of one run (see the module docstring)."""
+    ann_path = root / "annotations.json"
+    if not ann_path.is_file():
+        raise SystemExit(f"{root}: no annotations.json (use --root DATASET_DIR)")
+    ann = json.loads(ann_path.read_text())
+    names = {c["id"]: c["name"] for c in ann["categories"]}
+    images = {im["id"]: im for im in ann["images"]}
+    truth: dict[int, list[tuple[list[float], int]]] = defaultdict(list)
+    for a in ann["annotations"]:
+        truth[a["image_id"]].append((xyxy(a["bbox"]), a["category_id"]))
+    fp_all: dict[str, int] = defaultdict(int)
+    fn_all: dict[str, int] = defaultdict(int)
+    fn_label: dict[tuple[str, str], int] = defaultdict(int)
+    rows: list[dict[str, Any]] = []
+    n_pred = n_images = 0
+    for line in (run / "predictions.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        if fold is not None and rec.get("fold") != fold:
+            continue
+        im = images.get(rec["image_id"])
+        if im is None:
+            raise SystemExit(f"image_id {rec['image_id']} is not in {ann_path}: wrong --root?")
+        n_images += 1
+        boxes = np.array([xyxy(r["bbox"]) for r in rec["results"]], dtype=float).reshape(-1, 4)
+        n_pred += len(boxes)
+        gt = np.array([b for b, _ in truth[im["id"]]], dtype=float).reshape(-1, 4)
+        labels = [names[c] for _, c in truth[im["id"]]]
+        fp, fn, _, missed = error_kinds(boxes, gt)
+        for k, v in fp.items():
+            fp_all[k] += v
+        for k, v in fn.items():
+            fn_all[k] += v
+        miss = dict((g, kind) for kind, g in missed)
+        for g, kind in miss.items():
+            fn_label[kind, labels[g]] += 1
+        quad = np.array(im.get("front_quad") or [[0, 0], [im["width"], im["height"]]], float)
+        front_area = float(np.ptp(quad[:, 0]) * np.ptp(quad[:, 1])) or 1.0
+        for g, (b, lab) in enumerate(zip(gt, labels, strict=True)):
+            w, h = b[2] - b[0], b[3] - b[1]
+            rows.append({
+                "hit": g not in miss, "label": lab, "side": min(w, h),
+                "area": w * h / front_area, "distance": im.get("distance_m"),
+                "type": im.get("archetype"),
+            })  # fmt: skip
+    metrics_path = run / "metrics.json"
+    run_recall = None
+    if metrics_path.is_file() and fold is None:
+        run_recall = json.loads(metrics_path.read_text()).get("structure/recall")
+    return {
+        "fp": dict(fp_all), "fn": dict(fn_all), "fn_label": dict(fn_label), "rows": rows,
+        "n_pred": n_pred, "n_images": n_images, "run_recall": run_recall,
+    }  # fmt: skip
+
+
+def report(res: dict[str, Any]) -> None:
+    rows = res["rows"]
+    if not rows:
+        raise SystemExit("no true elements in the run's test images")
+    hits = np.array([r["hit"] for r in rows])
+    n_tp = int(hits.sum())
+    prec = n_tp / res["n_pred"] if res["n_pred"] else 0.0
+    check = (
+        ""
+        if res["run_recall"] is None
+        else f" (the run's structure/recall {res['run_recall']:.3f})"
+    )
+    print(f"{res['n_images']} images, {len(rows)} true elements, {res['n_pred']} selected")
+    print(f"recall {hits.mean():.3f}{check}, precision {prec:.3f}")
+    fn_total = sum(res["fn"].values())
+    fp_total = sum(res["fp"].values())
+    print(f"misses {fn_total}: " + ", ".join(f"{k} {v}" for k, v in res["fn"].items()))
+    for kind in res["fn"]:
+        per = {lab: v for (k, lab), v in res["fn_label"].items() if k == kind}
+        if per:
+            print(f"  {kind}: " + ", ".join(f"{lab} {v}" for lab, v in sorted(per.items())))
+    print(f"false positives {fp_total}: " + ", ".join(f"{k} {v}" for k, v in res["fp"].items()))
+    print("recall by label: " + " | ".join(
+        f"{lab}: {hits[[r['label'] == lab for r in rows]].mean():.3f} "
+        f"({sum(r['label'] == lab for r in rows)})"
+        for lab in sorted({r["label"] for r in rows})
+    ))  # fmt: skip
+    side = np.array([r["side"] for r in rows])
+    area = np.array([r["area"] for r in rows])
+    print("recall by shorter side: " + binned(side, hits, SIDE_BINS, " px"))
+    print("recall by share of the front: " + binned(area, hits, AREA_BINS, ""))
+    if all(r["distance"] is not None for r in rows):
+        dist = np.array([r["distance"] for r in rows], float)
+        print("recall by distance: " + binned(dist, hits, DIST_BINS, " m"))
+    if all(r["type"] is not None for r in rows):
+        types = sorted({r["type"] for r in rows})
+        print("recall by furniture type: " + " | ".join(
+            f"{t}: {hits[[r['type'] == t for r in rows]].mean():.3f} "
+            f"({sum(r['type'] == t for r in rows)})"
+            for t in types
+        ))  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run", help="the run's output folder, runs/outputs/RUN_ID")
+    ap.add_argument("--root", default="", help="the test set's folder (annotations.json)")
+    ap.add_argument("--fold", type=int, default=None, help="only this fold's test images")
+    args = ap.parse_args()
+    run = Path(args.run)
+    if not (run / "predictions.jsonl").is_file():
+        raise SystemExit(f"{run}: no predictions.jsonl (a run's folder is runs/outputs/RUN_ID)")
+    report(analyse(run, dataset_root(run, args.root), args.fold))
+
+
+if __name__ == "__main__":
+    main()

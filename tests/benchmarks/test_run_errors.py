@@ -1,0 +1,100 @@
+"""run_errors.py on a run folder written to disk: the dataset found from the run's config,
+the misses and false positives by kind and label, recall by size, and clear refusals."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
+sys.path.insert(0, str(BENCH))
+from run_errors import analyse, dataset_root  # noqa: E402
+
+
+def xywh(x0: float, y0: float, x1: float, y1: float) -> list[float]:
+    return [x0, y0, x1 - x0, y1 - y0]
+
+
+def write_run(tmp: Path) -> tuple[Path, Path]:
+    """A two-image test set (SPEC layout, annotations only) and a run that merges image 1's
+    two drawers, finds its door, and misses image 2's small drawer entirely."""
+    root = tmp / "data"
+    root.mkdir()
+    truth = {
+        1: [((0, 0, 100, 50), 2), ((0, 50, 100, 100), 2), ((100, 0, 200, 100), 1)],
+        2: [((10, 10, 30, 25), 2), ((50, 0, 200, 150), 1)],
+    }
+    ann = {
+        "images": [
+            {"id": i, "file_name": f"rgb/{i}.png", "width": 200, "height": 160,
+             "front_quad": [[0, 0], [200, 0], [200, 160], [0, 160]], "distance_m": 1.0 + i}
+            for i in truth
+        ],
+        "annotations": [
+            {"id": 10 * i + k, "image_id": i, "category_id": c, "bbox": xywh(*b),
+             "area": 1.0, "iscrowd": 0}
+            for i, els in truth.items() for k, (b, c) in enumerate(els)
+        ],
+        "categories": [{"id": 1, "name": "door"}, {"id": 2, "name": "drawer"},
+                       {"id": 3, "name": "shelf"}],
+    }  # fmt: skip
+    (root / "annotations.json").write_text(json.dumps(ann))
+    run = tmp / "runs" / "outputs" / "abc"
+    run.mkdir(parents=True)
+    preds = [
+        {"fold": 0, "image_id": 1, "results": [
+            {"bbox": xywh(0, 0, 100, 100), "label": "drawer"},
+            {"bbox": xywh(100, 0, 200, 100), "label": "door"}]},
+        {"fold": 1, "image_id": 2, "results": [
+            {"bbox": xywh(50, 0, 200, 150), "label": "door"}]},
+    ]  # fmt: skip
+    (run / "predictions.jsonl").write_text("\n".join(json.dumps(p) for p in preds) + "\n")
+    (run / "config.json").write_text(json.dumps({"data": {"name": "coco", "root": str(root)}}))
+    (run / "metrics.json").write_text(json.dumps({"structure/recall": 0.6}))
+    return run, root
+
+
+def test_counts_by_kind_label_and_size(tmp_path: Path) -> None:
+    run, root = write_run(tmp_path)
+    assert dataset_root(run, "") == root
+    res = analyse(run, root)
+    assert res["n_images"] == 2 and res["n_pred"] == 3
+    assert res["fn"] == {"merged": 2, "fragmented": 0, "shifted": 0, "uncovered": 1}
+    assert res["fn_label"] == {("merged", "drawer"): 2, ("uncovered", "drawer"): 1}
+    assert res["fp"]["merge"] == 1 and sum(res["fp"].values()) == 1
+    hits = {(r["label"], r["side"]): r["hit"] for r in res["rows"]}
+    assert hits == {("drawer", 50): False, ("door", 100): True, ("drawer", 15): False,
+                    ("door", 150): True}  # fmt: skip
+    one = analyse(run, root, fold=1)
+    assert one["n_images"] == 1 and one["fn"]["uncovered"] == 1 and one["fn"]["merged"] == 0
+
+
+def test_cli_prints_the_report_and_refuses_a_wrong_folder(tmp_path: Path) -> None:
+    run, _ = write_run(tmp_path)
+    script = str(BENCH / "run_errors.py")
+    out = subprocess.run([sys.executable, script, str(run)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "recall 0.400 (the run's structure/recall 0.600)" in out.stdout
+    assert "misses 3: merged 2" in out.stdout
+    assert "recall by label: door: 1.000 (2) | drawer: 0.000 (3)" in out.stdout
+    bad = subprocess.run([sys.executable, script, str(tmp_path)], capture_output=True, text=True)
+    assert bad.returncode != 0 and "no predictions.jsonl" in bad.stderr
+
+
+def test_synthetic_runs_find_their_cache_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run, _ = write_run(tmp_path)
+    (run / "config.json").write_text(json.dumps({"data": {"name": "synthetic", "n": 8, "seed": 3}}))
+    monkeypatch.chdir(tmp_path)
+    path = dataset_root(run, "")
+    assert path.parent == tmp_path / "runs" / "datasets" and path.name.startswith("synthetic-")
+    from furniseg.plugins.datasets.synthetic import SyntheticDataset
+
+    assert path.name == f"synthetic-{SyntheticDataset(n=8, seed=3).params().cache_key()}"
+    with pytest.raises(SystemExit, match="no annotations.json"):
+        analyse(run, path)
