@@ -33,14 +33,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import error_kinds  # noqa: E402
 
+from furniseg.core.geometry import xywh_to_xyxy  # noqa: E402
+
 SIDE_BINS = [0, 20, 30, 45, 70, 100, np.inf]  # px, the element's shorter side in the image
 AREA_BINS = [0, 0.02, 0.04, 0.08, 0.16, np.inf]  # element area / front area
 DIST_BINS = [0, 1.5, 2.0, 2.5, 3.0, np.inf]  # metres (images that carry distance_m)
-
-
-def xyxy(bbox: list[float]) -> list[float]:
-    x, y, w, h = bbox
-    return [x, y, x + w, y + h]
 
 
 def dataset_root(run: Path, root: str) -> Path:
@@ -75,6 +72,15 @@ def binned(values: np.ndarray, hits: np.ndarray, edges: list[float], unit: str) 
     return " | ".join(parts)
 
 
+def grouped(rows: list[dict[str, Any]], hits: np.ndarray, key: str) -> str:
+    """Recall (and count) per value of ``key``, in sorted order."""
+    values = [r[key] for r in rows]
+    return " | ".join(
+        f"{v}: {hits[[x == v for x in values]].mean():.3f} ({values.count(v)})"
+        for v in sorted(set(values))
+    )
+
+
 def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
     """Counts and per-element rows of one run (see the module docstring)."""
     ann_path = root / "annotations.json"
@@ -85,7 +91,7 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
     images = {im["id"]: im for im in ann["images"]}
     truth: dict[int, list[tuple[list[float], int]]] = defaultdict(list)
     for a in ann["annotations"]:
-        truth[a["image_id"]].append((xyxy(a["bbox"]), a["category_id"]))
+        truth[a["image_id"]].append((a["bbox"], a["category_id"]))
     fp_all: dict[str, int] = defaultdict(int)
     fn_all: dict[str, int] = defaultdict(int)
     fn_label: dict[tuple[str, str], int] = defaultdict(int)
@@ -99,16 +105,16 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
         if im is None:
             raise SystemExit(f"image_id {rec['image_id']} is not in {ann_path}: wrong --root?")
         n_images += 1
-        boxes = np.array([xyxy(r["bbox"]) for r in rec["results"]], dtype=float).reshape(-1, 4)
+        boxes = xywh_to_xyxy([r["bbox"] for r in rec["results"]])
         n_pred += len(boxes)
-        gt = np.array([b for b, _ in truth[im["id"]]], dtype=float).reshape(-1, 4)
+        gt = xywh_to_xyxy([b for b, _ in truth[im["id"]]])
         labels = [names[c] for _, c in truth[im["id"]]]
         fp, fn, _, missed = error_kinds(boxes, gt)
         for k, v in fp.items():
             fp_all[k] += v
         for k, v in fn.items():
             fn_all[k] += v
-        miss = dict((g, kind) for kind, g in missed)
+        miss = {g: kind for kind, g in missed}
         for g, kind in miss.items():
             fn_label[kind, labels[g]] += 1
         quad = np.array(im.get("front_quad") or [[0, 0], [im["width"], im["height"]]], float)
@@ -152,11 +158,7 @@ def report(res: dict[str, Any]) -> None:
         if per:
             print(f"  {kind}: " + ", ".join(f"{lab} {v}" for lab, v in sorted(per.items())))
     print(f"false positives {fp_total}: " + ", ".join(f"{k} {v}" for k, v in res["fp"].items()))
-    print("recall by label: " + " | ".join(
-        f"{lab}: {hits[[r['label'] == lab for r in rows]].mean():.3f} "
-        f"({sum(r['label'] == lab for r in rows)})"
-        for lab in sorted({r["label"] for r in rows})
-    ))  # fmt: skip
+    print("recall by label: " + grouped(rows, hits, "label"))
     side = np.array([r["side"] for r in rows])
     area = np.array([r["area"] for r in rows])
     print("recall by shorter side: " + binned(side, hits, SIDE_BINS, " px"))
@@ -165,12 +167,7 @@ def report(res: dict[str, Any]) -> None:
         dist = np.array([r["distance"] for r in rows], float)
         print("recall by distance: " + binned(dist, hits, DIST_BINS, " m"))
     if all(r["type"] is not None for r in rows):
-        types = sorted({r["type"] for r in rows})
-        print("recall by furniture type: " + " | ".join(
-            f"{t}: {hits[[r['type'] == t for r in rows]].mean():.3f} "
-            f"({sum(r['type'] == t for r in rows)})"
-            for t in types
-        ))  # fmt: skip
+        print("recall by furniture type: " + grouped(rows, hits, "type"))
 
 
 def main() -> None:
