@@ -67,6 +67,7 @@ def features(
     handles: bool = False,
     recess: bool = False,
     shape: str = "full",
+    handle_spread: bool = False,
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
@@ -76,7 +77,9 @@ def features(
     handles off where an element's sit), ``recess`` (with depth) how far behind its nearest
     surroundings the rest of them and its surface lie (``cues.depth_recess``); ``shape``
     which shape cues (``cues.geometry``: ``full``, ``scale_free`` without the box's size,
-    ``none``)."""
+    ``none``); ``handle_spread`` (with ``handles``) adds how spread out the handle mass is
+    across the box's width and height (``handles.SPREAD_FEATURES``: a merge of two
+    elements holds their handles apart)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     feats = [map_cues(front.gray, boxes, valley_sign=-1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
@@ -89,9 +92,9 @@ def features(
         if recess:
             feats.append(depth_recess(front.depth, boxes))
         if handles:
-            feats.append(depth_handle_cues(front.depth, boxes))
+            feats.append(depth_handle_cues(front.depth, boxes, spread=handle_spread))
     if handles:
-        feats.append(rgb_handle_cues(front.gray, boxes))
+        feats.append(rgb_handle_cues(front.gray, boxes, spread=handle_spread))
     feats.append(geometry(boxes, (front.height, front.width), shape))
     return np.concatenate(feats, axis=1)
 
@@ -173,6 +176,7 @@ class LearnedObjectness(Objectness):
         rounds: int = 1,
         steps: bool = False,
         handles: bool = False,
+        handle_spread: bool = False,
         copies: int = 0,
         edge_cues: bool = False,
         recess: bool = False,
@@ -194,6 +198,7 @@ class LearnedObjectness(Objectness):
         self.rounds = rounds
         self.steps = steps
         self.handles = handles
+        self.handle_spread = handle_spread
         self.copies = copies
         self.edge_cues = edge_cues
         self.recess = recess
@@ -259,6 +264,7 @@ class LearnedObjectness(Objectness):
             self.handles,
             self.recess,
             self.shape,
+            self.handle_spread,
         )
         if not self.edge_cues:
             return x

@@ -25,7 +25,7 @@ from furniseg.plugins.objectness.cues import (
     map_cues,
 )
 from furniseg.plugins.objectness.learned import features, jittered
-from furniseg.plugins.weighting.handles import HANDLE_FEATURES
+from furniseg.plugins.weighting.handles import HANDLE_FEATURES, SPREAD_FEATURES
 
 
 def chest(seed: int, depth: bool = True) -> tuple[Front, np.ndarray, np.ndarray]:
@@ -258,6 +258,10 @@ def test_optional_cues_add_their_columns():
         1
     ] + len(HANDLE_FEATURES)
     assert np.isfinite(both).all()
+    spread = features(front, gt, True, handles=True, handle_spread=True)
+    plain = features(front, gt, True, handles=True)
+    assert spread.shape[1] == plain.shape[1] + 2 * len(SPREAD_FEATURES)
+    assert features(front, gt, True, handle_spread=True).shape[1] == base  # needs handles
 
 
 def test_jittered_copy_changes_the_pixels_not_the_truth():
