@@ -201,12 +201,19 @@ def handle_features(
         axis=1,
     )
     if spread:
-        feats = np.c_[feats, _spreads(m64, ii, ix, iy, (x0, x1, y0, y1), total, safe)]
+        feats = np.c_[feats, _spreads(m64, ix, iy, (x0, x1, y0, y1), total, safe)]
     feats[~has] = 0.0
     return np.nan_to_num(feats, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-def _spreads(m64, ii, ix, iy, inner, total, safe):  # noqa: ANN001, ANN202
+def _spreads(
+    m64: np.ndarray,
+    ix: np.ndarray,
+    iy: np.ndarray,
+    inner: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    total: np.ndarray,
+    safe: np.ndarray,
+) -> np.ndarray:
     """(N, 2): the standard deviation of the mass's column and row inside each box's inner
     part, over the part's width and height (0 for one point-like handle, ~0.5 for two
     blobs at opposite sides)."""
