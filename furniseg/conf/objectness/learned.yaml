@@ -16,7 +16,7 @@ steps: false         # with depth: signed depth steps at the sides (a shelf is a
 recess: true         # with depth: how far behind its nearest surroundings the rest of them lie (cues.depth_recess; docs/objectness.md)
 shape: full          # shape cues: full (+ size relative to the front), scale_free (aspect, border distance), none
 handles: true        # handle layout inside the box (weighting.handles detectors, unlearned); session 12: fewer merges, F1 +0.7, combined +1.3 depth on (docs/objectness.md)
-handle_spread: false # with handles: how spread out the handle mass is across the box (a merge holds its handles apart)
+handle_spread: false # with handles: how spread out the handle mass is across the box; sessions 13-14: F1 +0.3 / -0.6 on two data seeds and more merges, so off (docs/objectness.md)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0
