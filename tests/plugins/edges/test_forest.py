@@ -96,3 +96,15 @@ def test_fit_without_ground_truth_is_an_input_error():
     empty = Front(f.sample_id, f.rgb, None, f.H)
     with pytest.raises(InputError, match="edges=forest"):
         EDGES.build(SMALL).fit([empty])
+
+
+def test_the_forest_does_not_depend_on_n_jobs(train):
+    """The fronts' filters run in threads with n_jobs > 1; the training pixels are drawn in
+    the fronts' order either way, so the trees are the same (a front without boxes in the
+    middle is skipped by both)."""
+    f = train[2]
+    fronts = [*train[:2], Front(f.sample_id, f.rgb, f.depth, f.H), *train[3:]]
+    one = EDGES.build(SMALL, use_depth=True, n_jobs=1).fit(fronts)
+    two = EDGES.build(SMALL, use_depth=True, n_jobs=2).fit(fronts)
+    for front in (train[0], train[2]):
+        np.testing.assert_array_equal(one.detect(front).strength, two.detect(front).strength)
