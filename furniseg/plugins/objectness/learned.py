@@ -236,7 +236,7 @@ class LearnedObjectness(Objectness):
         # one stage: asked for, or the stack could not learn (a half, or the real pools
         # alone, without both classes -- e.g. no proposal matching any element)
         pools = [p for g in groups for p in g]
-        clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows, self._alone())
+        clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
         self.first_ = [clf] if clf is not None else []
         return self
 
@@ -310,23 +310,16 @@ class LearnedObjectness(Objectness):
                 )
             ]
         last = self._fit([x for h in inputs for x, _ in h], [y for h in inputs for _, y in h],
-                         self.max_rows, self._alone())  # fmt: skip
+                         self.max_rows)  # fmt: skip
         if last is None:
             return False
         self.first_, self.middle_, self.second_ = stacks[0], stacks[1:], last
         return True
 
-    def _alone(self) -> int:
-        """Threads for a fit that nothing else runs beside (the last stage, or the only
-        one): the run's cores, at most 2 (on 40,000 rows, 2 threads fit in 0.7x the wall
-        time of one, the same trees; more were not measured)."""
-        return max(1, min(2, effective_n_jobs(self.n_jobs)))
-
     def _fit(
-        self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int, threads: int = 1
+        self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int
     ) -> BinnedBoosting | None:
-        """One boosted ensemble on at most ``rows`` random rows in ``threads`` OpenMP
-        threads (the trees do not depend on them); None without both classes."""
+        """One boosted ensemble on at most ``rows`` random rows; None without both classes."""
         x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
         if len(np.unique(y)) < 2:
             return None
@@ -344,10 +337,11 @@ class LearnedObjectness(Objectness):
             early_stopping=False,
             random_state=self.seed,
         )
-        # one thread by default: OpenMP workers spin on a shared, busy machine (50x slower
-        # predictions measured at load 7 on 2 cores), and the runner parallelises over
-        # images and the stack's halves instead; a fit that runs alone gets the run's cores
-        with threadpool_limits(threads):
+        # one thread: OpenMP workers spin on a shared, busy machine (50x slower predictions
+        # measured at load 7 on 2 cores; session 14: on 40,000 rows two threads fit in 9 s
+        # against 13 s on a quiet machine, but in 58-100 s against 12 s beside a 2-core job),
+        # and the runner parallelises over images and the stack's halves instead
+        with threadpool_limits(1):
             return clf.fit(x, y)
 
     def score(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> np.ndarray:
