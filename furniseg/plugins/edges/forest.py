@@ -202,27 +202,27 @@ class ForestEdges(EdgeDetector):
         on two cores), at most twice as many fronts' maps in memory; the pixels are then
         drawn in order, so the forest is the same for any ``n_jobs``."""
 
-        def one(front: Front) -> tuple[np.ndarray, np.ndarray]:
-            maps, score = ch.features(front)
-            return maps, candidates(score, ch.thr, self.max_candidates)
-
         n = effective_n_jobs(self.n_jobs)
         if n <= 1 or len(fronts) < 2:
-            yield from map(one, fronts)
+            yield from (self._candidate_maps(f, ch) for f in fronts)
             return
         with ThreadPoolExecutor(n) as pool:
             pending: deque[Future[tuple[np.ndarray, np.ndarray]]] = deque()
             for front in fronts:
-                pending.append(pool.submit(one, front))
+                pending.append(pool.submit(self._candidate_maps, front, ch))
                 if len(pending) >= 2 * n:
                     yield pending.popleft().result()
             while pending:
                 yield pending.popleft().result()
 
+    def _candidate_maps(self, front: Front, ch: _Channel) -> tuple[np.ndarray, np.ndarray]:
+        """(feature maps, flat indices of the candidate pixels) of one front and channel."""
+        maps, score = ch.features(front)
+        return maps, candidates(score, ch.thr, self.max_candidates)
+
     def _probability(self, front: Front, ch: _Channel) -> np.ndarray:
         h, w = front.height, front.width
-        maps, score = ch.features(front)
-        cand = candidates(score, ch.thr, self.max_candidates)
+        maps, cand = self._candidate_maps(front, ch)
         prob = np.zeros(h * w, np.float32)
         if cand.size:
             forest = self.forests_[ch.name]
