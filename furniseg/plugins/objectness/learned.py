@@ -338,8 +338,9 @@ class LearnedObjectness(Objectness):
             random_state=self.seed,
         )
         # one thread: OpenMP workers spin on a shared, busy machine (50x slower predictions
-        # measured at load 7 on 2 cores; session 14: on 40,000 rows two threads fit in 9 s
-        # against 13 s on a quiet machine, but in 58-100 s against 12 s beside a 2-core job),
+        # measured at load 7 on 2 cores; session 14, `benchmarks/bench_boosting.py --rows
+        # 40000 --features 100 --threads 2`: two threads fit 1.6x faster on a quiet machine,
+        # 3.3x slower beside a 2-core job),
         # and the runner parallelises over images and the stack's halves instead
         with threadpool_limits(1):
             return clf.fit(x, y)
