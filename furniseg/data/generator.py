@@ -10,7 +10,7 @@ from furniseg.core.types import Sample
 from furniseg.data.layout import Layout, make_layout
 from furniseg.data.params import GeneratorParams
 from furniseg.data.render import Camera, render
-from furniseg.data.scene import build_scene
+from furniseg.data.scene import Scene, build_scene
 from furniseg.data.sensor import camera_rgb, kinect_depth
 
 
@@ -32,7 +32,7 @@ def generate_sample(params: GeneratorParams, index: int) -> Sample:
     scene = build_scene(
         layout, cam, rng, params.distance_min, params.distance_max, params.p_objects
     )
-    out = render(scene.quads, scene.mats, cam, scene.light, scene.recesses, scene.occluder)
+    out = _render(scene, cam, params.supersample)
     rgb = camera_rgb(out["rgb"], rng, params.noise, params.p_jpeg)
     if params.depth_noise:
         depth = kinect_depth(out["depth"], out["cos"], rng, out["missing"])
@@ -50,6 +50,26 @@ def generate_sample(params: GeneratorParams, index: int) -> Sample:
         file_name=f"rgb/{stem}.png",
         meta={"archetype": layout.archetype, "distance_m": round(scene.distance, 4)},
     )
+
+
+def _render(scene: Scene, cam: Camera, s: int) -> dict[str, np.ndarray]:
+    """The scene's linear radiance, depth, incidence and missing-reading maps at ``cam``'s
+    pixels; ``s`` > 1 casts s x s rays per pixel, evenly over its area, and averages their
+    radiance (a box filter, as a sensor pixel integrates light), while depth, incidence and
+    missing readings are those of one ray per pixel -- the centre ray for odd ``s`` (then
+    exactly the ``s`` = 1 maps), the one a quarter pixel down-right of it for ``s`` = 2 --
+    since a depth sensor reports a depth, not a mean of two surfaces'."""
+    args = (scene.quads, scene.mats)
+    rest = (scene.light, scene.recesses, scene.occluder)
+    if s == 1:
+        return render(*args, cam, *rest)
+    fine = render(*args, Camera(cam.f * s, cam.width * s, cam.height * s), *rest)
+    H, W = cam.height, cam.width
+    rgb = fine["rgb"].reshape(H, s, W, s, 3).mean(axis=(1, 3), dtype=np.float64)
+    c = s // 2
+    out = {k: np.ascontiguousarray(v[c::s, c::s]) for k, v in fine.items() if k != "rgb"}
+    out["rgb"] = rgb.astype(np.float32)
+    return out
 
 
 def generate(params: GeneratorParams) -> Iterator[Sample]:

@@ -29,6 +29,11 @@ class GeneratorParams:
     noise: float = 1.0  # scales RGB sensor noise and blur (0 = clean images)
     p_objects: float = 0.5  # chance that an open compartment holds objects
     depth_noise: bool = True  # Kinect noise, quantisation and missing readings
+    # rays per pixel side: 1 casts one ray through each pixel's centre (an element's 2-6 mm
+    # gap is there or not); s > 1 averages s x s rays per pixel, as a lens and sensor
+    # integrate light (a gap narrower than a pixel shows as a fainter line); depth and the
+    # sensor model stay those of the pixel's centre ray (odd s) or the one next to it
+    supersample: int = 1
 
     def __post_init__(self) -> None:
         checks = [
@@ -43,6 +48,11 @@ class GeneratorParams:
             (0.0 <= self.p_jpeg <= 1.0, "p_jpeg", "must be in [0, 1]"),
             (self.noise >= 0.0, "noise", "must be >= 0"),
             (0.0 <= self.p_objects <= 1.0, "p_objects", "must be in [0, 1]"),
+            (
+                isinstance(self.supersample, int) and 1 <= self.supersample <= 8,
+                "supersample",
+                "must be an integer in 1..8",
+            ),
         ]
         for ok, key, msg in checks:
             if not ok:
@@ -75,7 +85,10 @@ class GeneratorParams:
         return cls(**out)
 
     def cache_key(self) -> str:
-        blob = json.dumps({"version": GENERATOR_VERSION, **asdict(self)}, sort_keys=True)
+        fields_ = asdict(self)
+        if fields_["supersample"] == 1:  # the set before the knob existed: keep its key
+            del fields_["supersample"]
+        blob = json.dumps({"version": GENERATOR_VERSION, **fields_}, sort_keys=True)
         return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
     def as_dict(self) -> dict[str, Any]:

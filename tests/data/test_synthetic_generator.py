@@ -5,9 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from furniseg.core.errors import ConfigError
 from furniseg.core.types import LABELS
-from furniseg.data.generator import generate_sample, layout_for
+from furniseg.data.generator import _render, generate_sample, layout_for
+from furniseg.data.materials import Material
 from furniseg.data.params import GeneratorParams
+from furniseg.data.render import Camera, Light, Quad
+from furniseg.data.scene import Scene
 from furniseg.data.sensor import axial_sigma, kinect_depth
 
 N = 8
@@ -137,3 +141,54 @@ def test_lateral_noise_moves_depth_edges_by_sigma_l():
     want = norm.sf(0.5 / 0.8)  # sigma_L = 0.8 px at a frontal surface
     assert abs(far_share - want) < 0.03
     assert np.mean(noisy[:, 45][noisy[:, 45] > 0] > 1.5) < 0.01
+
+
+def _gap_scene(gap_px: float) -> Scene:
+    """Two white panels 2 m away with a vertical gap ``gap_px`` pixels wide between them,
+    in front of a black back board, centred between two pixel centres (x = 32)."""
+    cam = Camera(500.0, 64, 48)
+    z = 2.0
+    x_gap = (32.0 - cam.cx) * z / cam.f  # the boundary between pixels 31 and 32
+    half = 0.5 * gap_px * z / cam.f
+    flat = np.zeros((256, 256))  # the textures are 256 x 256 tiles; flat = no texture
+    white = Material("plain", np.ones(3), flat, flat)
+    black = Material("plain", np.zeros(3), flat, flat)
+    quads = [
+        Quad(2, z, (-1.0, x_gap - half), (-1.0, 1.0), 0),
+        Quad(2, z, (x_gap + half, 1.0), (-1.0, 1.0), 0),
+        Quad(2, z + 0.05, (-1.0, 1.0), (-1.0, 1.0), 1),
+    ]
+    light = Light(np.array([0.0, 0.0, 1.0]), 1.0, 0.0, np.ones(3))
+    return Scene(
+        quads, [white, black], cam, light, [], None, np.zeros((0, 4)), np.zeros(0), None, z
+    )
+
+
+def test_supersampling_shows_a_gap_narrower_than_a_pixel():
+    """One ray per pixel misses a 0.6 px gap between pixel centres; 3 x 3 rays see it as a
+    column 0.6 x 3 / 3 = 60 % darker (2 of 3 ray columns of pixel 31 or 32 fall in it at most),
+    and depth stays the centre ray's."""
+    scene = _gap_scene(0.6)
+    one = _render(scene, scene.cam, 1)
+    nine = _render(scene, scene.cam, 3)
+    assert one["rgb"].min() > 0.99  # the gap is gone
+    dark = 1.0 - nine["rgb"][:, :, 0].mean(axis=0)
+    assert np.argmax(dark) in (31, 32) and dark.max() >= 0.3
+    assert np.allclose(np.delete(dark, [31, 32]), 0.0)
+    assert np.array_equal(one["depth"], nine["depth"])
+
+
+def test_supersampling_keeps_the_scene_and_depth():
+    a = generate_sample(GeneratorParams(n=1, seed=3), 0)
+    b = generate_sample(GeneratorParams(n=1, seed=3, supersample=3), 0)
+    assert np.array_equal(a.boxes, b.boxes) and np.array_equal(a.labels, b.labels)
+    assert np.array_equal(a.depth, b.depth)  # odd s: the centre ray's depth, same noise
+    diff = np.abs(a.rgb.astype(int) - b.rgb.astype(int)).max(axis=2)
+    assert 0.0 < np.mean(diff > 20) < 0.1  # only at edges and fine texture
+
+
+def test_supersample_one_keeps_the_cache_key_of_the_set_before_the_knob():
+    assert GeneratorParams().cache_key() == "9aaec65fb8db"  # the built-in set's cache folder
+    assert GeneratorParams(supersample=3).cache_key() != GeneratorParams().cache_key()
+    with pytest.raises(ConfigError, match="supersample"):
+        GeneratorParams(supersample=0)

@@ -12,3 +12,4 @@ p_jpeg: 0.3         # share of images with JPEG artefacts
 noise: 1.0          # RGB noise/blur scale (0 = clean)
 p_objects: 0.5      # chance of objects inside an open compartment
 depth_noise: true   # Kinect noise, quantisation, missing readings
+supersample: 1      # rays per pixel side (3: 9 rays averaged, a sub-pixel gap shows faintly)

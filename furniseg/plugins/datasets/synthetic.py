@@ -32,6 +32,7 @@ class SyntheticDataset(Dataset):
         noise: float = 1.0,
         p_objects: float = 0.5,
         depth_noise: bool = True,
+        supersample: int = 1,
     ) -> None:
         self.n = n
         self.seed = seed
@@ -45,6 +46,7 @@ class SyntheticDataset(Dataset):
         self.noise = noise
         self.p_objects = p_objects
         self.depth_noise = depth_noise
+        self.supersample = supersample
 
     def params(self) -> GeneratorParams:
         keys = set(asdict(GeneratorParams()))
