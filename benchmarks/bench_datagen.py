@@ -1,6 +1,9 @@
 """Seconds per image of the synthetic generator on one core (render + sensors + writing).
 
-python benchmarks/bench_datagen.py [n=20]
+python benchmarks/bench_datagen.py [n=20] [KEY=VALUE ...]
+
+Any generator parameter can be set (``supersample=3``, ``width=1280``, ...; the list is
+``GeneratorParams``); the default is the built-in set's (seed 0).
 """
 
 from __future__ import annotations
@@ -22,8 +25,10 @@ from furniseg.data.params import GeneratorParams  # noqa: E402
 
 def main(argv: list[str]) -> None:
     cv2.setNumThreads(1)  # one core, as the requirement is stated
-    n = int(dict(a.split("=", 1) for a in argv).get("n", 20))
-    params = GeneratorParams(n=n, seed=0)
+    args = dict(a.split("=", 1) for a in argv)
+    args.setdefault("n", "20")
+    params = GeneratorParams.from_strings(args)
+    n = params.n
     generate_sample(params, 0)  # warm-up (imports, first allocations)
     wall, cpu = time.perf_counter(), time.process_time()
     samples = [generate_sample(params, i) for i in range(n)]
@@ -32,7 +37,10 @@ def main(argv: list[str]) -> None:
         wall, cpu = time.perf_counter(), time.process_time()
         write_dataset(tmp, samples)
         wr_wall, wr_cpu = time.perf_counter() - wall, time.process_time() - cpu
-    print(f"images: {n} (640x480, seed 0)")
+    print(
+        f"images: {n} ({params.width}x{params.height}, seed {params.seed}, "
+        f"supersample {params.supersample})"
+    )
     print(f"generate  s/image: wall {gen_wall / n:.3f}  cpu {gen_cpu / n:.3f}")
     print(f"write     s/image: wall {wr_wall / n:.3f}  cpu {wr_cpu / n:.3f}")
     total = (gen_cpu + wr_cpu) / n

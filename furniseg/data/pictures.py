@@ -1,5 +1,7 @@
 """Pictures of a dataset: a contact sheet with the ground truth drawn and an RGB/depth/GT
-triple. ``python -m furniseg.data.pictures [out=docs/images] [n=160] [seed=0]``."""
+triple. ``python -m furniseg.data.pictures [out=docs/images] [n=160] [seed=0]``;
+``... aa=INDEX [seed=1]`` instead writes the front of image INDEX rendered with one ray per
+pixel beside 3 x 3 rays per pixel (``supersample``), enlarged 3 x."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import cv2
 import numpy as np
 
 from furniseg.core.types import Sample
+from furniseg.data.params import GeneratorParams
 
 COLORS = {
     0: (230, 60, 40),
@@ -66,6 +69,20 @@ def triple(s: Sample) -> np.ndarray:
     )
 
 
+def supersample_pair(params: GeneratorParams, index: int, zoom: int = 3) -> np.ndarray:
+    """The front of image ``index`` with one ray per pixel (left) and 3 x 3 (right)."""
+    from dataclasses import replace
+
+    from furniseg.data.generator import generate_sample
+
+    one = generate_sample(replace(params, supersample=1), index)
+    nine = generate_sample(replace(params, supersample=3), index)
+    q = one.front_quad if one.front_quad is not None else np.array([[0, 0], one.rgb.shape[1::-1]])
+    (x0, y0), (x1, y1) = np.floor(q.min(axis=0)).astype(int), np.ceil(q.max(axis=0)).astype(int)
+    pair = np.concatenate([one.rgb[y0:y1, x0:x1], nine.rgb[y0:y1, x0:x1]], axis=1)
+    return cv2.resize(pair, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_NEAREST)
+
+
 def save_rgb(path: Path, img: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
@@ -73,11 +90,15 @@ def save_rgb(path: Path, img: np.ndarray) -> None:
 
 def main(argv: list[str]) -> int:
     from furniseg.data.generator import generate
-    from furniseg.data.params import GeneratorParams
 
     args = dict(a.split("=", 1) for a in argv)
     out = Path(args.pop("out", "docs/images"))
     index = int(args.pop("triple", "26"))
+    aa = args.pop("aa", None)
+    if aa is not None:
+        params = GeneratorParams.from_strings({"n": str(int(aa) + 1), **args})
+        save_rgb(out / "dataset_supersample.png", supersample_pair(params, int(aa)))
+        return 0
     samples = list(generate(GeneratorParams.from_strings(args)))
     save_rgb(out / "dataset_contact_sheet.png", contact_sheet(samples))
     save_rgb(out / "dataset_triple.png", triple(samples[min(index, len(samples) - 1)]))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -192,3 +193,15 @@ def test_supersample_one_keeps_the_cache_key_of_the_set_before_the_knob():
     assert GeneratorParams(supersample=3).cache_key() != GeneratorParams().cache_key()
     with pytest.raises(ConfigError, match="supersample"):
         GeneratorParams(supersample=0)
+
+
+def test_the_supersample_picture_puts_both_renderings_of_the_front_side_by_side(tmp_path):
+    from furniseg.data.pictures import main
+
+    assert main([f"out={tmp_path}", "aa=0", "seed=3", "width=160", "height=120", "focal=131"]) == 0
+    img = cv2.imread(str(tmp_path / "dataset_supersample.png"))
+    s = generate_sample(GeneratorParams(n=1, seed=3, width=160, height=120, focal=131.0), 0)
+    (x0, y0), (x1, y1) = np.floor(s.front_quad.min(0)), np.ceil(s.front_quad.max(0))
+    assert img.shape[:2] == (3 * (y1 - y0), 6 * (x1 - x0))
+    left, right = np.split(img, 2, axis=1)
+    assert not np.array_equal(left, right)
