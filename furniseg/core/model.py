@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import logging
 import os
 import pickle
 import re
@@ -35,6 +36,7 @@ import numpy as np
 
 from furniseg import __version__
 from furniseg.core.errors import ConfigError, InputError
+from furniseg.core.versions import differences, library_versions
 
 FORMAT = "furniseg-model"
 FORMAT_VERSION = 1
@@ -42,6 +44,7 @@ MODEL_FILE = "model.json"
 MAX_MODEL_BYTES = 100 * 1024 * 1024
 RUN_ID_RE = re.compile(r"^[0-9a-fA-F]{32}$")
 _JSON_SCALARS = (bool, int, float, str, type(None))
+log = logging.getLogger("furniseg.model")
 
 
 # --- encoding of state values ---------------------------------------------------------------
@@ -135,9 +138,7 @@ def _sha256(path: Path) -> str:
 
 
 def _versions() -> dict[str, str]:
-    import sklearn
-
-    return {"furniseg": __version__, "numpy": np.__version__, "scikit-learn": sklearn.__version__}
+    return {"furniseg": __version__, **library_versions()}
 
 
 # --- save ---------------------------------------------------------------------------------
@@ -322,6 +323,17 @@ def load_folder(folder: str | os.PathLike[str]) -> Any:
                     setattr(obj, k, v)
     pipe.fitted_ = bool(meta.get("fitted", True))
     pipe.model_dir_ = str(folder)
+    saved_versions = meta.get("versions")
+    changed = differences(saved_versions) if isinstance(saved_versions, dict) else []
+    if changed:
+        # the model still loads and runs; its outputs may differ from the saving run's in
+        # the last digits, which thresholds can turn into another box (docs/results.md)
+        log.warning(
+            "model %s was saved with other library versions (%s): predictions can differ "
+            "slightly from those of the run that saved it",
+            folder,
+            ", ".join(changed),
+        )
     pipe.model_id_ = hashlib.sha256((folder / MODEL_FILE).read_bytes()).hexdigest()[:16]
     return pipe
 

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from furniseg import __version__
+from furniseg.core.versions import version_tags
 
 PARENT_ENV = "FURNISEG_PARENT_RUN_ID"
 PARENT_FILE = "mlflow_parent_run_id"
@@ -218,6 +219,7 @@ class Run:
             "furniseg.version": __version__,
             "mlflow.source.git.commit": git_commit(),
             UID_TAG: uuid.uuid4().hex,
+            **version_tags(),  # furniseg.lib.numpy ...: figures are comparable when these agree
             **hydra_choices(),
         }
         if name:

@@ -194,3 +194,22 @@ def test_real_plugins_round_trip(tmp_path):
     pipe = Pipeline(cfg).fit([T.furniture(i, 150, 200) for i in range(12)])
     loaded = M.load_model(M.save_model(pipe, tmp_path / "real"))
     same_predictions(pipe, loaded, [T.furniture(i, 150, 200) for i in (70, 71)])
+
+
+def test_versions_recorded_and_a_change_warned_on_load(pipe, saved, caplog):
+    import cv2
+    import sklearn
+
+    meta = json.loads((saved / "model.json").read_text())
+    v = meta["versions"]
+    assert v["numpy"] == np.__version__ and v["scikit-learn"] == sklearn.__version__
+    assert v["opencv"].startswith(cv2.__version__) and v["furniseg"] == M.__version__
+    with caplog.at_level("WARNING", logger="furniseg.model"):
+        M.load_model(saved)  # the same install: nothing to say
+    assert not [r for r in caplog.records if "library versions" in r.getMessage()]
+    _edit_meta(saved, lambda m: m["versions"].update(opencv="0.0.1", gone="1.0"))
+    with caplog.at_level("WARNING", logger="furniseg.model"):
+        loaded = M.load_model(saved)  # still loads and predicts the same
+    (rec,) = [r for r in caplog.records if "library versions" in r.getMessage()]
+    assert f"opencv 0.0.1 -> {v['opencv']}" in rec.getMessage() and "gone" not in rec.getMessage()
+    same_predictions(pipe, loaded, [T.furniture(40)])

@@ -158,6 +158,11 @@ def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
     assert sorted(h.step for h in hist) == [0, 1]
     assert run.data.params["protocol.folds"] == "2"
     assert run.data.tags["furniseg.version"]
+    from furniseg.core.versions import library_versions
+
+    # the numerical libraries behind the figures, so two runs can be checked as comparable
+    for lib, ver in library_versions().items():
+        assert run.data.tags[f"furniseg.lib.{lib}"] == ver, lib
     arts = {a.path for a in client.list_artifacts(run.info.run_id)}
     assert {"predictions_coco.json", "metrics.json", "config.json", "overlays"} <= arts
 

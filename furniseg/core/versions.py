@@ -1,0 +1,67 @@
+"""The versions of the numerical libraries a result depends on.
+
+A run's figures depend on more than furniseg's code: the pipeline thresholds continuous
+values (candidate edge pixels, forest and boosting splits, line scores, the sampler's
+acceptances), so a rounding difference of one unit in the last place in a library's filter
+can change a decision and everything after it. Measured (docs/results.md, "Reproducibility"):
+opencv-python-headless 5.0.0 → 5.1.0 changes ``cv2.Sobel`` on float32 images by at most
+2.4e-7 and moves the main job's F1 by 1.8 points. So every MLflow run is tagged with these
+versions (``furniseg.lib.<name>``) and every saved model records them in ``model.json``:
+two runs are comparable to the digit only when their tags agree.
+"""
+
+from __future__ import annotations
+
+import platform
+from importlib import metadata
+
+# (tag name, distributions that provide it, first found wins)
+LIBRARIES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("numpy", ("numpy",)),
+    ("scipy", ("scipy",)),
+    ("scikit-learn", ("scikit-learn",)),
+    (
+        "opencv",
+        (
+            "opencv-python-headless",
+            "opencv-python",
+            "opencv-contrib-python-headless",
+            "opencv-contrib-python",
+        ),
+    ),
+    ("numba", ("numba",)),
+    ("hydra-core", ("hydra-core",)),
+    ("omegaconf", ("omegaconf",)),
+    ("mlflow", ("mlflow", "mlflow-skinny")),
+)
+TAG_PREFIX = "furniseg.lib."
+
+
+def library_versions() -> dict[str, str]:
+    """``{"python": "3.11.2", "numpy": "2.4.6", "opencv": "5.1.0.95", ...}``; a library that
+    is not installed is left out (numba is optional)."""
+    out = {"python": platform.python_version()}
+    for name, dists in LIBRARIES:
+        for dist in dists:
+            try:
+                out[name] = metadata.version(dist)
+                break
+            except metadata.PackageNotFoundError:
+                continue
+    return out
+
+
+def version_tags() -> dict[str, str]:
+    """:func:`library_versions` as MLflow tags (``furniseg.lib.numpy`` ...)."""
+    return {TAG_PREFIX + k: v for k, v in library_versions().items()}
+
+
+def differences(saved: dict[str, str], current: dict[str, str] | None = None) -> list[str]:
+    """``"opencv 5.0.0.93 -> 5.1.0.95"`` for every library whose saved version differs from
+    the installed one (libraries missing on either side are skipped)."""
+    now = library_versions() if current is None else current
+    return [
+        f"{k} {saved[k]} -> {now[k]}"
+        for k in sorted(saved)
+        if k in now and k != "furniseg" and str(saved[k]) != now[k]
+    ]
