@@ -94,6 +94,7 @@ def compare(
                 tables.table3(rows, confusions),
                 tables.fig6_table(rows),
                 tables.extra_table(rows),
+                *filter(None, [tables.versions_table(rows)]),
             ]
         )
         + "\n"
@@ -116,6 +117,11 @@ def compare(
                 "depth": r.depth,
                 "energy": r.energy,
                 "metrics": r.metrics,
+                "versions": {
+                    k.removeprefix("furniseg.lib."): v
+                    for k, v in r.tags.items()
+                    if k.startswith("furniseg.lib.")
+                },
             }
             for r in rows
         ],

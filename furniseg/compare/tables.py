@@ -127,3 +127,23 @@ def extra_table(rows: Sequence[RunRow]) -> str:
             cells.append(pct(v) if is_pct else ("–" if v is None else f"{v:.3g}"))
         out.append(cells)
     return "### Proposals and timing\n\n" + _table(head, out)
+
+
+def versions_table(rows: Sequence[RunRow]) -> str | None:
+    """The libraries whose versions (``furniseg.lib.*`` tags) differ between the runs, one
+    column per run; None when they agree. Rounding differences between library releases
+    can move a run's figures by a point or two (docs/results.md, "Reproducibility"), so a
+    comparison across installs says so."""
+    pre = "furniseg.lib."
+    libs = sorted({k[len(pre) :] for r in rows for k in r.tags if k.startswith(pre)})
+    differ = [lib for lib in libs if len({r.tags.get(pre + lib, "–") for r in rows}) > 1]
+    if not differ:
+        return None
+    head = ["library", *(r.label for r in rows)]
+    out = [[lib, *(r.tags.get(pre + lib, "–") for r in rows)] for lib in differ]
+    return (
+        "### Library versions differ\n\n"
+        "These runs were made with different installs; a difference of a point or two "
+        'between them can come from the libraries\' rounding alone ("–": a run made '
+        "before furniseg recorded versions).\n\n" + _table(head, out)
+    )

@@ -213,3 +213,33 @@ def test_nothing_to_compare_is_one_line_and_exit_2(sweep_store, args, capsys) ->
         main([f"tracking_uri={uri}", *args])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and len(err.strip().splitlines()) == 1, err
+
+
+def test_runs_from_different_installs_are_flagged(tmp_path: Path) -> None:
+    from furniseg.core.versions import library_versions
+
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    here = library_versions()
+    ids = []
+    for i, tags in enumerate([{}, {"furniseg.lib.opencv": "0.0.1"}]):
+        run = Run(uri, "furniseg", name=f"run{i}", tags={"furniseg.overrides": f"seed={i}", **tags})
+        run.log_params({"optimizer.name": "rjmcmc", "depth.enabled": "True"})
+        run.log_metrics(KNOWN["full"][3])
+        run.end("FINISHED")
+        ids.append(run.id)
+    rep = compare(experiment="furniseg", out=tmp_path / "out", tracking_uri=uri, overlays=0)
+    assert "### Library versions differ" in rep.markdown
+    by_label = {r.run_id: r.label for r in rep.selection.rows}
+    (row,) = cells(rep.markdown, "opencv")
+    want = {ids[0]: here["opencv"], ids[1]: "0.0.1"}
+    assert row[1:] == [want[r.run_id] for r in rep.selection.rows] and len(by_label) == 2
+    assert not cells(rep.markdown, "numpy")  # only what differs is listed
+    summary = json.loads((tmp_path / "out" / "compare.json").read_text())
+    got = {r["run_id"]: r["versions"]["opencv"] for r in summary["runs"]}
+    assert got == want
+
+
+def test_runs_from_one_install_have_no_versions_section(sweep_store, tmp_path: Path) -> None:
+    _, uri, parent_id, _ = sweep_store
+    rep = compare(parent=parent_id, out=tmp_path / "o", tracking_uri=uri, overlays=0)
+    assert "Library versions" not in rep.markdown
