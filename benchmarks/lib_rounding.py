@@ -10,7 +10,8 @@ seeded random images and saves the outputs with the library versions; ``diff`` p
 operation, the largest absolute difference between the two files. A difference of 1e-7 is
 enough to move a run: the pipeline thresholds these values (candidate edge pixels, tree
 splits), so one decision changes and the rest follows (docs/results.md, "Reproducibility":
-opencv 5.0.0 -> 5.1.0 differs only in float32 Sobel, HSV and warpPerspective, by <= 5e-5,
+opencv 5.0.0 -> 5.1.0 differs only in float32 Sobel (a row's last columns), HSV and
+warpPerspective, by <= 5e-5,
 and moved the main job's F1 by 0.8).
 """
 

@@ -4,11 +4,12 @@ A run's figures depend on more than furniseg's code: the pipeline thresholds con
 values (candidate edge pixels, forest and boosting splits, line scores, the sampler's
 acceptances), so a rounding difference of one unit in the last place in a library's filter
 can change a decision and everything after it. Measured (docs/results.md, "Reproducibility"):
-opencv-python-headless 5.0.0 -> 5.1.0 changes float32 ``cv2.Sobel`` by at most 4.8e-7 (at
-the image border), the HSV conversion and ``warpPerspective`` by at most 5e-5
-(``benchmarks/lib_rounding.py``), and moves the main job's F1 by 0.8 points. So every MLflow run is tagged with these
-versions (``furniseg.lib.<name>``) and every saved model records them in ``model.json``:
-two runs are comparable to the digit only when their tags agree.
+opencv-python-headless 5.0.0 -> 5.1.0 changes float32 ``cv2.Sobel`` by at most 4.8e-7 (the
+last columns of a row, a SIMD tail), the HSV conversion and ``warpPerspective`` by at most
+5e-5 (``benchmarks/lib_rounding.py``), and moves the main job's F1 by 0.8 points. So every
+MLflow run is tagged with these versions (``furniseg.lib.<name>``) and every saved model
+records them in ``model.json``: two runs are comparable to the digit only when their tags
+agree.
 """
 
 from __future__ import annotations
