@@ -11,8 +11,7 @@ operation, the largest absolute difference between the two files. A difference o
 enough to move a run: the pipeline thresholds these values (candidate edge pixels, tree
 splits), so one decision changes and the rest follows (docs/results.md, "Reproducibility":
 opencv 5.0.0 -> 5.1.0 differs only in float32 Sobel (a row's last columns), HSV and
-warpPerspective, by <= 5e-5,
-and moved the main job's F1 by 0.8).
+warpPerspective, by <= 5e-5, and moved the main job's F1 by 0.8).
 """
 
 from __future__ import annotations
