@@ -32,3 +32,14 @@ def test_differences_name_changed_libraries_only():
     assert V.differences({"opencv": "0.0.1"}) == [
         f"opencv 0.0.1 -> {V.library_versions()['opencv']}"
     ]
+
+
+def test_constraints_pin_every_library_a_run_records():
+    """constraints.txt (the README's reproduction install) pins each recorded library."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "constraints.txt").read_text()
+    pins = dict(ln.split("==", 1) for ln in text.splitlines() if ln and not ln.startswith("#"))
+    assert all("==" not in v and v.strip() for v in pins.values())
+    for name, dists in V.LIBRARIES:
+        assert any(d in pins for d in dists), name
