@@ -117,11 +117,7 @@ def compare(
                 "depth": r.depth,
                 "energy": r.energy,
                 "metrics": r.metrics,
-                "versions": {
-                    k.removeprefix("furniseg.lib."): v
-                    for k, v in r.tags.items()
-                    if k.startswith("furniseg.lib.")
-                },
+                "versions": r.versions,
             }
             for r in rows
         ],

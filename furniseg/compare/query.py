@@ -9,6 +9,7 @@ from typing import Any
 from furniseg.core.errors import InputError
 from furniseg.core.sweep import SWEEP_TAG
 from furniseg.core.tracking import retrying
+from furniseg.core.versions import TAG_PREFIX
 
 REQUIRED = ("structure/precision", "structure/recall", "structure/f1")
 
@@ -35,6 +36,14 @@ class RunRow:
     @property
     def energy(self) -> str:
         return self.tags.get("furniseg.choice.energy", "?")
+
+    @property
+    def versions(self) -> dict[str, str]:
+        """The libraries the run recorded (``furniseg.lib.<name>`` tags): name -> version;
+        empty for a run made before furniseg recorded them."""
+        return {
+            k.removeprefix(TAG_PREFIX): v for k, v in self.tags.items() if k.startswith(TAG_PREFIX)
+        }
 
     @property
     def mean_label_acc(self) -> float:

@@ -134,13 +134,13 @@ def versions_table(rows: Sequence[RunRow]) -> str | None:
     column per run; None when they agree. Rounding differences between library releases
     can move a run's figures by a point or two (docs/results.md, "Reproducibility"), so a
     comparison across installs says so."""
-    pre = "furniseg.lib."
-    libs = sorted({k[len(pre) :] for r in rows for k in r.tags if k.startswith(pre)})
-    differ = [lib for lib in libs if len({r.tags.get(pre + lib, "–") for r in rows}) > 1]
+    versions = [r.versions for r in rows]
+    libs = sorted({lib for v in versions for lib in v})
+    differ = [lib for lib in libs if len({v.get(lib, "–") for v in versions}) > 1]
     if not differ:
         return None
     head = ["library", *(r.label for r in rows)]
-    out = [[lib, *(r.tags.get(pre + lib, "–") for r in rows)] for lib in differ]
+    out = [[lib, *(v.get(lib, "–") for v in versions)] for lib in differ]
     return (
         "### Library versions differ\n\n"
         "These runs were made with different installs; a difference of a point or two "
