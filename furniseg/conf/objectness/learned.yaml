@@ -11,6 +11,7 @@ min_leaf: 20         # min training rows per leaf (HGB default)
 l2: 0.0              # L2 regularisation of the leaf values
 valleys: true        # signed thin-valley cues (gaps farther/darker than their sides)
 context: true        # stacked second stage over the pool's relations (parents, children, twins, rivals)
+repeats: false       # context stage also reads each box's repeats: same-size boxes right above/below or beside it, aligned (context.py)
 rounds: 1            # context stages (2: a third re-reads the relations from the second's scores)
 steps: false         # with depth: signed depth steps at the sides (a shelf is a recess on every side)
 recess: true         # with depth: how far behind its nearest surroundings the rest of them lie (cues.depth_recess; docs/objectness.md)

@@ -15,7 +15,16 @@ gets the strongest score among its
   twins (a shifted or crossing alternative);
 
 plus its own score, its margin over the best parent or child, and how many boxes with
-IoU > ``LOCAL`` outscore it. All pairs of a 2,000-box pool take a few ms in a compiled loop
+IoU > ``LOCAL`` outscore it. With ``repeats`` also the strongest score among its
+
+* **repeats** -- boxes of the same size (within ``REPEAT_SIZE`` of each side) right beside
+  it, aligned with it: directly above or below with the same left and right sides, or
+  directly left or right with the same top and bottom, across a gap (or overlap) of at most
+  ``REPEAT_GAP`` of its extent that way plus ``REPEAT_GAP_PX``. Modular fronts repeat one
+  module: a drawer in a stack of equal drawers has a confident twin beside it even where
+  its own seam is too faint to see, while a merge of two drawers has none;
+
+and how many confident (> ``CONFIDENT``) repeats it has (near-duplicates counted each). All pairs of a 2,000-box pool take a few ms in a compiled loop
 with no N × N temporaries.
 """
 
@@ -31,6 +40,10 @@ RIVAL = 0.15
 LOCAL = 0.3
 CONFIDENT = 0.5
 N_CONTEXT = 8
+REPEAT_SIZE = 0.08
+REPEAT_GAP = 0.1
+REPEAT_GAP_PX = 3.0
+N_REPEAT = 2
 
 
 @njit(cache=True)
@@ -69,16 +82,59 @@ def _relations(boxes, s):  # noqa: ANN001, ANN202
     return parent, child, twin, rival, cover, above
 
 
-def context_cues(boxes: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(N, N_CONTEXT): own score, best parent, child, twin and rival scores, confident
-    children's cover (capped at 2), margin over the best parent or child, log(1 + number of
-    local boxes that outscore it)."""
+@njit(cache=True)
+def _close(a, b, tol):  # noqa: ANN001, ANN202
+    return abs(a - b) <= tol
+
+
+@njit(cache=True)
+def _repeats(boxes, s):  # noqa: ANN001, ANN202
+    """Per box, the best score among its repeats and its number of confident repeats."""
+    n = boxes.shape[0]
+    best = np.zeros(n)
+    count = np.zeros(n)
+    w = boxes[:, 2] - boxes[:, 0]
+    h = boxes[:, 3] - boxes[:, 1]
+    for i in range(n):
+        tw, th = REPEAT_SIZE * w[i], REPEAT_SIZE * h[i]
+        gw = REPEAT_GAP * w[i] + REPEAT_GAP_PX
+        gh = REPEAT_GAP * h[i] + REPEAT_GAP_PX
+        for j in range(n):
+            if i == j or not _close(w[i], w[j], tw) or not _close(h[i], h[j], th):
+                continue
+            # above / below: the same left and right sides, one's bottom at the other's top
+            stacked = (
+                _close(boxes[i, 0], boxes[j, 0], tw)
+                and _close(boxes[i, 2], boxes[j, 2], tw)
+                and (_close(boxes[j, 1], boxes[i, 3], gh) or _close(boxes[i, 1], boxes[j, 3], gh))
+            )
+            beside = (
+                _close(boxes[i, 1], boxes[j, 1], th)
+                and _close(boxes[i, 3], boxes[j, 3], th)
+                and (_close(boxes[j, 0], boxes[i, 2], gw) or _close(boxes[i, 0], boxes[j, 2], gw))
+            )
+            if stacked or beside:
+                best[i] = max(best[i], s[j])
+                if s[j] > CONFIDENT:
+                    count[i] += 1.0
+    return best, count
+
+
+def context_cues(boxes: np.ndarray, s: np.ndarray, repeats: bool = False) -> np.ndarray:
+    """(N, N_CONTEXT), with ``repeats`` (N, N_CONTEXT + N_REPEAT): own score, best parent,
+    child, twin and rival scores, confident children's cover (capped at 2), margin over the
+    best parent or child, log(1 + number of local boxes that outscore it); then the best
+    repeat's score and log(1 + number of confident repeats)."""
     b = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     s = np.ascontiguousarray(s, dtype=np.float64).reshape(-1)
     if len(b) != len(s):
         raise ValueError(f"{len(b)} boxes but {len(s)} scores")
     parent, child, twin, rival, cover, above = _relations(b, s)
-    return np.c_[
+    out = np.c_[
         s, parent, child, twin, rival, np.minimum(cover, 2.0), s - np.maximum(parent, child),
         np.log1p(above),
     ]  # fmt: skip
+    if not repeats:
+        return out
+    best, count = _repeats(b, s)
+    return np.c_[out, best, np.log1p(count)]

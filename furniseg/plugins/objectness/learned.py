@@ -173,6 +173,7 @@ class LearnedObjectness(Objectness):
         l2: float = 0.0,
         valleys: bool = True,
         context: bool = True,
+        repeats: bool = False,
         rounds: int = 1,
         steps: bool = False,
         handles: bool = False,
@@ -195,6 +196,7 @@ class LearnedObjectness(Objectness):
         self.l2 = l2
         self.valleys = valleys
         self.context = context
+        self.repeats = repeats
         self.rounds = rounds
         self.steps = steps
         self.handles = handles
@@ -301,7 +303,10 @@ class LearnedObjectness(Objectness):
             # each half's pools scored by the model that never saw them: honest scores
             inputs = [
                 [
-                    (np.c_[x[:n], context_cues(boxes[:n], _proba(other, xin[:n]))], y[:n])
+                    (
+                        np.c_[x[:n], context_cues(boxes[:n], _proba(other, xin[:n]), self.repeats)],
+                        y[:n],
+                    )
                     for (boxes, x, y, n), (xin, _) in zip(half, done, strict=True)
                 ]
                 for half, done, other in (
@@ -354,8 +359,10 @@ class LearnedObjectness(Objectness):
         if self.second_ is None:
             return s
         for pair in self.middle_:  # empty for one context stage (and in older saved models)
-            s = np.mean([_proba(c, np.c_[x, context_cues(boxes, s)]) for c in pair], axis=0)
-        return _proba(self.second_, np.c_[x, context_cues(boxes, s)])
+            s = np.mean(
+                [_proba(c, np.c_[x, context_cues(boxes, s, self.repeats)]) for c in pair], axis=0
+            )
+        return _proba(self.second_, np.c_[x, context_cues(boxes, s, self.repeats)])
 
 
 def _proba(clf: Classifier, x: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
-from furniseg.plugins.objectness.context import context_cues
+from furniseg.plugins.objectness.context import N_CONTEXT, N_REPEAT, context_cues
 from furniseg.plugins.objectness.cues import (
     N_PER_MAP,
     N_RECESS,
@@ -158,6 +158,31 @@ def test_context_cues_read_parents_children_twins_and_rivals():
     assert np.array_equal(c[5, 1:6], np.zeros(5))
     with pytest.raises(ValueError, match="6 boxes but 2 scores"):
         context_cues(boxes, s[:2])
+
+
+def test_repeats_are_aligned_same_size_neighbours():
+    boxes = np.array(
+        [
+            [0, 0, 100, 40],  # 0: a drawer
+            [0, 42, 100, 82],  # 1: the one below it, across a 2 px gap
+            [0, 84, 100, 124],  # 2: and the next
+            [0, 42, 100, 124],  # 3: 1 and 2 merged: twice the height, no repeat
+            [30, 126, 130, 166],  # 4: the size of 0-2 below 2, but shifted sideways
+            [102, 0, 202, 40],  # 5: beside 0, the same top and bottom
+            [0, 140, 100, 180],  # 6: the size of 0-2 below 2, beyond the gap's reach
+        ],
+        dtype=np.float64,
+    )
+    s = np.array([0.9, 0.2, 0.8, 0.95, 0.7, 0.6, 0.99])
+    c = context_cues(boxes, s, repeats=True)
+    assert c.shape == (len(boxes), N_CONTEXT + N_REPEAT)
+    assert np.array_equal(c[:, :N_CONTEXT], context_cues(boxes, s))  # the rest unchanged
+    best, count = c[:, N_CONTEXT], np.expm1(c[:, N_CONTEXT + 1])
+    assert best[1] == 0.9 and count[1] == pytest.approx(2)  # 0 above, 2 below
+    assert best[0] == 0.6 and count[0] == pytest.approx(1)  # 1 below (0.2), 5 beside (0.6)
+    assert best[2] == 0.2 and count[2] == pytest.approx(0)  # 4 is shifted, 6 too far
+    assert best[3] == 0.0 and best[4] == 0.0 and best[6] == 0.0
+    assert best[5] == 0.9
 
 
 def test_depth_off_never_reads_depth():
