@@ -2,6 +2,7 @@
 label, element size, camera distance and furniture type.
 
     python benchmarks/run_errors.py runs/outputs/RUN_ID [--root DATASET_DIR] [--fold K]
+                                    [--seams]
 
 Reads the run's ``predictions.jsonl`` (every test image of every fold, as the experiment
 runner writes it) and the test set's ``annotations.json`` (the SPEC's layout). The dataset
@@ -17,6 +18,15 @@ may differ a little. Error kinds as in ``bench_pipeline.py --errors`` (``error_k
 false positive is a *merge* (holds most of two or more true elements), a *fragment* (80 %
 inside one), *shifted* (IoU 0.3-0.65), a *duplicate* or *other*; a miss is *merged*,
 *fragmented*, *shifted* or *uncovered* (nothing selected overlaps it at IoU > 0.3).
+
+``--seams`` asks whether a merge was the image's or the method's: for every two neighbouring
+true elements (one directly above, below or beside the other, sharing most of a side) that
+the run either *merged* (both missed, one selected box holding most of each) or *separated*
+(both found), it measures the seam between them in the image -- the grey level across the
+seam, the median along its length (its middle 70 %, away from the corners), the largest
+deviation within 2 px of the seam from the level 3-7 px either side -- and prints its
+distribution for the two kinds of pair: a seam a few grey levels deep is one the image
+barely shows.
 """
 
 from __future__ import annotations
@@ -28,12 +38,14 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import error_kinds  # noqa: E402
 
-from furniseg.core.geometry import xywh_to_xyxy  # noqa: E402
+from furniseg.core import evaluation as ev  # noqa: E402
+from furniseg.core.geometry import box_area, box_intersection, xywh_to_xyxy  # noqa: E402
 
 SIDE_BINS = [0, 20, 30, 45, 70, 100, np.inf]  # px, the element's shorter side in the image
 AREA_BINS = [0, 0.02, 0.04, 0.08, 0.16, np.inf]  # element area / front area
@@ -136,6 +148,99 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
     }  # fmt: skip
 
 
+SEAM_LEVELS = (2, 4, 8)  # grey levels: "no seam to see" below these
+
+
+def seam_contrast(gray: np.ndarray, a: np.ndarray, b: np.ndarray, horizontal: bool) -> float | None:
+    """Depth of the seam between true boxes ``a`` (above / left) and ``b`` in grey levels
+    (see the module docstring); None when it is too short or too near the image's border."""
+    if horizontal:
+        at, lo, hi, img = 0.5 * (a[3] + b[1]), max(a[0], b[0]), min(a[2], b[2]), gray
+    else:
+        at, lo, hi, img = 0.5 * (a[2] + b[0]), max(a[1], b[1]), min(a[3], b[3]), gray.T
+    margin = 0.15 * (hi - lo)
+    start, stop, c = int(np.ceil(lo + margin)), int(np.floor(hi - margin)), int(round(at))
+    if stop - start < 5 or c - 8 < 0 or c + 8 >= img.shape[0]:
+        return None
+    prof = np.median(img[c - 8 : c + 9, start:stop].astype(np.float64), axis=1)
+    flank = np.median(np.r_[prof[1:6], prof[-6:-1]])
+    return float(np.max(np.abs(prof[6:11] - flank)))
+
+
+def neighbours(gt: np.ndarray, tol: float = 8.0) -> list[tuple[int, int, bool]]:
+    """(i, j, horizontal seam) for true boxes j directly below (True) or right of (False)
+    box i, within ``tol`` px, sharing more than half of the shorter one's side."""
+    out = []
+    for i, a in enumerate(gt):
+        for j, b in enumerate(gt):
+            if i == j:
+                continue
+            ow = min(a[2], b[2]) - max(a[0], b[0])
+            oh = min(a[3], b[3]) - max(a[1], b[1])
+            if abs(b[1] - a[3]) < tol and ow > 0.5 * min(a[2] - a[0], b[2] - b[0]):
+                out.append((i, j, True))
+            elif abs(b[0] - a[2]) < tol and oh > 0.5 * min(a[3] - a[1], b[3] - b[1]):
+                out.append((i, j, False))
+    return out
+
+
+def seams(run: Path, root: Path, fold: int | None = None) -> dict[str, list[float]]:
+    """Seam contrast (``seam_contrast``) of every merged and every separated pair of
+    neighbouring true elements of the run's test images."""
+    ann = json.loads((root / "annotations.json").read_text())
+    images = {im["id"]: im for im in ann["images"]}
+    truth: dict[int, list[list[float]]] = defaultdict(list)
+    for a in ann["annotations"]:
+        truth[a["image_id"]].append(a["bbox"])
+    out: dict[str, list[float]] = {"merged": [], "separated": []}
+    for line in (run / "predictions.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        if fold is not None and rec.get("fold") != fold:
+            continue
+        im = images[rec["image_id"]]
+        gt = xywh_to_xyxy(truth[im["id"]])
+        boxes = xywh_to_xyxy([r["bbox"] for r in rec["results"]])
+        if not len(gt):
+            continue
+        _, gi = ev.match(boxes, gt)
+        found = np.zeros(len(gt), bool)
+        found[gi] = True
+        holds = (
+            box_intersection(boxes, gt) / box_area(gt)[None, :] > 0.5
+            if len(boxes)
+            else np.zeros((0, len(gt)), bool)
+        )
+        pairs = neighbours(gt)
+        if not pairs:
+            continue
+        img = cv2.imread(str(root / im["file_name"]), cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            raise SystemExit(f"{root / im['file_name']}: cannot read the image")
+        for i, j, horizontal in pairs:
+            if found[i] and found[j]:
+                kind = "separated"
+            elif not found[i] and not found[j] and (holds[:, i] & holds[:, j]).any():
+                kind = "merged"
+            else:
+                continue
+            v = seam_contrast(img, gt[i], gt[j], horizontal)
+            if v is not None:
+                out[kind].append(v)
+    return out
+
+
+def report_seams(res: dict[str, list[float]]) -> None:
+    for kind, values in res.items():
+        a = np.asarray(values)
+        if not len(a):
+            print(f"{kind} neighbours: none")
+            continue
+        q = " / ".join(f"{v:.1f}" for v in np.percentile(a, [10, 25, 50, 75, 90]))
+        low = " / ".join(f"{(a < t).mean():.2f}" for t in SEAM_LEVELS)
+        print(f"{kind} neighbours: {len(a)} pairs; seam depth (grey levels) p10/25/50/75/90 "
+              f"{q}; share under {' / '.join(map(str, SEAM_LEVELS))}: {low}")  # fmt: skip
+
+
 def report(res: dict[str, Any]) -> None:
     rows = res["rows"]
     if not rows:
@@ -175,11 +280,15 @@ def main() -> None:
     ap.add_argument("run", help="the run's output folder, runs/outputs/RUN_ID")
     ap.add_argument("--root", default="", help="the test set's folder (annotations.json)")
     ap.add_argument("--fold", type=int, default=None, help="only this fold's test images")
+    ap.add_argument("--seams", action="store_true", help="how visible merged / separated seams are")
     args = ap.parse_args()
     run = Path(args.run)
     if not (run / "predictions.jsonl").is_file():
         raise SystemExit(f"{run}: no predictions.jsonl (a run's folder is runs/outputs/RUN_ID)")
-    report(analyse(run, dataset_root(run, args.root), args.fold))
+    root = dataset_root(run, args.root)
+    report(analyse(run, root, args.fold))
+    if args.seams:
+        report_seams(seams(run, root, args.fold))
 
 
 if __name__ == "__main__":

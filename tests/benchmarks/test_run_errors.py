@@ -8,11 +8,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 sys.path.insert(0, str(BENCH))
-from run_errors import analyse, dataset_root  # noqa: E402
+from run_errors import analyse, dataset_root, neighbours, seams  # noqa: E402
 
 
 def xywh(x0: float, y0: float, x1: float, y1: float) -> list[float]:
@@ -98,3 +100,43 @@ def test_synthetic_runs_find_their_cache_folder(
     assert path.name == f"synthetic-{SyntheticDataset(n=8, seed=3).params().cache_key()}"
     with pytest.raises(SystemExit, match="no annotations.json"):
         analyse(run, path)
+
+
+def test_seams_measure_merged_and_separated_neighbours(tmp_path: Path) -> None:
+    """Image 1: two stacked drawers with a dark seam between them, merged by the run.
+    Image 2: two doors side by side with no seam to see, both found."""
+    root = tmp_path / "data"
+    (root / "rgb").mkdir(parents=True)
+    img = np.full((160, 200, 3), 128, np.uint8)
+    img[49:51, :100] = 68  # the seam at y = 50, 60 grey levels deep
+    cv2.imwrite(str(root / "rgb" / "1.png"), img)
+    cv2.imwrite(str(root / "rgb" / "2.png"), np.full((160, 200, 3), 128, np.uint8))
+    truth = {1: [(0, 0, 100, 50), (0, 50, 100, 100)], 2: [(0, 0, 100, 150), (100, 0, 200, 150)]}
+    ann = {
+        "images": [{"id": i, "file_name": f"rgb/{i}.png", "width": 200, "height": 160}
+                   for i in truth],
+        "annotations": [{"id": 10 * i + k, "image_id": i, "category_id": 2, "bbox": xywh(*b),
+                         "area": 1.0, "iscrowd": 0}
+                        for i, els in truth.items() for k, b in enumerate(els)],
+        "categories": [{"id": 1, "name": "door"}, {"id": 2, "name": "drawer"}],
+    }  # fmt: skip
+    (root / "annotations.json").write_text(json.dumps(ann))
+    run = tmp_path / "run"
+    run.mkdir()
+    preds = [
+        {"image_id": 1, "results": [{"bbox": xywh(0, 0, 100, 100)}]},
+        {"image_id": 2, "results": [{"bbox": xywh(*b)} for b in truth[2]]},
+    ]
+    (run / "predictions.jsonl").write_text("\n".join(json.dumps(p) for p in preds) + "\n")
+    gt = np.array(truth[1], float)
+    assert neighbours(gt) == [(0, 1, True)]
+    assert neighbours(np.array(truth[2], float)) == [(0, 1, False)]
+    res = seams(run, root)
+    assert res["merged"] == [pytest.approx(60.0)]
+    assert res["separated"] == [0.0]
+    script = str(BENCH / "run_errors.py")
+    out = subprocess.run([sys.executable, script, str(run), "--root", str(root), "--seams"],
+                         capture_output=True, text=True)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "merged neighbours: 1 pairs" in out.stdout
+    assert "separated neighbours: 1 pairs" in out.stdout
