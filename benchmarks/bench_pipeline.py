@@ -205,8 +205,14 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
     # per kind of miss: the highest weight among the element's proposals at IoU > 0.65
     # (nan: none in the pool)
     miss_w: dict[str, list[float]] = {}
+    # merges whose parts are all in the pool: (objectness of the merge, mean of its parts'
+    # best proposals) and each term's energy change when the parts replace the merge
+    obj_pair: list[tuple[float, float]] = []
+    split_terms: list[list[float]] = []
     for it in items:
         w = it["weighted"]
+        obj = np.ones(len(w.boxes)) if w.objectness is None else np.asarray(w.objectness)
+        weights_l = entry_weights(w)
         sel = opt.select(w, terms, moves, image_seed(0, it["id"]))
         rect = sel.entries // N_LABELS
         boxes = w.boxes[rect].reshape(-1, 4)
@@ -220,6 +226,17 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
             if kind == "fragment":
                 frag_labels[int(it["gt_labels"][elems[0]])] += 1
         hits = box_iou(w.boxes, it["gt_boxes"]) > 0.65
+        ctx = EnergyContext.from_pool(w, max_elements=64)
+        for kind, b, elems in which:
+            if kind == "merge" and all(g in best for g in elems):
+                obj_pair.append(
+                    (float(obj[rect[b]]), float(np.mean([obj[best[g]] for g in elems])))
+                )
+                split_terms.append(
+                    merge_split_change(
+                        ctx, terms, sel.entries, b, [best[g] for g in elems], weights_l
+                    )
+                )
         for kind, g in missed:
             top = float(weights[hits[:, g]].max()) if hits[:, g].any() else np.nan
             miss_w.setdefault(kind, []).append(top)
@@ -229,7 +246,6 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
         if sum(fp.values()) + sum(fn.values()) == 0:
             continue
         wrong += 1
-        ctx = EnergyContext.from_pool(w, max_elements=64)
         oracle = oracle_entries(w, it["gt_boxes"])
         if oracle and total_energy(ctx, State(ctx, oracle), terms) < sel.energy - 1e-9:
             search_fail += 1
@@ -251,6 +267,16 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
         med = f", median best weight {np.nanmedian(a):.2f}, {low} below {offset:g}" if n_in else ""
         held.append(f"{kind} {n_in} of {len(a)}{med}")
     print("misses the pool holds (a proposal at IoU > 0.65): " + "; ".join(held))
+    if split_terms:
+        o = np.asarray(obj_pair)
+        d = np.asarray(split_terms)
+        print(f"merges whose parts are all in the pool: {len(o)} of {fp_all['merge']}; objectness "
+              f"median {np.median(o[:, 0]):.2f} (merge) against {np.median(o[:, 1]):.2f} (its parts' "
+              f"best proposals); energy change if the parts replace the merge (> 0: the term "
+              f"prefers the merge), median per term: "
+              + ", ".join(f"{t.key} {v:+.3f}" for t, v in zip(terms, np.median(d, axis=0), strict=True))
+              + f"; total {np.median(d.sum(axis=1)):+.3f}, lower for the parts in "
+              f"{(d.sum(axis=1) < 0).mean():.0%}")  # fmt: skip
     for kind in ("fragment", "merge"):
         e = np.asarray(elem_w[kind])
         if not len(e):
@@ -258,6 +284,19 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
         print(f"{kind}s: median weight {np.median(err_w[kind]):.2f}; their elements' best "
               f"proposal: none in the pool {np.isnan(e).mean():.0%}, else median weight "
               f"{np.nanmedian(e) if (~np.isnan(e)).any() else float('nan'):.2f}")  # fmt: skip
+
+
+def merge_split_change(ctx: EnergyContext, terms: list[Any], entries: np.ndarray, b: int,
+                       parts: list[int], weights: np.ndarray) -> list[float]:  # fmt: skip
+    """Each term's energy change when the state's ``b``-th entry (a merge) is replaced by
+    the rectangles ``parts`` (each with its best label; parts already in the state stay
+    once)."""
+    merge = int(entries[b])
+    after = [int(e) for e in entries if int(e) != merge]
+    have = {e // N_LABELS for e in after}
+    after += [p * N_LABELS + int(weights[p].argmax()) for p in parts if p not in have]
+    s0, s1 = State(ctx, [int(e) for e in entries]), State(ctx, after)
+    return [t.weight * (t.total(ctx, s1) - t.total(ctx, s0)) for t in terms]
 
 
 HEAD = (f"{'setting':<34} {'F1':>5} {'P':>5} {'R':>5} {'acc':>5} {'door':>5} {'drawr':>5} "

@@ -1,5 +1,5 @@
 """bench_pipeline.error_kinds: what each false positive and each miss of a selection is (the
-benchmark's --errors)."""
+benchmark's --errors); merge_split_change: what each energy term says of splitting a merge."""
 
 from __future__ import annotations
 
@@ -7,9 +7,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-from bench_pipeline import error_kinds  # noqa: E402
+from bench_pipeline import error_kinds, merge_split_change  # noqa: E402
+
+from furniseg.core.config import compose  # noqa: E402
+from furniseg.core.energy import EnergyContext, State, total_energy  # noqa: E402
+from furniseg.core.pipeline import build_components  # noqa: E402
+from furniseg.core.registry import ENERGY_TERMS  # noqa: E402
+from furniseg.core.types import N_LABELS, WeightedPool  # noqa: E402
 
 # a stack of two drawers, a door beside it, a shelf below
 GT = np.array(
@@ -56,3 +63,35 @@ def test_shifted_uncovered_and_duplicates():
     assert fn0["uncovered"] == 4 and [k for k, _ in missed0] == ["uncovered"] * 4
     fp1, _, _, missed1 = error_kinds(boxes, np.zeros((0, 4)))
     assert fp1["other"] == 4 and missed1 == []
+
+
+def test_merge_split_change_is_the_energy_difference_term_by_term():
+    """A state holding the two drawers as one box and the door; the parts replace the merge.
+    With the parts weighted higher than the merge, the weight term prefers the parts."""
+    boxes = np.r_[GT, [[0.0, 0.0, 100.0, 100.0]]]  # 4: the merge of 0 and 1
+    probs = np.full((5, N_LABELS), 0.05)
+    probs[[0, 1], 1] = 0.9  # drawers
+    probs[2, 0] = 0.9  # door
+    probs[3, 2] = 0.9  # shelf
+    probs[4, 1] = 0.3  # the merge, a poor drawer
+    pool = WeightedPool(boxes=boxes, probs=probs, front_size=(160, 200))
+    terms = build_components(
+        compose(["+energy=full"])["energy"]["terms"], ENERGY_TERMS, "energy.terms", use_depth=True
+    )
+    ctx = EnergyContext.from_pool(pool)
+    entries = np.array([4 * N_LABELS + 1, 2 * N_LABELS + 0])
+    d = merge_split_change(ctx, terms, entries, 0, [0, 1], probs)
+    after = State(ctx, [2 * N_LABELS + 0, 0 * N_LABELS + 1, 1 * N_LABELS + 1])
+    before = State(ctx, [int(e) for e in entries])
+    expect = total_energy(ctx, after, terms) - total_energy(ctx, before, terms)
+    assert len(d) == len(terms) and sum(d) == pytest.approx(expect, abs=1e-9)
+    by = {t.key: v for t, v in zip(terms, d, strict=True)}
+    assert by["weight"] < 0 and sum(d) < 0
+    # a part already in the state is not added twice
+    both = np.array([4 * N_LABELS + 1, 0 * N_LABELS + 1])
+    d2 = merge_split_change(ctx, terms, both, 0, [0, 1], probs)
+    two = State(ctx, [0 * N_LABELS + 1, 1 * N_LABELS + 1])
+    ref = total_energy(ctx, two, terms) - total_energy(
+        ctx, State(ctx, [int(e) for e in both]), terms
+    )
+    assert sum(d2) == pytest.approx(ref, abs=1e-9)
