@@ -2,7 +2,8 @@
 name: line_pairs
 rdt: 4                     # chessboard distance (px) border pixel -> nearest edge pixel
 min_spacing: 5.0           # px between the two lines of a pair
-min_size: 0.064            # min width/height as a fraction of the front's longer side (32 px at 500)
+min_size: 0.064            # min width/height as a fraction of the front's longer side (32 px at 500; also
+                           # the generator's floor: for smaller elements 0.04 with max_proposals 800, docs/proposals.md)
 min_border_fraction: 0.7   # each side at least this share near an edge (1.0 = the release's strict rule)
 cluster_iou: 0.95          # duplicates above this IoU are clustered to one (paper)
 max_proposals: 700         # keep the best-ranked ones (0 = no cap); 700 with lines.max_gap 8
