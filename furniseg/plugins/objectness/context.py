@@ -24,8 +24,8 @@ IoU > ``LOCAL`` outscore it. With ``repeats`` also the strongest score among its
   module: a drawer in a stack of equal drawers has a confident twin beside it even where
   its own seam is too faint to see, while a merge of two drawers has none;
 
-and how many confident (> ``CONFIDENT``) repeats it has (near-duplicates counted each). All pairs of a 2,000-box pool take a few ms in a compiled loop
-with no N × N temporaries.
+and how many confident (> ``CONFIDENT``) repeats it has (near-duplicates counted each).
+All pairs of a 2,000-box pool take a few ms in a compiled loop with no N × N temporaries.
 """
 
 from __future__ import annotations
