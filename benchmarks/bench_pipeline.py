@@ -212,12 +212,12 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
     for it in items:
         w = it["weighted"]
         obj = np.ones(len(w.boxes)) if w.objectness is None else np.asarray(w.objectness)
-        weights_l = entry_weights(w)
         sel = opt.select(w, terms, moves, image_seed(0, it["id"]))
         rect = sel.entries // N_LABELS
         boxes = w.boxes[rect].reshape(-1, 4)
         fp, fn, which, missed = error_kinds(boxes, it["gt_boxes"])
-        weights = entry_weights(w).max(axis=1)
+        label_weights = entry_weights(w)
+        weights = label_weights.max(axis=1)
         pp, pg = ev.match(w.boxes, it["gt_boxes"])
         best = dict(zip(pg.tolist(), pp.tolist(), strict=True))
         for kind, b, elems in which:
@@ -226,17 +226,6 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
             if kind == "fragment":
                 frag_labels[int(it["gt_labels"][elems[0]])] += 1
         hits = box_iou(w.boxes, it["gt_boxes"]) > 0.65
-        ctx = EnergyContext.from_pool(w, max_elements=64)
-        for kind, b, elems in which:
-            if kind == "merge" and all(g in best for g in elems):
-                obj_pair.append(
-                    (float(obj[rect[b]]), float(np.mean([obj[best[g]] for g in elems])))
-                )
-                split_terms.append(
-                    merge_split_change(
-                        ctx, terms, sel.entries, b, [best[g] for g in elems], weights_l
-                    )
-                )
         for kind, g in missed:
             top = float(weights[hits[:, g]].max()) if hits[:, g].any() else np.nan
             miss_w.setdefault(kind, []).append(top)
@@ -246,6 +235,14 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
         if sum(fp.values()) + sum(fn.values()) == 0:
             continue
         wrong += 1
+        ctx = EnergyContext.from_pool(w, max_elements=64)
+        for kind, b, elems in which:  # a merge is an error: only images with one have them
+            if kind == "merge" and all(g in best for g in elems):
+                parts = [best[g] for g in elems]
+                obj_pair.append((float(obj[rect[b]]), float(np.mean(obj[parts]))))
+                split_terms.append(
+                    merge_split_change(ctx, terms, sel.entries, b, parts, label_weights)
+                )
         oracle = oracle_entries(w, it["gt_boxes"])
         if oracle and total_energy(ctx, State(ctx, oracle), terms) < sel.energy - 1e-9:
             search_fail += 1
