@@ -21,12 +21,12 @@ inside one), *shifted* (IoU 0.3-0.65), a *duplicate* or *other*; a miss is *merg
 
 ``--seams`` asks whether a merge was the image's or the method's: for every two neighbouring
 true elements (one directly above, below or beside the other, sharing most of a side) that
-the run either *merged* (both missed, one selected box holding most of each) or *separated*
-(both found), it measures the seam between them in the image -- the grey level across the
-seam, the median along its length (its middle 70 %, away from the corners), the largest
-deviation within 2 px of the seam from the level 3-7 px either side -- and prints its
-distribution for the two kinds of pair: a seam a few grey levels deep is one the image
-barely shows.
+the run either *merged* (both missed, inside one merge false positive: a selected box
+holding most of each, as ``error_kinds`` counts merged misses) or *separated* (both found),
+it measures the seam between them in the image -- the grey level across the seam, the
+median along its length (its middle 70 %, away from the corners), the largest deviation
+within 2 px of the seam from the level 3-7 px either side -- and prints its distribution for
+the two kinds of pair: a seam a few grey levels deep is one the image barely shows.
 """
 
 from __future__ import annotations
@@ -44,8 +44,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import error_kinds  # noqa: E402
 
-from furniseg.core import evaluation as ev  # noqa: E402
-from furniseg.core.geometry import box_area, box_intersection, xywh_to_xyxy  # noqa: E402
+from furniseg.core.geometry import xywh_to_xyxy  # noqa: E402
 
 SIDE_BINS = [0, 20, 30, 45, 70, 100, np.inf]  # px, the element's shorter side in the image
 AREA_BINS = [0, 0.02, 0.04, 0.08, 0.16, np.inf]  # element area / front area
@@ -93,8 +92,10 @@ def grouped(rows: list[dict[str, Any]], hits: np.ndarray, key: str) -> str:
     )
 
 
-def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
-    """Counts and per-element rows of one run (see the module docstring)."""
+def analyse(run: Path, root: Path, fold: int | None = None, seams: bool = False) -> dict[str, Any]:
+    """Counts and per-element rows of one run (see the module docstring); with ``seams``
+    also ``"seams"``: the seam depth (``seam_contrast``) of every merged and every separated
+    pair of neighbouring true elements."""
     ann_path = root / "annotations.json"
     if not ann_path.is_file():
         raise SystemExit(f"{root}: no annotations.json (use --root DATASET_DIR)")
@@ -108,6 +109,7 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
     fn_all: dict[str, int] = defaultdict(int)
     fn_label: dict[tuple[str, str], int] = defaultdict(int)
     rows: list[dict[str, Any]] = []
+    depth: dict[str, list[float]] = {"merged": [], "separated": []}
     n_pred = n_images = 0
     for line in (run / "predictions.jsonl").read_text().splitlines():
         rec = json.loads(line)
@@ -121,7 +123,7 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
         n_pred += len(boxes)
         gt = xywh_to_xyxy([b for b, _ in truth[im["id"]]])
         labels = [names[c] for _, c in truth[im["id"]]]
-        fp, fn, _, missed = error_kinds(boxes, gt)
+        fp, fn, which, missed = error_kinds(boxes, gt)
         for k, v in fp.items():
             fp_all[k] += v
         for k, v in fn.items():
@@ -129,6 +131,8 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
         miss = {g: kind for kind, g in missed}
         for g, kind in miss.items():
             fn_label[kind, labels[g]] += 1
+        if seams:
+            seam_depths(root, im, gt, miss, which, depth)
         quad = np.array(im.get("front_quad") or [[0, 0], [im["width"], im["height"]]], float)
         front_area = float(np.ptp(quad[:, 0]) * np.ptp(quad[:, 1])) or 1.0
         for g, (b, lab) in enumerate(zip(gt, labels, strict=True)):
@@ -142,10 +146,13 @@ def analyse(run: Path, root: Path, fold: int | None = None) -> dict[str, Any]:
     run_recall = None
     if metrics_path.is_file() and fold is None:
         run_recall = json.loads(metrics_path.read_text()).get("structure/recall")
-    return {
+    res = {
         "fp": dict(fp_all), "fn": dict(fn_all), "fn_label": dict(fn_label), "rows": rows,
         "n_pred": n_pred, "n_images": n_images, "run_recall": run_recall,
     }  # fmt: skip
+    if seams:
+        res["seams"] = depth
+    return res
 
 
 SEAM_LEVELS = (2, 4, 8)  # grey levels: "no seam to see" below these
@@ -184,49 +191,34 @@ def neighbours(gt: np.ndarray, tol: float = 8.0) -> list[tuple[int, int, bool]]:
     return out
 
 
-def seams(run: Path, root: Path, fold: int | None = None) -> dict[str, list[float]]:
-    """Seam contrast (``seam_contrast``) of every merged and every separated pair of
-    neighbouring true elements of the run's test images."""
-    ann = json.loads((root / "annotations.json").read_text())
-    images = {im["id"]: im for im in ann["images"]}
-    truth: dict[int, list[list[float]]] = defaultdict(list)
-    for a in ann["annotations"]:
-        truth[a["image_id"]].append(a["bbox"])
-    out: dict[str, list[float]] = {"merged": [], "separated": []}
-    for line in (run / "predictions.jsonl").read_text().splitlines():
-        rec = json.loads(line)
-        if fold is not None and rec.get("fold") != fold:
+def seam_depths(
+    root: Path,
+    im: dict[str, Any],
+    gt: np.ndarray,
+    miss: dict[int, str],
+    which: list[tuple[str, int, list[int]]],
+    out: dict[str, list[float]],
+) -> None:
+    """Append to ``out`` the seam depth of one image's neighbouring true elements that the
+    run *separated* (both found) or *merged* (both missed, one selected merge holding most of
+    each: ``error_kinds``'s ``which``)."""
+    pairs = neighbours(gt)
+    if not pairs:
+        return
+    img = cv2.imread(str(root / im["file_name"]), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise SystemExit(f"{root / im['file_name']}: cannot read the image")
+    merges = [set(elems) for kind, _, elems in which if kind == "merge"]
+    for i, j, horizontal in pairs:
+        if i not in miss and j not in miss:
+            kind = "separated"
+        elif i in miss and j in miss and any({i, j} <= m for m in merges):
+            kind = "merged"
+        else:
             continue
-        im = images[rec["image_id"]]
-        gt = xywh_to_xyxy(truth[im["id"]])
-        boxes = xywh_to_xyxy([r["bbox"] for r in rec["results"]])
-        if not len(gt):
-            continue
-        _, gi = ev.match(boxes, gt)
-        found = np.zeros(len(gt), bool)
-        found[gi] = True
-        holds = (
-            box_intersection(boxes, gt) / box_area(gt)[None, :] > 0.5
-            if len(boxes)
-            else np.zeros((0, len(gt)), bool)
-        )
-        pairs = neighbours(gt)
-        if not pairs:
-            continue
-        img = cv2.imread(str(root / im["file_name"]), cv2.IMREAD_GRAYSCALE)
-        if img is None:
-            raise SystemExit(f"{root / im['file_name']}: cannot read the image")
-        for i, j, horizontal in pairs:
-            if found[i] and found[j]:
-                kind = "separated"
-            elif not found[i] and not found[j] and (holds[:, i] & holds[:, j]).any():
-                kind = "merged"
-            else:
-                continue
-            v = seam_contrast(img, gt[i], gt[j], horizontal)
-            if v is not None:
-                out[kind].append(v)
-    return out
+        v = seam_contrast(img, gt[i], gt[j], horizontal)
+        if v is not None:
+            out[kind].append(v)
 
 
 def report_seams(res: dict[str, list[float]]) -> None:
@@ -285,10 +277,10 @@ def main() -> None:
     run = Path(args.run)
     if not (run / "predictions.jsonl").is_file():
         raise SystemExit(f"{run}: no predictions.jsonl (a run's folder is runs/outputs/RUN_ID)")
-    root = dataset_root(run, args.root)
-    report(analyse(run, root, args.fold))
+    res = analyse(run, dataset_root(run, args.root), args.fold, seams=args.seams)
+    report(res)
     if args.seams:
-        report_seams(seams(run, root, args.fold))
+        report_seams(res["seams"])
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import pytest
 
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 sys.path.insert(0, str(BENCH))
-from run_errors import analyse, dataset_root, neighbours, seams  # noqa: E402
+from run_errors import analyse, dataset_root, neighbours  # noqa: E402
 
 
 def xywh(x0: float, y0: float, x1: float, y1: float) -> list[float]:
@@ -131,7 +131,7 @@ def test_seams_measure_merged_and_separated_neighbours(tmp_path: Path) -> None:
     gt = np.array(truth[1], float)
     assert neighbours(gt) == [(0, 1, True)]
     assert neighbours(np.array(truth[2], float)) == [(0, 1, False)]
-    res = seams(run, root)
+    res = analyse(run, root, seams=True)["seams"]
     assert res["merged"] == [pytest.approx(60.0)]
     assert res["separated"] == [0.0]
     script = str(BENCH / "run_errors.py")
