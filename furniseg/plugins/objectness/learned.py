@@ -144,7 +144,8 @@ class LearnedObjectness(Objectness):
     ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
     how many context stages (2: a third stage re-reads the pool's relations from the
     second's scores), ``repeats`` adds each box's repeats (same-size aligned neighbours,
-    ``context.py``) to the context stages' cues (off: +0.3 F1 over three seeds, session 16); ``steps`` adds the signed depth steps at the sides (with depth),
+    ``context.py``) to the context stages' cues (off: +0.3 F1 over three seeds, session
+    16); ``steps`` adds the signed depth steps at the sides (with depth),
     ``recess`` (with depth) how far behind the nearest of its surroundings the others and
     the box itself lie (``cues.depth_recess``; off in the constructor so that models saved
     before it score as before, on in the YAML), ``shape`` the shape cues (``full``: also
