@@ -68,6 +68,7 @@ def features(
     recess: bool = False,
     shape: str = "full",
     handle_spread: bool = False,
+    through: bool = False,
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
@@ -79,14 +80,16 @@ def features(
     which shape cues (``cues.geometry``: ``full``, ``scale_free`` without the box's size,
     ``none``); ``handle_spread`` (with ``handles``) adds how spread out the handle mass is
     across the box's width and height (``handles.SPREAD_FEATURES``: a merge of two
-    elements holds their handles apart)."""
+    elements holds their handles apart); ``through`` adds, to every map's cues, the
+    strongest line that runs through the box to both its sides (``cues._through_lines``:
+    a merge's gap does, a panel's inner frame does not)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    feats = [map_cues(front.gray, boxes, valley_sign=-1.0 if valleys else 0.0)]  # gaps: dark
+    feats = [map_cues(front.gray, boxes, -1.0 if valleys else 0.0, through)]  # gaps: dark
     if use_depth:
         d = np.asarray(front.depth, dtype=np.float32).copy()
         valid = d > 0
         d[~valid] = float(np.median(d[valid])) if valid.any() else 0.0
-        feats.append(map_cues(d, boxes, valley_sign=1.0 if valleys else 0.0))  # farther
+        feats.append(map_cues(d, boxes, 1.0 if valleys else 0.0, through))  # farther
         if steps:
             feats.append(depth_steps(d, boxes))
         if recess:
@@ -151,7 +154,9 @@ class LearnedObjectness(Objectness):
     before it score as before, on in the YAML), ``shape`` the shape cues (``full``: also
     the box's size relative to the front; ``scale_free``: log aspect and border distance
     only, so that no size the training fronts favour is learned), ``handles`` the handle
-    layout inside the box; ``copies`` adds that many photometric
+    layout inside the box, ``through`` every map's strongest line running through the box
+    to both its sides (``cues._through_lines``; off in the constructor for models saved
+    before it); ``copies`` adds that many photometric
     copies of every training front (``jittered``: same boxes and labels, new cue values);
     ``edge_cues`` adds border and crossing cues read from the edge stage's map
     (``cues.edge_cues``), trained on pools the pipeline builds with held-out edge stages
@@ -184,6 +189,7 @@ class LearnedObjectness(Objectness):
         edge_cues: bool = False,
         recess: bool = False,
         shape: Literal["full", "scale_free", "none"] = "full",
+        through: bool = False,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -207,6 +213,7 @@ class LearnedObjectness(Objectness):
         self.edge_cues = edge_cues
         self.recess = recess
         self.shape = shape
+        self.through = through
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -269,12 +276,13 @@ class LearnedObjectness(Objectness):
             self.recess,
             self.shape,
             self.handle_spread,
+            self.through,
         )
         if not self.edge_cues:
             return x
         if edges is None:
             raise ConfigError("objectness.edge_cues: needs the edge map (got none)")
-        return np.c_[x, edge_cues(edges, boxes)]
+        return np.c_[x, edge_cues(edges, boxes, self.through)]
 
     def _fit_stacked(self, groups: Sequence[Sequence[Pool]]) -> bool:
         """Every stage on (boxes, features, positives, real pool size) per pool, the pools

@@ -18,6 +18,7 @@ from furniseg.plugins.objectness.cues import (
     N_PER_MAP,
     N_RECESS,
     N_STEPS,
+    N_THROUGH,
     depth_recess,
     depth_steps,
     edge_cues,
@@ -287,6 +288,48 @@ def test_optional_cues_add_their_columns():
     plain = features(front, gt, True, handles=True)
     assert spread.shape[1] == plain.shape[1] + 2 * len(SPREAD_FEATURES)
     assert features(front, gt, True, handle_spread=True).shape[1] == base  # needs handles
+
+
+def test_through_lines_tell_a_merge_gap_from_a_panel_frame():
+    """Two boxes whose strongest interior line is equally long and strong: a pair of doors
+    merged across the gap between them (the gap meets the box's top and bottom) and one
+    shaker door (its inner frame stops 12 px short of every side). The plain crossing cue
+    reads both alike; the through line only the merge's."""
+    rng = np.random.default_rng(5)
+    h, w = 240, 420
+    img = np.full((h, w), 160.0, np.float32)
+    for y in (10, 230):  # carcass lines above and below both fronts
+        img[y - 2 : y + 2, :] = 100
+    for x in (10, 110, 210):  # the doors' outer sides and the gap between them
+        img[:, x - 2 : x + 2] = 100
+    x0, x1, y0, y1 = 260, 400, 10, 230  # the shaker door, its frame 12 px inside
+    for x in (x0, x1):
+        img[:, x - 2 : x + 2] = 100
+    img[y0 + 12 : y1 - 12, x0 + 24 : x0 + 26] = 100
+    img[y0 + 12 : y1 - 12, x1 - 26 : x1 - 24] = 100
+    img[y0 + 12 : y0 + 14, x0 + 24 : x1 - 24] = 100
+    img[y1 - 14 : y1 - 12, x0 + 24 : x1 - 24] = 100
+    img += rng.normal(0, 2, img.shape).astype(np.float32)
+    merge, shaker = [10, 10, 210, 230], [x0, y0, x1, y1]
+    boxes = np.asarray([merge, shaker], dtype=np.float64)
+    plain = map_cues(img, boxes)
+    cues = map_cues(img, boxes, through=True)
+    assert cues.shape == (2, plain.shape[1] + 2 * N_THROUGH)
+    # the through lines follow each reading's N_PER_MAP columns; the rest is unchanged
+    k = N_PER_MAP
+    assert np.array_equal(cues[:, :k], plain[:, :k])
+    assert np.array_equal(cues[:, k + N_THROUGH : 2 * k + N_THROUGH], plain[:, k:])
+    # the old crossing cue (strongest vertical interior line, soft and coverage): alike
+    assert plain[0, 5] > 0.5 and plain[1, 5] > 0.5
+    assert plain[0, k + 5] > 0.7 and plain[1, k + 5] > 0.7
+    # the through line (vertical, soft and coverage): the merge's gap only
+    v_soft, v_cover = cues[:, k + 1], cues[:, 2 * k + N_THROUGH + 1]
+    assert v_soft[0] > 0.5 > 0.1 > v_soft[1]
+    assert v_cover[0] > 0.7 > 0.1 > v_cover[1]
+    # and it is read from every map: edge cues and the feature rows grow alike
+    front, gt, _ = chest(4, depth=True)
+    base = features(front, gt, True).shape[1]
+    assert features(front, gt, True, through=True).shape[1] == base + 8 * N_THROUGH
 
 
 def test_jittered_copy_changes_the_pixels_not_the_truth():
