@@ -151,7 +151,8 @@ def _through_lines(ch_i, cv_i, boxes, end, zone):  # noqa: ANN001, ANN202
     return out
 
 
-def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray, through: bool = False
+def _cues_of(
+    gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray, through: bool = False
 ) -> np.ndarray:
     """(N, 2 × N_PER_MAP) from across-line strength maps (``gx`` for vertical sides,
     ``gy`` for horizontal ones): for soft strength and for coverage, the four side supports
