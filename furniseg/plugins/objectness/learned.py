@@ -156,7 +156,7 @@ class LearnedObjectness(Objectness):
     only, so that no size the training fronts favour is learned), ``handles`` the handle
     layout inside the box, ``through`` every map's strongest line running through the box
     to both its sides (``cues._through_lines``; off in the constructor for models saved
-    before it); ``copies`` adds that many photometric
+    before it, and in the YAML: +0.2 F1 over three seeds, session 17); ``copies`` adds that many photometric
     copies of every training front (``jittered``: same boxes and labels, new cue values);
     ``edge_cues`` adds border and crossing cues read from the edge stage's map
     (``cues.edge_cues``), trained on pools the pipeline builds with held-out edge stages
