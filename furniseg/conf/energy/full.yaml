@@ -1,19 +1,21 @@
 # The paper's full energy (Eq. 5): E_c + E_o + E_w + E_ls + E_lv + E_s, with two measured
 # changes from the release (benchmarks/bench_pipeline.py; docs/selection.md):
-# * E_w summed, not averaged (form: sum, offset 0.55): every element pays 0.55 and earns its
+# * E_w summed, not averaged (form: sum, offset 0.45): every element pays 0.45 and earns its
 #   weight p(l | r, I) x objectness, so a rectangle the objectness stage doubts is not
 #   worth adding; the paper's mean is scale-free in K and cannot refuse one. With oracle
 #   objectness the sum (offset 0.6) reaches F1 0.93 (the pool's ceiling), the mean
-#   0.73-0.82. 0.6 until session 11; with the stricter objectness positives
-#   (objectness.iou 0.75) 0.55 takes back recall: main job F1 84.8 -> 85.1 depth on,
-#   79.1 -> 79.2 off (docs/objectness.md).
+#   0.73-0.82. 0.6 until session 11, 0.55 until session 17; on the main job's pools of
+#   seeds 0-2 (benchmarks/bench_pipeline.py --seeds 2, the same pools for every offset)
+#   F1 is flat from 0.35 to 0.5 (85.0-85.2) and combined rises as the offset falls:
+#   0.45 gives combined 77.1 against 76.3 at 0.55 (every seed up), precision -0.5
+#   (docs/selection.md, "Session 17").
 # * E_s (Eq. 11) divisor -100: a small cost per element (+K/100, +0.25 when K = 1) instead
 #   of the release's reward -K/10, which paid for every cut of a door into pieces.
 # +energy=paper is the release's energy, unchanged.
 terms:
   cover: {weight: 1.0}
   overlap: {weight: 1.0, lambda_o: 0.15, hard_threshold: 0.15, hard_penalty: 1000.0}
-  weight: {weight: 1.0, form: sum, offset: 0.55}
+  weight: {weight: 1.0, form: sum, offset: 0.45}
   label_smoothing: {weight: 1.0, tol: 10.0}
   layout_variance: {weight: 1.0, tol: 10.0, scale: front}
   state_size: {weight: 1.0, divisor: -100.0, single_penalty: 0.25}
