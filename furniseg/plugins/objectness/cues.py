@@ -65,6 +65,18 @@ def _integrals(gx: np.ndarray, gy: np.ndarray, reach: int) -> tuple[np.ndarray, 
 
 
 @njit(cache=True)
+def _middle(x0, y0, x1, y1, end, h, w):  # noqa: ANN001, ANN202
+    """The box's middle, ``end`` of its width and height trimmed at each end, as pixel
+    spans [xa, xb) and [ya, yb) clipped to an h × w image and at least one pixel long."""
+    bw, bh = x1 - x0, y1 - y0
+    xa = min(max(int(round(x0 + end * bw)), 0), w - 1)
+    xb = min(max(int(round(x1 - end * bw)), xa + 1), w)
+    ya = min(max(int(round(y0 + end * bh)), 0), h - 1)
+    yb = min(max(int(round(y1 - end * bh)), ya + 1), h)
+    return xa, xb, ya, yb
+
+
+@njit(cache=True)
 def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end):  # noqa: ANN001, ANN202
     """(N, 6): support of the top, bottom, left and right sides, the strongest interior
     horizontal and vertical line (rows/columns ≥ 15% of the size and 4 px from the sides)."""
@@ -75,10 +87,7 @@ def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end):  # noqa: ANN001, ANN202
     for b in range(n):
         x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         bw, bh = x1 - x0, y1 - y0
-        xa = min(max(int(round(x0 + end * bw)), 0), w - 1)
-        xb = min(max(int(round(x1 - end * bw)), xa + 1), w)
-        ya = min(max(int(round(y0 + end * bh)), 0), h - 1)
-        yb = min(max(int(round(y1 - end * bh)), ya + 1), h)
+        xa, xb, ya, yb = _middle(x0, y0, x1, y1, end, h, w)
         r0 = min(max(int(round(y0)), 0), h - 1)
         r1 = min(max(int(round(y1)) - 1, 0), h - 1)
         c0 = min(max(int(round(x0)), 0), w - 1)
@@ -117,10 +126,7 @@ def _through_lines(ch_i, cv_i, boxes, end, zone):  # noqa: ANN001, ANN202
     for b in range(n):
         x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         bw, bh = x1 - x0, y1 - y0
-        xa = min(max(int(round(x0 + end * bw)), 0), w - 1)
-        xb = min(max(int(round(x1 - end * bw)), xa + 1), w)
-        ya = min(max(int(round(y0 + end * bh)), 0), h - 1)
-        yb = min(max(int(round(y1 - end * bh)), ya + 1), h)
+        xa, xb, ya, yb = _middle(x0, y0, x1, y1, end, h, w)
         zx = max(2, int(round(zone * bw)))
         zy = max(2, int(round(zone * bh)))
         # the zones next to the sides, clipped to the image (none left: the middle alone)
