@@ -103,7 +103,7 @@ def features(
 
 
 Classifier = BinnedBoosting | HistGradientBoostingClassifier
-Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]  # boxes, features, positives, real size
+Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]  # boxes, features, labels (1, 0; -1: ignored), real size
 
 
 def jittered(front: Front, rng: np.random.Generator) -> Front:
@@ -140,7 +140,9 @@ class LearnedObjectness(Objectness):
     """P(element | proposal) from a boosted-tree classifier over border and crossing cues.
 
     ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
-    positive; ``max_rows`` caps the training rows (random subsample); ``iterations``,
+    positive; ``ignore`` (None: off) leaves the proposals whose IoU with a true box lies in
+    (``ignore``, ``iou``] out of training -- near-hits the evaluation counts as found but the
+    stricter positives would teach as negatives (detectors' usual ignore band); ``max_rows`` caps the training rows (random subsample); ``iterations``,
     ``learning_rate`` and ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf) and
     ``l2`` its regularisation; ``seed`` fixes it; ``valleys``
     switches the signed thin-valley cues (off: gradient cues only, for the ablation);
@@ -172,6 +174,7 @@ class LearnedObjectness(Objectness):
         use_depth: bool = False,
         fit_images: int = 120,
         iou: float = 0.65,
+        ignore: float | None = None,
         max_rows: int = 40000,
         iterations: int = 300,
         learning_rate: float = 0.1,
@@ -196,6 +199,7 @@ class LearnedObjectness(Objectness):
         self.use_depth = use_depth
         self.fit_images = fit_images
         self.iou = iou
+        self.ignore = ignore
         self.max_rows = max_rows
         self.iterations = iterations
         self.learning_rate = learning_rate
@@ -228,6 +232,11 @@ class LearnedObjectness(Objectness):
             raise ConfigError(f"objectness.fit_images: expected >= 1, got {self.fit_images}")
         if self.rounds < 1:
             raise ConfigError(f"objectness.rounds: expected >= 1, got {self.rounds}")
+        if self.ignore is not None and not 0.0 < self.ignore < self.iou:
+            raise ConfigError(
+                f"objectness.ignore: expected null or 0 < ignore < iou ({self.iou}), "
+                f"got {self.ignore}"
+            )
         self.first_, self.middle_, self.second_ = [], [], None
         fronts = [f for f in fronts if len(f.gt_boxes)]
         if not fronts:
@@ -252,15 +261,19 @@ class LearnedObjectness(Objectness):
         return self
 
     def _rows(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> list[Pool]:
-        """The training pools of one front: its proposals and true boxes (positives: IoU
-        above ``iou`` with a true box) with their features, on the front and on its
+        """The training pools of one front: its proposals and true boxes (1: IoU above
+        ``iou`` with a true box, -1: in the ``ignore`` band, 0: the rest; the features of
+        every box, as the context stage reads the whole pool) on the front and on its
         ``copies`` photometric copies (drawn from a per-image seed: the same copies in any
         worker and order; the edge cues are the front's own for every copy)."""
         gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         n_pool = len(boxes)
         boxes = np.concatenate([boxes, gt])
-        y = iou_to_truth(boxes, gt) > self.iou
+        best = iou_to_truth(boxes, gt)
+        y = (best > self.iou).astype(np.int8)
+        if self.ignore is not None:
+            y[(best > self.ignore) & (best <= self.iou)] = -1
         rng = np.random.default_rng(image_seed(self.seed, front.sample_id))
         views = [front] + [jittered(front, rng) for _ in range(self.copies)]
         return [(boxes, self._features(v, edges, boxes), y, n_pool) for v in views]
@@ -334,8 +347,11 @@ class LearnedObjectness(Objectness):
     def _fit(
         self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int
     ) -> BinnedBoosting | None:
-        """One boosted ensemble on at most ``rows`` random rows; None without both classes."""
+        """One boosted ensemble on at most ``rows`` random rows (those of the ``ignore``
+        band, -1, left out); None without both classes."""
         x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
+        if (y < 0).any():
+            x, y = x[y >= 0], y[y >= 0]
         if len(np.unique(y)) < 2:
             return None
         if len(y) > rows:

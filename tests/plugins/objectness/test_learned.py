@@ -122,6 +122,37 @@ def test_learned_objectness_scores_held_out_elements_above_confusions(
     assert np.array_equal(again.score(front, None, pool), s)
 
 
+def _near_hits(front: Front) -> np.ndarray:
+    """Each true box shifted right by a sixth of its width: IoU 0.71 with it."""
+    gt = np.asarray(front.gt_boxes)
+    return gt + np.c_[(gt[:, 2] - gt[:, 0]) / 6, np.zeros(len(gt)), (gt[:, 2] - gt[:, 0]) / 6,
+                      np.zeros(len(gt))]  # fmt: skip
+
+
+def test_ignore_band_leaves_near_hits_out_of_training():
+    """Near-hits (IoU 0.71) are negatives under ``iou`` 0.75; with ``ignore`` 0.65 they are
+    labelled -1 and not trained on: the model is the one fitted on the pools without them."""
+    train = [chest(s)[0] for s in range(1, 9)]
+
+    def pool(f: Front) -> tuple[None, np.ndarray]:
+        return None, np.concatenate([propose_confusions(f)[1], _near_hits(f)])
+
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "iou": 0.75, "context": False}
+    strict = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, pool)
+    banded = OBJECTNESS.build(cfg | {"ignore": 0.65}, use_depth=True).fit_pools(train, pool)
+    without = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
+    _, _, y, n = banded._rows(train[0], *pool(train[0]))[0]
+    near = slice(n - 6, n)  # the pool's last six: the near-hits (then the true boxes)
+    assert np.all(y[near] == -1) and np.all(strict._rows(train[0], *pool(train[0]))[0][2][near] == 0)
+    assert set(np.unique(y[: n - 6])) == {0, 1} and np.all(y[n:] == 1)
+    front, gt, conf = chest(9)
+    boxes = np.concatenate([gt, conf, _near_hits(front)])
+    s_band = banded.score(front, None, boxes)
+    assert np.array_equal(s_band, without.score(front, None, boxes))
+    assert not np.array_equal(s_band, strict.score(front, None, boxes))
+    assert s_band[: len(gt)].min() > 0.5  # the whole elements still score high
+
+
 def test_context_falls_back_to_one_stage_when_no_proposal_is_an_element():
     """Pools of confusions only: the second stage (real pools) has no positive, so the model
     is the single stage trained with the true boxes as positives -- not left untrained."""
@@ -231,7 +262,7 @@ def test_depth_valleys_tell_a_gap_from_a_full_width_handle_bar():
     assert weakest_valley[0] > 0.5 > 0.1 > weakest_valley[1]  # signed: it does not
 
 
-@pytest.mark.parametrize("bad", [{"fit_images": 0}, {"rounds": 0}])
+@pytest.mark.parametrize("bad", [{"fit_images": 0}, {"rounds": 0}, {"ignore": 0.7}, {"ignore": 0.0}])
 def test_bad_stack_settings_are_config_errors(bad):
     model = OBJECTNESS.build({"name": "learned"} | bad, use_depth=False)
     with pytest.raises(ConfigError, match=f"objectness.{next(iter(bad))}"):
