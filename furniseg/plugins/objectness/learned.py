@@ -103,7 +103,9 @@ def features(
 
 
 Classifier = BinnedBoosting | HistGradientBoostingClassifier
-Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]  # boxes, features, labels (1, 0; -1: ignored), real size
+Pool = tuple[
+    np.ndarray, np.ndarray, np.ndarray, int
+]  # boxes, features, labels (1, 0; -1: ignored), real size
 
 
 def jittered(front: Front, rng: np.random.Generator) -> Front:

@@ -143,7 +143,9 @@ def test_ignore_band_leaves_near_hits_out_of_training():
     without = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
     _, _, y, n = banded._rows(train[0], *pool(train[0]))[0]
     near = slice(n - 6, n)  # the pool's last six: the near-hits (then the true boxes)
-    assert np.all(y[near] == -1) and np.all(strict._rows(train[0], *pool(train[0]))[0][2][near] == 0)
+    assert np.all(y[near] == -1) and np.all(
+        strict._rows(train[0], *pool(train[0]))[0][2][near] == 0
+    )
     assert set(np.unique(y[: n - 6])) == {0, 1} and np.all(y[n:] == 1)
     front, gt, conf = chest(9)
     boxes = np.concatenate([gt, conf, _near_hits(front)])
@@ -262,7 +264,9 @@ def test_depth_valleys_tell_a_gap_from_a_full_width_handle_bar():
     assert weakest_valley[0] > 0.5 > 0.1 > weakest_valley[1]  # signed: it does not
 
 
-@pytest.mark.parametrize("bad", [{"fit_images": 0}, {"rounds": 0}, {"ignore": 0.7}, {"ignore": 0.0}])
+@pytest.mark.parametrize(
+    "bad", [{"fit_images": 0}, {"rounds": 0}, {"ignore": 0.7}, {"ignore": 0.0}]
+)
 def test_bad_stack_settings_are_config_errors(bad):
     model = OBJECTNESS.build({"name": "learned"} | bad, use_depth=False)
     with pytest.raises(ConfigError, match=f"objectness.{next(iter(bad))}"):
