@@ -103,9 +103,8 @@ def features(
 
 
 Classifier = BinnedBoosting | HistGradientBoostingClassifier
-Pool = tuple[
-    np.ndarray, np.ndarray, np.ndarray, int
-]  # boxes, features, labels (1, 0; -1: ignored), real size
+# boxes, features, labels (1, 0; -1: in the ignore band), real pool size
+Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]
 
 
 def jittered(front: Front, rng: np.random.Generator) -> Front:
@@ -144,11 +143,11 @@ class LearnedObjectness(Objectness):
     ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
     positive; ``ignore`` (None: off) leaves the proposals whose IoU with a true box lies in
     (``ignore``, ``iou``] out of training -- near-hits the evaluation counts as found but the
-    stricter positives would teach as negatives (detectors' usual ignore band); ``max_rows`` caps the training rows (random subsample); ``iterations``,
-    ``learning_rate`` and ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf) and
-    ``l2`` its regularisation; ``seed`` fixes it; ``valleys``
-    switches the signed thin-valley cues (off: gradient cues only, for the ablation);
-    ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
+    stricter positives would teach as negatives (detectors' usual ignore band); ``max_rows``
+    caps the training rows (random subsample); ``iterations``, ``learning_rate`` and
+    ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf) and ``l2`` its
+    regularisation; ``seed`` fixes it; ``valleys`` switches the signed thin-valley cues
+    (off: gradient cues only, for the ablation); ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
     how many context stages (2: a third stage re-reads the pool's relations from the
     second's scores), ``repeats`` adds each box's repeats (same-size aligned neighbours,
     ``context.py``) to the context stages' cues (off: +0.3 F1 over three seeds, session
