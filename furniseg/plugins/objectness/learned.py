@@ -142,33 +142,33 @@ class LearnedObjectness(Objectness):
 
     ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
     positive; ``ignore`` (None: off) leaves the proposals whose IoU with a true box lies in
-    (``ignore``, ``iou``] out of training -- near-hits the evaluation counts as found but the
-    stricter positives would teach as negatives (detectors' usual ignore band); ``max_rows``
-    caps the training rows (random subsample); ``iterations``, ``learning_rate`` and
-    ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf) and ``l2`` its
-    regularisation; ``seed`` fixes it; ``valleys`` switches the signed thin-valley cues
-    (off: gradient cues only, for the ablation); ``context`` the stacked second stage over the pool's relations (off: one stage), ``rounds``
-    how many context stages (2: a third stage re-reads the pool's relations from the
-    second's scores), ``repeats`` adds each box's repeats (same-size aligned neighbours,
-    ``context.py``) to the context stages' cues (off: +0.3 F1 over three seeds, session
-    16); ``steps`` adds the signed depth steps at the sides (with depth),
-    ``recess`` (with depth) how far behind the nearest of its surroundings the others and
-    the box itself lie (``cues.depth_recess``; off in the constructor so that models saved
-    before it score as before, on in the YAML), ``shape`` the shape cues (``full``: also
-    the box's size relative to the front; ``scale_free``: log aspect and border distance
-    only, so that no size the training fronts favour is learned), ``handles`` the handle
-    layout inside the box, ``through`` every map's strongest line running through the box
-    to both its sides (``cues._through_lines``; off in the constructor for models saved
-    before it, and in the YAML: +0.2 F1 over three seeds, session 17); ``copies`` adds that many photometric
-    copies of every training front (``jittered``: same boxes and labels, new cue values);
-    ``edge_cues`` adds border and crossing cues read from the edge stage's map
-    (``cues.edge_cues``), trained on pools the pipeline builds with held-out edge stages
-    (``propose.pools(..., held_out=True)``), so that the training fronts' edge maps are as
-    trustworthy as a new front's (off by default in the constructor: models saved before the
-    option read no edge map; the YAML turns it on);
-    ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage halves
-    at once. Untrained (or trained without both classes), the score is 1 for every box: no
-    opinion."""
+    (``ignore``, ``iou``] out of training -- near-hits the evaluation counts as found but
+    the stricter positives would teach as negatives (detectors' usual ignore band);
+    ``max_rows`` caps the training rows (random subsample); ``iterations``,
+    ``learning_rate`` and ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf)
+    and ``l2`` its regularisation; ``seed`` fixes it; ``valleys`` switches the signed
+    thin-valley cues (off: gradient cues only, for the ablation); ``context`` the stacked
+    second stage over the pool's relations (off: one stage), ``rounds`` how many context
+    stages (2: a third stage re-reads the pool's relations from the second's scores),
+    ``repeats`` adds each box's repeats (same-size aligned neighbours, ``context.py``) to
+    the context stages' cues (off: +0.3 F1 over three seeds, session 16); ``steps`` adds the
+    signed depth steps at the sides (with depth), ``recess`` (with depth) how far behind the
+    nearest of its surroundings the others and the box itself lie (``cues.depth_recess``;
+    off in the constructor so that models saved before it score as before, on in the YAML),
+    ``shape`` the shape cues (``full``: also the box's size relative to the front;
+    ``scale_free``: log aspect and border distance only, so that no size the training fronts
+    favour is learned), ``handles`` the handle layout inside the box, ``through`` every
+    map's strongest line running through the box to both its sides (``cues._through_lines``;
+    off in the constructor for models saved before it, and in the YAML: +0.2 F1 over three
+    seeds, session 17); ``copies`` adds that many photometric copies of every training front
+    (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
+    crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
+    pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
+    that the training fronts' edge maps are as trustworthy as a new front's (off by default
+    in the constructor: models saved before the option read no edge map; the YAML turns it
+    on); ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage
+    halves at once. Untrained (or trained without both classes), the score is 1 for every
+    box: no opinion."""
 
     def __init__(
         self,
