@@ -125,8 +125,7 @@ def test_learned_objectness_scores_held_out_elements_above_confusions(
 def _near_hits(front: Front) -> np.ndarray:
     """Each true box shifted right by a sixth of its width: IoU 0.71 with it."""
     gt = np.asarray(front.gt_boxes)
-    return gt + np.c_[(gt[:, 2] - gt[:, 0]) / 6, np.zeros(len(gt)), (gt[:, 2] - gt[:, 0]) / 6,
-                      np.zeros(len(gt))]  # fmt: skip
+    return gt + np.outer((gt[:, 2] - gt[:, 0]) / 6, [1.0, 0.0, 1.0, 0.0])
 
 
 def test_ignore_band_leaves_near_hits_out_of_training():
