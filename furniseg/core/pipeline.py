@@ -292,7 +292,9 @@ class _Propose:
     a learned edge map then look on the training fronts as they will on new ones (the
     pipeline's own edge stage, fitted on all of them, is overconfident there). A front not
     among the training fronts, fewer than four training fronts, or a half whose edge stage
-    cannot be fitted (no front with true boxes) fall back to the pipeline's own edges."""
+    cannot be fitted (no front with true boxes) fall back to the pipeline's own edges. A
+    front belongs to the training front with its ``sample_id``, so a mirrored or jittered
+    view of a training front is run with the same half's edge stage as the front."""
 
     def __init__(self, pipe: Pipeline, fronts: Sequence[Front] = ()) -> None:
         self.pipe = pipe
@@ -316,8 +318,8 @@ class _Propose:
         out: list[Any] = [None] * len(fronts)
         rest = list(range(len(fronts)))
         for members, pipe in self._held_out():
-            idx = [i for i in rest if id(fronts[i]) in members]
-            rest = [i for i in rest if id(fronts[i]) not in members]
+            idx = [i for i in rest if fronts[i].sample_id in members]
+            rest = [i for i in rest if fronts[i].sample_id not in members]
             for i, r in zip(idx, pipe.map_pools([fronts[i] for i in idx], read), strict=True):
                 out[i] = r
         for i, r in zip(rest, self.pipe.map_pools([fronts[i] for i in rest], read), strict=True):
@@ -325,8 +327,8 @@ class _Propose:
         return out
 
     def _held_out(self) -> list[tuple[set[int], Pipeline]]:
-        """(ids of one half's fronts, a copy of the pipeline whose edge stage was fitted on
-        the other half), fitted once."""
+        """(sample ids of one half's fronts, a copy of the pipeline whose edge stage was
+        fitted on the other half), fitted once."""
         if self._held is None:
             self._held = []
             if len(self.fronts) >= 4:
@@ -341,5 +343,5 @@ class _Propose:
                         continue
                     twin = copy.copy(p)
                     twin.plugins = dict(p.plugins, edges=edges)
-                    self._held.append(({id(f) for f in self.fronts[k::2]}, twin))
+                    self._held.append(({f.sample_id for f in self.fronts[k::2]}, twin))
         return self._held

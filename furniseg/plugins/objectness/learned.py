@@ -129,6 +129,25 @@ def jittered(front: Front, rng: np.random.Generator) -> Front:
     return Front(front.sample_id, rgb, depth, front.H, front.gt_boxes, front.gt_labels)
 
 
+def mirrored(front: Front) -> Front:
+    """The front seen in a mirror (left and right swapped): image, depth and true boxes
+    flipped, ``H`` followed by the flip. Furniture is made in both hands -- doors hinged
+    left and right, handles on either side -- so the mirror image is another plausible
+    front, with its own proposal pool (unlike ``jittered``, whose boxes stay the same)."""
+    w = front.width
+    gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
+    flip = np.array([[-1.0, 0.0, w], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    depth = None if front.depth is None else np.ascontiguousarray(front.depth[:, ::-1])
+    return Front(
+        front.sample_id,
+        np.ascontiguousarray(front.rgb[:, ::-1]),
+        depth,
+        flip @ np.asarray(front.H, dtype=np.float64),
+        np.c_[w - gt[:, 2], gt[:, 1], w - gt[:, 0], gt[:, 3]],
+        np.asarray(front.gt_labels).copy(),
+    )
+
+
 def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """(N,) the best IoU of each box with a true box (0 without true boxes)."""
     if not len(gt) or not len(boxes):
@@ -160,7 +179,9 @@ class LearnedObjectness(Objectness):
     favour is learned), ``handles`` the handle layout inside the box, ``through`` every
     map's strongest line running through the box to both its sides (``cues._through_lines``;
     off in the constructor for models saved before it, and in the YAML: +0.2 F1 over three
-    seeds, session 17); ``copies`` adds that many photometric copies of every training front
+    seeds, session 17); ``mirror`` adds every training front's mirror image (``mirrored``:
+    a new pool, proposed on the flipped front, grouped with its original so the stack's
+    halves stay honest); ``copies`` adds that many photometric copies of every training front
     (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
     crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
     pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
@@ -194,6 +215,7 @@ class LearnedObjectness(Objectness):
         recess: bool = False,
         shape: Literal["full", "scale_free", "none"] = "full",
         through: bool = False,
+        mirror: bool = False,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -219,6 +241,7 @@ class LearnedObjectness(Objectness):
         self.recess = recess
         self.shape = shape
         self.through = through
+        self.mirror = mirror
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -244,14 +267,19 @@ class LearnedObjectness(Objectness):
             return self
         pick = np.unique(np.linspace(0, len(fronts) - 1, min(self.fit_images, len(fronts))))
         picked = [fronts[i] for i in pick.astype(int)]
-        # per training image: its pool, then its photometric copies (kept together, so the
-        # stack's halves never score an image with a model that saw a copy of it); the
-        # pipeline's propose reads them in its n_jobs workers, a plain callable one by one
+        views = picked + [mirrored(f) for f in picked] if self.mirror else picked
+        # per training image: its pool, then its photometric copies and its mirror's pools
+        # (kept together, so the stack's halves never score an image with a model that saw a
+        # copy of it); the pipeline's propose reads them in its n_jobs workers (a mirror
+        # with its front's held-out edge stage), a plain callable one by one
         many = getattr(propose, "pools", None)
         if many is not None:
-            groups: list[list[Pool]] = many(picked, self._rows, held_out=self.edge_cues)
+            groups: list[list[Pool]] = many(views, self._rows, held_out=self.edge_cues)
         else:
-            groups = [self._rows(f, *propose(f)) for f in picked]
+            groups = [self._rows(f, *propose(f)) for f in views]
+        if self.mirror:
+            n = len(picked)
+            groups = [g + m for g, m in zip(groups[:n], groups[n:], strict=True)]
         if self.context and len(groups) >= 2 and self._fit_stacked(groups):
             return self
         # one stage: asked for, or the stack could not learn (a half, or the real pools

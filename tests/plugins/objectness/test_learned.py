@@ -25,7 +25,7 @@ from furniseg.plugins.objectness.cues import (
     geometry,
     map_cues,
 )
-from furniseg.plugins.objectness.learned import features, jittered
+from furniseg.plugins.objectness.learned import features, jittered, mirrored
 from furniseg.plugins.weighting.handles import HANDLE_FEATURES, SPREAD_FEATURES
 
 
@@ -377,6 +377,55 @@ def test_jittered_copy_changes_the_pixels_not_the_truth():
     assert np.abs(copy.depth - front.depth)[copy.depth > 0].mean() < 0.01
 
 
+def test_mirrored_front_flips_pixels_truth_and_frame_together():
+    front, gt, _ = chest(4, depth=True)
+    front.rgb[20:40, 30:60] = 0  # an asymmetric mark
+    front.gt_boxes = np.r_[gt, [[30.0, 20.0, 60.0, 40.0]]]
+    front.gt_labels = np.r_[front.gt_labels, 2]
+    m = mirrored(front)
+    assert np.array_equal(m.rgb, front.rgb[:, ::-1]) and np.array_equal(
+        m.depth, front.depth[:, ::-1]
+    )
+    assert m.sample_id == front.sample_id and np.array_equal(m.gt_labels, front.gt_labels)
+    for a, b in zip(front.gt_boxes.astype(int), m.gt_boxes.astype(int), strict=True):
+        assert b[0] < b[2] and b[1] < b[3]  # each box covers the same pixels, mirrored
+        assert np.array_equal(
+            m.rgb[b[1] : b[3], b[0] : b[2]], front.rgb[a[1] : a[3], a[0] : a[2], :][:, ::-1]
+        )
+    assert (m.rgb[20:40, 400 - 60 : 400 - 30] == 0).all()
+    # H: an image point lands where its pixel went (x -> w - x), and twice is the identity
+    p = np.array([35.0, 25.0, 1.0])
+    assert np.allclose(m.H @ p, [400 - 35.0, 25.0, 1.0])
+    twice = mirrored(m)
+    assert np.array_equal(twice.rgb, front.rgb) and np.allclose(twice.gt_boxes, front.gt_boxes)
+    assert mirrored(chest(4, depth=False)[0]).depth is None
+
+
+def test_mirror_option_trains_on_the_mirrored_fronts_pools_too():
+    train = [chest(s)[0] for s in range(1, 9)]
+    for f in train:  # an asymmetric mark: each front and its mirror differ
+        f.rgb[50:60, 20:40] = 0
+    seen: list[Front] = []
+
+    def pool(f: Front) -> tuple[None, np.ndarray]:
+        seen.append(f)
+        return propose_confusions(f)
+
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 40}
+    plain = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, pool)
+    assert len(seen) == 8 and plain.mirror is False
+    seen.clear()
+    both = OBJECTNESS.build(cfg | {"mirror": True}, use_depth=True).fit_pools(train, pool)
+    assert len(seen) == 16
+    flipped = [f for f in seen if (f.rgb[50:60, 360:380] == 0).all()]
+    assert len(flipped) == 8 and {f.sample_id for f in flipped} == set(range(1, 9))
+    front, gt, conf = chest(9)
+    boxes = np.concatenate([gt, conf])
+    s = both.score(front, None, boxes)
+    assert not np.array_equal(s, plain.score(front, None, boxes))
+    assert s[: len(gt)].min() > 0.5 > s[len(gt) :].max()
+
+
 def gap_edges(front: Front) -> EdgeMap:
     """A learned-looking edge map of ``chest``: probability 0.9 on its gaps, 0 elsewhere
     (the handle bars, which the gradient cues see as edges, are not borders)."""
@@ -442,6 +491,11 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
         for i in range(k, 6, 2):
             assert held[i][0] == pytest.approx(float(other.detect(fronts[i]).strength.sum()))
     assert all(h[0] != o[0] for h, o in zip(held, own, strict=True))
+    # a mirrored view of a training front gets the edge stage of its front's half
+    view = mirrored(fronts[3])
+    other = EDGES.build(cfg["edges"], use_depth=True, n_jobs=1).fit(fronts[0::2])
+    [(got, _)] = propose.pools([view], _edge_sum, held_out=True)
+    assert got == pytest.approx(float(other.detect(view).strength.sum()))
     # a front the pipeline was not trained on, and too few fronts, use the pipeline's edges
     new = pipe.front(samples[7])
     assert propose.pools([new], _edge_sum, held_out=True) == [_edge_sum(new, *pipe.proposals(new))]
