@@ -22,5 +22,6 @@ handle_spread: false # with handles: how spread out the handle mass is across th
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 through: false       # every map's cues add the strongest line running through the box to both its sides (a merge's gap; a panel's inner frame stops short); session 17: +0.2 F1 / -0.1 combined over three seeds, merges not fewer, so off (docs/objectness.md)
 mirror: false        # also train on every training front's mirror image (left and right swapped: its own pool); measured in session 19 (docs/objectness.md)
+parts: 2             # the stack's cross-fitting: first-stage models each fitted without one of this many parts of the images (2: halves); measured in session 19 (docs/objectness.md)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0

@@ -25,8 +25,9 @@ time, not the model, is what that changes).
 With ``context`` (default) a second, stacked stage re-scores every box from its own cues and
 what the rest of the pool says about it (``context.py``: the scores of its parents, children,
 near-duplicates and rivals). Its training scores must look like the test ones, so the first
-stage is fitted twice, on each half of the training images, and each half's pools are
-scored by the other half's model; at test time the first-stage score is the mean of the two.
+stage is cross-fitted: the training images are split into ``parts`` (2 by default: halves),
+one model is fitted without each part and scores that part's pools; at test time the
+first-stage score is the mean of the ``parts`` models.
 """
 
 from __future__ import annotations
@@ -181,14 +182,15 @@ class LearnedObjectness(Objectness):
     off in the constructor for models saved before it, and in the YAML: +0.2 F1 over three
     seeds, session 17); ``mirror`` adds every training front's mirror image (``mirrored``:
     a new pool, proposed on the flipped front, grouped with its original so the stack's
-    halves stay honest); ``copies`` adds that many photometric copies of every training front
+    parts stay honest); ``parts`` how many parts the stack's cross-fitting splits the images
+    into (each first-stage model learns from all but one part: 2 = halves); ``copies`` adds that many photometric copies of every training front
     (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
     crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
     pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
     that the training fronts' edge maps are as trustworthy as a new front's (off by default
     in the constructor: models saved before the option read no edge map; the YAML turns it
-    on); ``n_jobs`` (the run's, passed in by the pipeline) fits the stack's two first-stage
-    halves at once. Untrained (or trained without both classes), the score is 1 for every
+    on); ``n_jobs`` (the run's, passed in by the pipeline) fits two of the stack's
+    first-stage models at once. Untrained (or trained without both classes), the score is 1 for every
     box: no opinion."""
 
     def __init__(
@@ -216,6 +218,7 @@ class LearnedObjectness(Objectness):
         shape: Literal["full", "scale_free", "none"] = "full",
         through: bool = False,
         mirror: bool = False,
+        parts: int = 2,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -242,6 +245,7 @@ class LearnedObjectness(Objectness):
         self.shape = shape
         self.through = through
         self.mirror = mirror
+        self.parts = parts
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -256,6 +260,8 @@ class LearnedObjectness(Objectness):
             raise ConfigError(f"objectness.fit_images: expected >= 1, got {self.fit_images}")
         if self.rounds < 1:
             raise ConfigError(f"objectness.rounds: expected >= 1, got {self.rounds}")
+        if self.parts < 2:
+            raise ConfigError(f"objectness.parts: expected >= 2, got {self.parts}")
         if self.ignore is not None and not 0.0 < self.ignore < self.iou:
             raise ConfigError(
                 f"objectness.ignore: expected null or 0 < ignore < iou ({self.iou}), "
@@ -269,7 +275,7 @@ class LearnedObjectness(Objectness):
         picked = [fronts[i] for i in pick.astype(int)]
         views = picked + [mirrored(f) for f in picked] if self.mirror else picked
         # per training image: its pool, then its photometric copies and its mirror's pools
-        # (kept together, so the stack's halves never score an image with a model that saw a
+        # (kept together, so the stack's parts never score an image with a model that saw a
         # copy of it); the pipeline's propose reads them in its n_jobs workers (a mirror
         # with its front's held-out edge stage), a plain callable one by one
         many = getattr(propose, "pools", None)
@@ -280,9 +286,9 @@ class LearnedObjectness(Objectness):
         if self.mirror:
             n = len(picked)
             groups = [g + m for g, m in zip(groups[:n], groups[n:], strict=True)]
-        if self.context and len(groups) >= 2 and self._fit_stacked(groups):
+        if self.context and len(groups) >= self.parts and self._fit_stacked(groups):
             return self
-        # one stage: asked for, or the stack could not learn (a half, or the real pools
+        # one stage: asked for, or the stack could not learn (a part, or the real pools
         # alone, without both classes -- e.g. no proposal matching any element)
         pools = [p for g in groups for p in g]
         clf = self._fit([p[1] for p in pools], [p[2] for p in pools], self.max_rows)
@@ -331,40 +337,46 @@ class LearnedObjectness(Objectness):
         grouped by training image; False when a stage lacks one class.
 
         Stage 0 reads the per-box cues; each later stage the cues plus ``context_cues`` of
-        the previous stage's scores. A stage whose scores feed another is fitted twice, on
-        each half of the images, and each half's pools are scored by the other half's
-        model, so that the next stage trains on scores that look like test scores; the
-        last stage is fitted once, on all pools."""
-        halves = [[p for g in groups[k::2] for p in g] for k in (0, 1)]
+        the previous stage's scores. A stage whose scores feed another is cross-fitted: the
+        images are split into ``parts`` (every ``parts``-th image), one model is fitted
+        without each part and scores that part's pools, so that the next stage trains on
+        scores that look like test scores (at test time a box's score is the mean of the
+        ``parts`` models); the last stage is fitted once, on all pools."""
+        k = self.parts
+        split = [[p for g in groups[j::k] for p in g] for j in range(k)]
         # stage 0 also learns from the true boxes appended to each pool; the later stages
         # from the real pools only (the true boxes would be near-duplicates no test pool has)
-        inputs = [[(x, y) for _, x, y, _ in h] for h in halves]
+        inputs = [[(x, y) for _, x, y, _ in part] for part in split]
+        rows = self.max_rows * (k - 1) // k  # each model sees (k - 1) / k of the images
         stacks: list[list[Classifier]] = []
         for _ in range(self.rounds):
-            jobs = [([x for x, _ in h], [y for _, y in h], self.max_rows // 2) for h in inputs]
+            jobs = [
+                (
+                    [x for i, part in enumerate(inputs) if i != j for x, _ in part],
+                    [y for i, part in enumerate(inputs) if i != j for _, y in part],
+                    rows,
+                )
+                for j in range(k)
+            ]
             if effective_n_jobs(self.n_jobs) > 1:
-                # the two halves' ensembles are independent: one worker process each
-                # (threads measured 3x slower per fit: the boosting loop holds the GIL
-                # between its compiled parts)
-                pair = Parallel(n_jobs=2)(delayed(self._fit)(*j) for j in jobs)
+                # the models are independent: one worker process each (threads measured 3x
+                # slower per fit: the boosting loop holds the GIL between its compiled parts)
+                models = Parallel(n_jobs=min(k, 2))(delayed(self._fit)(*j) for j in jobs)
             else:
-                pair = [self._fit(*j) for j in jobs]
-            if any(c is None for c in pair):
+                models = [self._fit(*j) for j in jobs]
+            if any(c is None for c in models):
                 return False
-            stacks.append(pair)
-            # each half's pools scored by the model that never saw them: honest scores
+            stacks.append(models)
+            # each part's pools scored by the model that never saw them: honest scores
             inputs = [
                 [
                     (
-                        np.c_[x[:n], context_cues(boxes[:n], _proba(other, xin[:n]), self.repeats)],
+                        np.c_[x[:n], context_cues(boxes[:n], _proba(model, xin[:n]), self.repeats)],
                         y[:n],
                     )
-                    for (boxes, x, y, n), (xin, _) in zip(half, done, strict=True)
+                    for (boxes, x, y, n), (xin, _) in zip(part, done, strict=True)
                 ]
-                for half, done, other in (
-                    (halves[0], inputs[0], pair[1]),
-                    (halves[1], inputs[1], pair[0]),
-                )
+                for part, done, model in zip(split, inputs, models, strict=True)
             ]
         last = self._fit([x for h in inputs for x, _ in h], [y for h in inputs for _, y in h],
                          self.max_rows)  # fmt: skip

@@ -264,7 +264,7 @@ def test_depth_valleys_tell_a_gap_from_a_full_width_handle_bar():
 
 
 @pytest.mark.parametrize(
-    "bad", [{"fit_images": 0}, {"rounds": 0}, {"ignore": 0.7}, {"ignore": 0.0}]
+    "bad", [{"fit_images": 0}, {"rounds": 0}, {"ignore": 0.7}, {"ignore": 0.0}, {"parts": 1}]
 )
 def test_bad_stack_settings_are_config_errors(bad):
     model = OBJECTNESS.build({"name": "learned"} | bad, use_depth=False)
@@ -424,6 +424,30 @@ def test_mirror_option_trains_on_the_mirrored_fronts_pools_too():
     s = both.score(front, None, boxes)
     assert not np.array_equal(s, plain.score(front, None, boxes))
     assert s[: len(gt)].min() > 0.5 > s[len(gt) :].max()
+
+
+def test_stack_parts_fit_each_first_stage_model_without_one_part():
+    """``parts: 4``: four first-stage models, model j the one fitted on every image but
+    those of part j (every 4th from j), on 3/4 of ``max_rows``; the score averages them."""
+    from furniseg.plugins.objectness.learned import _proba
+
+    train = [chest(s)[0] for s in range(1, 9)]
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "parts": 4, "max_rows": 40}
+    model = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
+    assert len(model.first_) == 4 and model.second_ is not None
+    rows = [model._rows(f, *propose_confusions(f))[0] for f in train]
+    front, gt, conf = chest(9)
+    x = model._features(front, None, np.concatenate([gt, conf]))
+    for j in range(4):
+        rest = [r for i, r in enumerate(rows) if i % 4 != j]
+        refit = model._fit([r[1] for r in rest], [r[2] for r in rest], 30)
+        assert np.array_equal(_proba(refit, x), _proba(model.first_[j], x))
+        other = model._fit([r[1] for r in rest], [r[2] for r in rest], 40)
+        assert not np.array_equal(_proba(other, x), _proba(model.first_[j], x))  # rows matter
+    halves = OBJECTNESS.build(cfg | {"parts": 2}, use_depth=True).fit_pools(
+        train, propose_confusions
+    )
+    assert len(halves.first_) == 2
 
 
 def gap_edges(front: Front) -> EdgeMap:
