@@ -21,7 +21,7 @@ handles: true        # handle layout inside the box (weighting.handles detectors
 handle_spread: false # with handles: how spread out the handle mass is across the box; sessions 13-14: F1 +0.3 / -0.6 on two data seeds and more merges, so off (docs/objectness.md)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 through: false       # every map's cues add the strongest line running through the box to both its sides (a merge's gap; a panel's inner frame stops short); session 17: +0.2 F1 / -0.1 combined over three seeds, merges not fewer, so off (docs/objectness.md)
-mirror: false        # also train on every training front's mirror image (left and right swapped: its own pool); measured in session 19 (docs/objectness.md)
-parts: 2             # the stack's cross-fitting: first-stage models each fitted without one of this many parts of the images (2: halves); measured in session 19 (docs/objectness.md)
+mirror: false        # also train on every training front's mirror image (its own pool); session 19 (with parts 2): F1 +0.6, combined +0.6 over seeds 0-2, under the spread, for proposing on twice the fronts, so off (docs/objectness.md)
+parts: 4             # the stack's cross-fitting: 4 first-stage models, each fitted without one quarter of the images (2 = halves: F1 -1.1, combined -1.7 over seeds 0-2, session 19; docs/objectness.md)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0

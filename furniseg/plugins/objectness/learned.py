@@ -183,7 +183,8 @@ class LearnedObjectness(Objectness):
     seeds, session 17); ``mirror`` adds every training front's mirror image (``mirrored``:
     a new pool, proposed on the flipped front, grouped with its original so the stack's
     parts stay honest); ``parts`` how many parts the stack's cross-fitting splits the images
-    into (each first-stage model learns from all but one part: 2 = halves); ``copies`` adds that many photometric copies of every training front
+    into (each first-stage model learns from all but one part: 2 = halves; at most one part
+    per training image); ``copies`` adds that many photometric copies of every training front
     (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
     crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
     pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
@@ -286,7 +287,7 @@ class LearnedObjectness(Objectness):
         if self.mirror:
             n = len(picked)
             groups = [g + m for g, m in zip(groups[:n], groups[n:], strict=True)]
-        if self.context and len(groups) >= self.parts and self._fit_stacked(groups):
+        if self.context and len(groups) >= 2 and self._fit_stacked(groups):
             return self
         # one stage: asked for, or the stack could not learn (a part, or the real pools
         # alone, without both classes -- e.g. no proposal matching any element)
@@ -341,8 +342,9 @@ class LearnedObjectness(Objectness):
         images are split into ``parts`` (every ``parts``-th image), one model is fitted
         without each part and scores that part's pools, so that the next stage trains on
         scores that look like test scores (at test time a box's score is the mean of the
-        ``parts`` models); the last stage is fitted once, on all pools."""
-        k = self.parts
+        ``parts`` models; fewer parts when there are fewer training images, at least 2); the
+        last stage is fitted once, on all pools."""
+        k = min(self.parts, len(groups))
         split = [[p for g in groups[j::k] for p in g] for j in range(k)]
         # stage 0 also learns from the true boxes appended to each pool; the later stages
         # from the real pools only (the true boxes would be near-duplicates no test pool has)

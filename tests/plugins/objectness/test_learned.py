@@ -448,6 +448,9 @@ def test_stack_parts_fit_each_first_stage_model_without_one_part():
         train, propose_confusions
     )
     assert len(halves.first_) == 2
+    # fewer training images than parts: as many parts as images, still stacked
+    few = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train[:3], propose_confusions)
+    assert len(few.first_) == 3 and few.second_ is not None
 
 
 def gap_edges(front: Front) -> EdgeMap:
