@@ -25,9 +25,9 @@ time, not the model, is what that changes).
 With ``context`` (default) a second, stacked stage re-scores every box from its own cues and
 what the rest of the pool says about it (``context.py``: the scores of its parents, children,
 near-duplicates and rivals). Its training scores must look like the test ones, so the first
-stage is cross-fitted: the training images are split into ``parts`` (2 by default: halves),
-one model is fitted without each part and scores that part's pools; at test time the
-first-stage score is the mean of the ``parts`` models.
+stage is cross-fitted: the training images are split into ``parts`` (the YAML's 4; 2, halves,
+in models configured before the option), one model is fitted without each part and scores
+that part's pools; at test time the first-stage score is the mean of the ``parts`` models.
 """
 
 from __future__ import annotations
@@ -191,8 +191,8 @@ class LearnedObjectness(Objectness):
     that the training fronts' edge maps are as trustworthy as a new front's (off by default
     in the constructor: models saved before the option read no edge map; the YAML turns it
     on); ``n_jobs`` (the run's, passed in by the pipeline) fits two of the stack's
-    first-stage models at once. Untrained (or trained without both classes), the score is 1 for every
-    box: no opinion."""
+    first-stage models at once. Untrained (or trained without both classes), the score is 1
+    for every box: no opinion."""
 
     def __init__(
         self,
