@@ -444,6 +444,10 @@ def test_stack_parts_fit_each_first_stage_model_without_one_part():
         assert np.array_equal(_proba(refit, x), _proba(model.first_[j], x))
         other = model._fit([r[1] for r in rest], [r[2] for r in rest], 40)
         assert not np.array_equal(_proba(other, x), _proba(model.first_[j], x))  # rows matter
+    boxes = np.concatenate([gt, conf])
+    mean = np.mean([_proba(c, x) for c in model.first_], axis=0)
+    second = _proba(model.second_, np.c_[x, context_cues(boxes, mean, model.repeats)])
+    assert np.array_equal(model.score(front, None, boxes), second)
     halves = OBJECTNESS.build(cfg | {"parts": 2}, use_depth=True).fit_pools(
         train, propose_confusions
     )
