@@ -352,14 +352,11 @@ class LearnedObjectness(Objectness):
         rows = self.max_rows * (k - 1) // k  # each model sees (k - 1) / k of the images
         stacks: list[list[Classifier]] = []
         for _ in range(self.rounds):
-            jobs = [
-                (
-                    [x for i, part in enumerate(inputs) if i != j for x, _ in part],
-                    [y for i, part in enumerate(inputs) if i != j for _, y in part],
-                    rows,
-                )
-                for j in range(k)
+            # model j's rows: every part's but part j's
+            rests = [
+                [xy for i, part in enumerate(inputs) if i != j for xy in part] for j in range(k)
             ]
+            jobs = [([x for x, _ in rest], [y for _, y in rest], rows) for rest in rests]
             if effective_n_jobs(self.n_jobs) > 1:
                 # the models are independent: one worker process each (threads measured 3x
                 # slower per fit: the boosting loop holds the GIL between its compiled parts)
