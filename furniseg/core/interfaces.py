@@ -44,6 +44,13 @@ class EdgeDetector(Plugin):
     def detect(self, front: Front) -> EdgeMap:
         raise NotImplementedError
 
+    def fit_from(self, parts: Sequence[EdgeDetector]) -> bool:
+        """Optional: become fitted from ``parts``, detectors of this configuration fitted on
+        disjoint subsets of the training fronts (the pipeline's held-out edge stages, when
+        the objectness asks for them), instead of fitting on all of them; True when done.
+        Default: False, and the pipeline calls ``fit``."""
+        return False
+
 
 class LineDetector(Plugin):
     def detect(self, front: Front, edges: EdgeMap) -> Lines:
@@ -84,6 +91,13 @@ class Objectness(Plugin):
         ``held_out=True`` gives each training front the edge map of an edge stage fitted
         without it, as a new front would get. Default: nothing to learn."""
         return self
+
+    @property
+    def held_out_edges(self) -> bool:
+        """Whether ``fit_pools`` will ask for ``propose.pools(..., held_out=True)``: the
+        pipeline then fits those held-out edge stages before its own, which may be made
+        from them (``EdgeDetector.fit_from``). Default: False."""
+        return False
 
     def score(self, front: Front, edges: EdgeMap, boxes: np.ndarray) -> np.ndarray | None:
         """(N,) objectness in [0, 1] for the boxes; None leaves the weighting's own."""

@@ -17,6 +17,7 @@ import numpy as np
 from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError, InputError
 from furniseg.core.geometry import front_to_image, rectify
+from furniseg.core.interfaces import EdgeDetector
 from furniseg.core.types import (
     N_LABELS,
     EdgeMap,
@@ -123,17 +124,31 @@ class Pipeline:
 
     def fit_fronts(self, fronts: Sequence[Front]) -> Pipeline:
         """Fit every stage in order; ``fit_seconds_`` keeps each stage's wall time (the
-        objectness's includes running the fitted proposal stages on its training fronts)."""
+        objectness's includes running the fitted proposal stages on its training fronts).
+        When the objectness learns from held-out edge maps (``Objectness.held_out_edges``)
+        those half edge stages are fitted first, and the edge stage is made from them if it
+        can be (``EdgeDetector.fit_from``; the edges' time then includes them)."""
         self.fit_seconds_: dict[str, float] = {}
+        propose = _Propose(self, fronts)
         for key, _ in STAGES:
             t0 = time.perf_counter()
-            self.plugins[key].fit(fronts)
+            if not (key == "edges" and self._edges_from_held_out(propose)):
+                self.plugins[key].fit(fronts)
             self.fit_seconds_[key] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        self.plugins["objectness"].fit_pools(fronts, _Propose(self, fronts))
+        self.plugins["objectness"].fit_pools(fronts, propose)
         self.fit_seconds_["objectness"] += time.perf_counter() - t0
         self.fitted_ = True
         return self
+
+    def _edges_from_held_out(self, propose: _Propose) -> bool:
+        if not getattr(self.plugins["objectness"], "held_out_edges", False):
+            return False
+        halves = propose.edge_halves()
+        if len(halves) < 2:
+            return False
+        fit_from = getattr(self.plugins["edges"], "fit_from", None)
+        return bool(fit_from is not None and fit_from([e for _, e in halves]))
 
     def proposals(self, front: Front) -> tuple[EdgeMap, np.ndarray]:
         """The edge map and the augmented proposal boxes of a front (fitted stages)."""
@@ -292,13 +307,15 @@ class _Propose:
     a learned edge map then look on the training fronts as they will on new ones (the
     pipeline's own edge stage, fitted on all of them, is overconfident there). A front not
     among the training fronts, fewer than four training fronts, or a half whose edge stage
-    cannot be fitted (no front with true boxes) fall back to the pipeline's own edges. A
+    cannot be fitted (no front with true boxes) fall back to the pipeline's own edges (which
+    the pipeline may have made from the two halves' stages: ``Pipeline.fit_fronts``). A
     front belongs to the training front with its ``sample_id``, so a mirrored or jittered
     view of a training front is run with the same half's edge stage as the front."""
 
     def __init__(self, pipe: Pipeline, fronts: Sequence[Front] = ()) -> None:
         self.pipe = pipe
         self.fronts = list(fronts)
+        self._halves: list[tuple[set[int], EdgeDetector]] | None = None
         self._held: list[tuple[set[int], Pipeline]] | None = None
 
     def __call__(self, front: Front) -> tuple[EdgeMap, np.ndarray]:
@@ -326,11 +343,12 @@ class _Propose:
             out[i] = r
         return out
 
-    def _held_out(self) -> list[tuple[set[int], Pipeline]]:
-        """(sample ids of one half's fronts, a copy of the pipeline whose edge stage was
-        fitted on the other half), fitted once."""
-        if self._held is None:
-            self._held = []
+    def edge_halves(self) -> list[tuple[set[int], EdgeDetector]]:
+        """(sample ids of one half's fronts, an edge stage of the configured kind fitted on
+        the other half), fitted once; empty for fewer than four fronts, without the half
+        whose stage cannot be fitted."""
+        if self._halves is None:
+            self._halves = []
             if len(self.fronts) >= 4:
                 p = self.pipe
                 for k in (0, 1):
@@ -341,7 +359,16 @@ class _Propose:
                         edges.fit(self.fronts[1 - k :: 2])
                     except InputError:
                         continue
-                    twin = copy.copy(p)
-                    twin.plugins = dict(p.plugins, edges=edges)
-                    self._held.append(({f.sample_id for f in self.fronts[k::2]}, twin))
+                    self._halves.append(({f.sample_id for f in self.fronts[k::2]}, edges))
+        return self._halves
+
+    def _held_out(self) -> list[tuple[set[int], Pipeline]]:
+        """(sample ids of one half's fronts, a copy of the fitted pipeline whose edge stage
+        is the one fitted on the other half)."""
+        if self._held is None:
+            self._held = []
+            for members, edges in self.edge_halves():
+                twin = copy.copy(self.pipe)
+                twin.plugins = dict(self.pipe.plugins, edges=edges)
+                self._held.append((members, twin))
         return self._held

@@ -20,3 +20,4 @@ border: 1
 ridge_sigma: 2.0           # px: scale of the gap-line (ridge) layer, edges/ridge.py
 ridge_k: 5.0               # ridge = |d2I| >= k x its median (0 = no ridge layer)
 seed: 0
+merge_held_out: true       # with objectness.edge_cues: this forest is the held-out half forests' trees (tree i from half i mod 2), not a third forest grown on all fronts (edges/forest.py)

@@ -15,10 +15,20 @@ front: a σ=1 gradient is still high 1-2 px off a border); every other pixel is 
 ``max_depth`` / ``min_samples_leaf`` so a trained detector stays well under 50 MB.
 ``n_jobs`` (the run's, passed in by the pipeline) grows the trees in that many threads and runs the
 training fronts' filters in as many.
+
+Held-out reuse (``merge_held_out``): when the objectness learns from training pools run with
+held-out edge stages (``objectness.edge_cues``), the pipeline fits two forests of this
+configuration anyway, each on half of the training fronts. ``fit_from`` then makes the
+pipeline's own forest out of theirs -- tree i from half i mod 2, so the ``n_estimators``
+trees keep distinct seeds and every front trained some of them -- instead of growing a third
+forest on all the fronts. Each tree draws its ``max_samples`` bootstrap rows from half the
+fronts' pixels instead of all of them (the same number of rows when a half has that many).
 """
 
 from __future__ import annotations
 
+import copy
+import inspect
 from collections import deque
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -100,6 +110,7 @@ class ForestEdges(EdgeDetector):
         ridge_sigma: float = 2.0,
         ridge_k: float = 5.0,
         seed: int = 0,
+        merge_held_out: bool = False,
         use_depth: bool = False,
         n_jobs: int = 1,
     ) -> None:
@@ -122,6 +133,7 @@ class ForestEdges(EdgeDetector):
         self.ridge_sigma = ridge_sigma
         self.ridge_k = ridge_k
         self.seed = seed
+        self.merge_held_out = merge_held_out
         self.use_depth = use_depth
         self.n_jobs = n_jobs
 
@@ -194,6 +206,38 @@ class ForestEdges(EdgeDetector):
             self.forests_[ch.name] = forest.fit(X, y).set_params(n_jobs=1)
         return self
 
+    def fit_from(self, parts: Sequence[EdgeDetector]) -> bool:
+        """With ``merge_held_out``, become the forest of ``parts`` -- fitted forests of this
+        configuration, each on its own subset of the training fronts (the pipeline's
+        held-out edge stages) -- with tree i of part i mod len(parts) (see module doc);
+        True when done. False, changing nothing, when the option is off or a part is not a
+        fitted forest of the same configuration and channels: then ``fit`` it is."""
+        if not self.merge_held_out or not parts:
+            return False
+        mine = _params(self)
+        if any(not isinstance(p, ForestEdges) or _params(p) != mine for p in parts):
+            return False
+        forests = {}
+        for ch in self._channels():
+            own = [getattr(p, "forests_", {}).get(ch.name) for p in parts]
+            if any(f is None or len(f.estimators_) < self.n_estimators for f in own):
+                return False
+            first = own[0]
+            if any(
+                not np.array_equal(f.classes_, first.classes_)
+                or f.n_features_in_ != first.n_features_in_
+                for f in own
+            ):
+                return False
+            forest = copy.copy(first)  # the fitted attributes (classes, outputs), new trees
+            forest.estimators_ = [
+                own[i % len(own)].estimators_[i] for i in range(self.n_estimators)
+            ]
+            forest.n_estimators = self.n_estimators
+            forests[ch.name] = forest
+        self.forests_ = forests
+        return True
+
     def _maps(
         self, fronts: Sequence[Front], ch: _Channel
     ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
@@ -253,3 +297,9 @@ class ForestEdges(EdgeDetector):
             layers["canny"] = canny
             binary = binary | canny
         return EdgeMap(strength=strength, binary=binary, layers=layers)
+
+
+def _params(edges: ForestEdges) -> dict[str, object]:
+    """The configuration of a forest detector (every parameter but ``n_jobs``)."""
+    names = inspect.signature(ForestEdges.__init__).parameters
+    return {k: getattr(edges, k, None) for k in names if k not in ("self", "n_jobs")}

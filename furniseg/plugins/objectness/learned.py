@@ -254,6 +254,10 @@ class LearnedObjectness(Objectness):
         self.middle_: list[list[Classifier]] = []
         self.second_: Classifier | None = None
 
+    @property
+    def held_out_edges(self) -> bool:
+        return self.edge_cues
+
     def fit_pools(
         self, fronts: Sequence[Front], propose: Callable[[Front], tuple[EdgeMap, np.ndarray]]
     ) -> LearnedObjectness:

@@ -9,6 +9,7 @@ import pytest
 
 from furniseg.core.registry import EDGES
 from furniseg.core.types import Front
+from furniseg.plugins.edges.features import gather
 from furniseg.plugins.edges.quality import edge_f1
 from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
@@ -108,3 +109,33 @@ def test_the_forest_does_not_depend_on_n_jobs(train):
     two = EDGES.build(SMALL, use_depth=True, n_jobs=2).fit(fronts)
     for front in (train[0], train[2]):
         np.testing.assert_array_equal(one.detect(front).strength, two.detect(front).strength)
+
+
+def test_fit_from_takes_tree_i_from_part_i_mod_k(train):
+    """``merge_held_out``: the forest made of two half forests holds their trees, tree i
+    from half i mod 2 (distinct seed slots), and scores as the mean of those trees; off, or
+    given parts of another configuration, it changes nothing and says so."""
+    cfg = dict(SMALL, n_estimators=5, merge_held_out=True)
+    halves = [EDGES.build(cfg, use_depth=True).fit(train[k::2]) for k in (0, 1)]
+    det = EDGES.build(cfg, use_depth=True)
+    assert det.fit_from(halves)
+    for ch in ("rgb", "depth"):
+        trees = det.forests_[ch].estimators_
+        assert len(trees) == 5
+        assert all(t is halves[i % 2].forests_[ch].estimators_[i] for i, t in enumerate(trees))
+    front = _fronts(1, 5)[0]
+    got = det.detect(front).layers["rgb"]
+    maps, cand = det._candidate_maps(front, det._channels()[0])
+    x = gather(maps, cand)
+    want = np.mean([t.predict_proba(x)[:, 1] for t in det.forests_["rgb"].estimators_], axis=0)
+    np.testing.assert_allclose(got.ravel()[cand], want, rtol=1e-6)
+    # the halves themselves are untouched
+    assert all(len(h.forests_["rgb"].estimators_) == 5 for h in halves)
+    off = EDGES.build(dict(cfg, merge_held_out=False), use_depth=True)
+    assert not off.fit_from(halves) and not hasattr(off, "forests_")
+    other = EDGES.build(dict(cfg, max_depth=6), use_depth=True)
+    assert not other.fit_from(halves) and not hasattr(other, "forests_")
+    before = det.forests_
+    rgb_only = EDGES.build(cfg, use_depth=False).fit(train[:4])
+    assert not det.fit_from([rgb_only, rgb_only])  # depth off: another configuration
+    assert det.forests_ is before

@@ -534,6 +534,40 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
     assert few.pools(fronts[:3], _edge_sum, held_out=True) == own[:3]
 
 
+def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
+    small_dataset: Path,
+):
+    """With the objectness's edge cues the pipeline fits the two held-out half edge stages
+    first; with ``edges.merge_held_out`` its own forest is theirs (tree i from the stage of
+    half i mod 2), none grown on all fronts. The objectness trains on the half stages' maps
+    either way, so it is the same model; only the test fronts' edge map differs."""
+    from furniseg.core.registry import EDGES
+
+    base = ["+energy=full", "depth=on", "data=coco", f"data.root={small_dataset}",
+            "edges.n_estimators=4", "objectness.fit_images=6", "objectness.iterations=20",
+            "n_jobs=1"]  # fmt: skip
+    samples = DATASETS.build(compose(base)["data"]).load()[:6]
+    merged = Pipeline(compose([*base, "edges.merge_held_out=true"])).fit(samples)
+    grown = Pipeline(compose([*base, "edges.merge_held_out=false"])).fit(samples)
+    fronts = [merged.front(s) for s in samples]
+    cfg = compose(base)["edges"]
+    halves = [EDGES.build(cfg, use_depth=True, n_jobs=1).fit(fronts[1 - k :: 2]) for k in (0, 1)]
+    x = np.random.default_rng(0).normal(size=(50, halves[0].forests_["rgb"].n_features_in_))
+    for i, tree in enumerate(merged.edges.forests_["rgb"].estimators_):
+        want = halves[i % 2].forests_["rgb"].estimators_[i]
+        np.testing.assert_array_equal(tree.predict_proba(x), want.predict_proba(x))
+    assert len(merged.edges.forests_["depth"].estimators_) == 4
+    front = merged.front(DATASETS.build(compose(base)["data"]).load()[7])
+    boxes = merged.proposals(front)[1]
+    xs = merged.objectness._features(front, merged.proposals(front)[0], boxes)
+    assert len(merged.objectness.first_) == len(grown.objectness.first_) > 1
+    for a, b in zip(merged.objectness.first_, grown.objectness.first_, strict=True):
+        np.testing.assert_array_equal(a.predict_proba(xs), b.predict_proba(xs))
+    assert not np.array_equal(
+        merged.edges.detect(front).strength, grown.edges.detect(front).strength
+    )
+
+
 def test_a_model_with_plain_hgb_classifiers_still_scores_alike():
     """Models saved before ``BinnedBoosting`` hold plain class-weighted HGB classifiers;
     they still score, and like a model fitted now on the same rows (the same bins)."""
