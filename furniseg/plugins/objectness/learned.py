@@ -103,7 +103,18 @@ def features(
     return np.concatenate(feats, axis=1)
 
 
-Classifier = BinnedBoosting | HistGradientBoostingClassifier
+class MeanOf:
+    """Classifiers fitted on disjoint shares of one stage's rows, scoring as the mean of
+    their probabilities (``LearnedObjectness.last_parts``)."""
+
+    def __init__(self, models: Sequence[BinnedBoosting]) -> None:
+        self.models = list(models)
+
+    def predict_proba(self, x: np.ndarray) -> np.ndarray:
+        return np.mean([m.predict_proba(x) for m in self.models], axis=0)
+
+
+Classifier = BinnedBoosting | HistGradientBoostingClassifier | MeanOf
 # boxes, features, labels (1, 0; -1: in the ignore band), real pool size
 Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]
 
@@ -184,7 +195,9 @@ class LearnedObjectness(Objectness):
     a new pool, proposed on the flipped front, grouped with its original so the stack's
     parts stay honest); ``parts`` how many parts the stack's cross-fitting splits the images
     into (each first-stage model learns from all but one part: 2 = halves; at most one part
-    per training image); ``copies`` adds that many photometric copies of every training front
+    per training image); ``last_parts`` how many ensembles the last stage is (each on its
+    own random share of the ``max_rows`` rows, fitted side by side, their scores averaged:
+    ``MeanOf``; 1 = one ensemble on them all); ``copies`` adds that many photometric copies of every training front
     (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
     crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
     pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
@@ -220,6 +233,7 @@ class LearnedObjectness(Objectness):
         through: bool = False,
         mirror: bool = False,
         parts: int = 2,
+        last_parts: int = 1,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -247,6 +261,7 @@ class LearnedObjectness(Objectness):
         self.through = through
         self.mirror = mirror
         self.parts = parts
+        self.last_parts = last_parts
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -267,6 +282,8 @@ class LearnedObjectness(Objectness):
             raise ConfigError(f"objectness.rounds: expected >= 1, got {self.rounds}")
         if self.parts < 2:
             raise ConfigError(f"objectness.parts: expected >= 2, got {self.parts}")
+        if self.last_parts < 1:
+            raise ConfigError(f"objectness.last_parts: expected >= 1, got {self.last_parts}")
         if self.ignore is not None and not 0.0 < self.ignore < self.iou:
             raise ConfigError(
                 f"objectness.ignore: expected null or 0 < ignore < iou ({self.iou}), "
@@ -381,21 +398,44 @@ class LearnedObjectness(Objectness):
                 ]
                 for part, done, model in zip(split, inputs, models, strict=True)
             ]
-        last = self._fit([x for h in inputs for x, _ in h], [y for h in inputs for _, y in h],
-                         self.max_rows)  # fmt: skip
+        last = self._fit_last([x for h in inputs for x, _ in h], [y for h in inputs for _, y in h])
         if last is None:
             return False
         self.first_, self.middle_, self.second_ = stacks[0], stacks[1:], last
         return True
+
+    def _fit_last(
+        self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray]
+    ) -> BinnedBoosting | MeanOf | None:
+        """The stack's last stage: one ensemble on ``max_rows`` random rows or, with
+        ``last_parts`` k > 1, k ensembles on disjoint random shares of them (``max_rows`` / k
+        rows each, fitted side by side in worker processes with ``n_jobs``) whose scores
+        are averaged; None without both classes (in any share)."""
+        if self.last_parts == 1:
+            return self._fit(xs, ys, self.max_rows)
+        x, y = _labelled(xs, ys)
+        if len(np.unique(y)) < 2:
+            return None
+        order = np.random.default_rng(self.seed).permutation(len(y))[: self.max_rows]
+        shares = [order[j :: self.last_parts] for j in range(self.last_parts)]
+        if any(len(np.unique(y[i])) < 2 for i in shares):
+            return None
+        jobs = [([x[i]], [y[i]], len(i)) for i in shares]
+        if effective_n_jobs(self.n_jobs) > 1:
+            n = min(self.last_parts, effective_n_jobs(self.n_jobs))
+            models = Parallel(n_jobs=n)(delayed(self._fit)(*j) for j in jobs)
+        else:
+            models = [self._fit(*j) for j in jobs]
+        if any(m is None for m in models):
+            return None
+        return MeanOf(models)
 
     def _fit(
         self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int
     ) -> BinnedBoosting | None:
         """One boosted ensemble on at most ``rows`` random rows (those of the ``ignore``
         band, -1, left out); None without both classes."""
-        x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
-        if (y < 0).any():
-            x, y = x[y >= 0], y[y >= 0]
+        x, y = _labelled(xs, ys)
         if len(np.unique(y)) < 2:
             return None
         if len(y) > rows:
@@ -433,6 +473,14 @@ class LearnedObjectness(Objectness):
                 [_proba(c, np.c_[x, context_cues(boxes, s, self.repeats)]) for c in pair], axis=0
             )
         return _proba(self.second_, np.c_[x, context_cues(boxes, s, self.repeats)])
+
+
+def _labelled(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The rows and labels, those of the ``ignore`` band (-1) left out."""
+    x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
+    if (y < 0).any():
+        x, y = x[y >= 0], y[y >= 0]
+    return x, y
 
 
 def _proba(clf: Classifier, x: np.ndarray) -> np.ndarray:

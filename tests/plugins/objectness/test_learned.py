@@ -534,6 +534,47 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
     assert few.pools(fronts[:3], _edge_sum, held_out=True) == own[:3]
 
 
+def test_last_parts_fit_the_last_stage_on_disjoint_shares_and_average_them():
+    """``last_parts: 2``: the last stage is two ensembles, each on its own half of
+    ``max_rows`` random rows (disjoint), scoring as their mean; the first stage is untouched,
+    and fitting them side by side in two workers changes nothing."""
+    from furniseg.core.errors import ConfigError
+    from furniseg.plugins.objectness.learned import MeanOf, _proba
+
+    train = [chest(s)[0] for s in range(1, 9)]
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 30, "max_rows": 400, "min_leaf": 5}
+    one = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
+    two = OBJECTNESS.build(dict(cfg, last_parts=2), use_depth=True)
+    two.fit_pools(train, propose_confusions)
+    par = OBJECTNESS.build(dict(cfg, last_parts=2), use_depth=True, n_jobs=2)
+    par.fit_pools(train, propose_confusions)
+    assert isinstance(two.second_, MeanOf) and len(two.second_.models) == 2
+    assert not isinstance(one.second_, MeanOf)
+    front, gt, conf = chest(9)
+    boxes = np.concatenate([gt, conf])
+    x = one._features(front, None, boxes)
+    for a, b in zip(one.first_, two.first_, strict=True):
+        assert np.array_equal(_proba(a, x), _proba(b, x))
+    s = two.score(front, None, boxes)
+    assert np.array_equal(s, par.score(front, None, boxes))
+    assert not np.array_equal(s, one.score(front, None, boxes))
+    assert s[: len(gt)].mean() > s[len(gt) :].mean()
+    # the shares: a seeded permutation's first max_rows rows, dealt out in turn
+    rng = np.random.default_rng(3)
+    xs, ys = rng.normal(size=(900, 5)), (rng.random(900) > 0.5).astype(np.int8)
+    ys[:10] = -1  # the ignore band is left out first
+    got = two._fit_last([xs], [ys])
+    keep = np.flatnonzero(ys >= 0)
+    order = np.random.default_rng(two.seed).permutation(len(keep))[:400]
+    for j, model in enumerate(got.models):
+        share = keep[order[j::2]]
+        want = two._fit([xs[share]], [ys[share]], 200)
+        assert np.array_equal(_proba(model, xs), _proba(want, xs))
+    assert np.allclose(_proba(got, xs), np.mean([_proba(m, xs) for m in got.models], axis=0))
+    with pytest.raises(ConfigError, match="last_parts"):
+        OBJECTNESS.build(dict(cfg, last_parts=0)).fit_pools(train, propose_confusions)
+
+
 def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
     small_dataset: Path,
 ):
