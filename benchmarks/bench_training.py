@@ -8,8 +8,12 @@ and prints each phase's wall time with the share of the machine's CPU time that 
 meanwhile (``/proc/stat``, sampled every 0.25 s; Linux only). The phases are the pipeline's
 stages (``fit:<stage>``) and, inside the objectness's fit, the held-out half edge stages,
 the training pools (one ``map_pools`` per half) and the stacked boosted fits
-(``fit_stacked``, of which ``halves_parallel`` is the two half fits side by side). An idle
-share well above 0 on a quiet machine is a core the phase does not use.
+(``fit_stacked``, of which ``halves_parallel`` is the first-stage fits side by side, and
+``boosted fit (main process)`` the last stage's). With ``edges.merge_held_out`` the held-out
+edge stages are fitted inside ``fit:edges``, which is made of them. Below the phases, the
+total wall time and call count of each label (``edge forest trees``: every random forest
+grown; ``boosted predict``, ``context_cues``: the stack's scoring between its stages). An
+idle share well above 0 on a quiet machine is a core the phase does not use.
 
 The timers wrap the phases' methods in this process only; the fitted pipeline is the one
 the main job would fit.
@@ -18,6 +22,7 @@ the main job would fit.
 from __future__ import annotations
 
 import argparse
+import functools
 import threading
 import time
 from collections.abc import Callable
@@ -64,6 +69,7 @@ def timed(owner: Any, name: str, label: str, marks: list[Mark]) -> None:
     """Replace ``owner.name`` by a wrapper that appends (label, start, end) to ``marks``."""
     inner: Callable[..., Any] = getattr(owner, name)
 
+    @functools.wraps(inner)  # pickled by name: a worker process calls the unwrapped one
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         t0 = time.perf_counter()
         try:
@@ -87,9 +93,14 @@ def main() -> None:
     for key, plugin in pipe.plugins.items():
         if hasattr(plugin, "fit"):
             timed(plugin, "fit", f"fit:{key}", marks)
-    timed(pipeline_mod._Propose, "_held_out", "held-out edge stages", marks)
+    timed(pipeline_mod._Propose, "edge_halves", "held-out edge stages", marks)
     timed(pipeline_mod.Pipeline, "map_pools", "map_pools", marks)
     timed(learned_mod.LearnedObjectness, "_fit_stacked", "fit_stacked", marks)
+    timed(learned_mod.LearnedObjectness, "_fit", "boosted fit (main process)", marks)
+    timed(learned_mod, "context_cues", "context_cues", marks)
+    timed(learned_mod, "_proba", "boosted predict", marks)
+    from sklearn.ensemble import RandomForestClassifier
+    timed(RandomForestClassifier, "fit", "edge forest trees", marks)
 
     class TimedParallel(learned_mod.Parallel):  # the stack's two half fits side by side
         def __call__(self, iterable: Any) -> Any:
@@ -115,6 +126,12 @@ def main() -> None:
             continue
         idle = sampler.idle_share(a, b)
         print(f"{label:<24} {a - t0:8.1f} {b - a:8.1f} {idle:6.2f}")
+    totals: dict[str, list[float]] = {}
+    for label, a, b in marks:
+        totals.setdefault(label, []).append(b - a)
+    print(f"\n{'totals':<28} {'calls':>6} {'wall s':>8}")
+    for label, t in sorted(totals.items(), key=lambda kv: -sum(kv[1])):
+        print(f"{label:<28} {len(t):6d} {sum(t):8.1f}")
 
 
 if __name__ == "__main__":
