@@ -100,6 +100,7 @@ def main() -> None:
     timed(learned_mod, "context_cues", "context_cues", marks)
     timed(learned_mod, "_proba", "boosted predict", marks)
     from sklearn.ensemble import RandomForestClassifier
+
     timed(RandomForestClassifier, "fit", "edge forest trees", marks)
 
     class TimedParallel(learned_mod.Parallel):  # the stack's two half fits side by side
