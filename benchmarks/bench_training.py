@@ -30,6 +30,7 @@ from itertools import islice
 from typing import Any
 
 import numpy as np
+from sklearn.ensemble import RandomForestClassifier
 
 import furniseg.core.pipeline as pipeline_mod
 import furniseg.plugins.objectness.learned as learned_mod
@@ -99,8 +100,6 @@ def main() -> None:
     timed(learned_mod.LearnedObjectness, "_fit", "boosted fit (main process)", marks)
     timed(learned_mod, "context_cues", "context_cues", marks)
     timed(learned_mod, "_proba", "boosted predict", marks)
-    from sklearn.ensemble import RandomForestClassifier
-
     timed(RandomForestClassifier, "fit", "edge forest trees", marks)
 
     class TimedParallel(learned_mod.Parallel):  # the stack's two half fits side by side

@@ -233,7 +233,6 @@ class ForestEdges(EdgeDetector):
             forest.estimators_ = [
                 own[i % len(own)].estimators_[i] for i in range(self.n_estimators)
             ]
-            forest.n_estimators = self.n_estimators
             forests[ch.name] = forest
         self.forests_ = forests
         return True

@@ -378,12 +378,7 @@ class LearnedObjectness(Objectness):
                 [xy for i, part in enumerate(inputs) if i != j for xy in part] for j in range(k)
             ]
             jobs = [([x for x, _ in rest], [y for _, y in rest], rows) for rest in rests]
-            if effective_n_jobs(self.n_jobs) > 1:
-                # the models are independent: one worker process each (threads measured 3x
-                # slower per fit: the boosting loop holds the GIL between its compiled parts)
-                models = Parallel(n_jobs=min(k, 2))(delayed(self._fit)(*j) for j in jobs)
-            else:
-                models = [self._fit(*j) for j in jobs]
+            models = self._fit_each(jobs, min(k, 2))
             if any(c is None for c in models):
                 return False
             stacks.append(models)
@@ -414,21 +409,23 @@ class LearnedObjectness(Objectness):
         if self.last_parts == 1:
             return self._fit(xs, ys, self.max_rows)
         x, y = _labelled(xs, ys)
-        if len(np.unique(y)) < 2:
-            return None
         order = np.random.default_rng(self.seed).permutation(len(y))[: self.max_rows]
         shares = [order[j :: self.last_parts] for j in range(self.last_parts)]
-        if any(len(np.unique(y[i])) < 2 for i in shares):
-            return None
         jobs = [([x[i]], [y[i]], len(i)) for i in shares]
-        if effective_n_jobs(self.n_jobs) > 1:
-            n = min(self.last_parts, effective_n_jobs(self.n_jobs))
-            models = Parallel(n_jobs=n)(delayed(self._fit)(*j) for j in jobs)
-        else:
-            models = [self._fit(*j) for j in jobs]
-        if any(m is None for m in models):
+        models = self._fit_each(jobs, min(self.last_parts, effective_n_jobs(self.n_jobs)))
+        if any(m is None for m in models):  # a share without both classes
             return None
         return MeanOf(models)
+
+    def _fit_each(
+        self, jobs: Sequence[tuple[Sequence[np.ndarray], Sequence[np.ndarray], int]], workers: int
+    ) -> list[BinnedBoosting | None]:
+        """``_fit(*job)`` of every job: with ``n_jobs`` > 1 in up to ``workers`` worker
+        processes (the fits are independent; threads measured 3x slower per fit: the
+        boosting loop holds the GIL between its compiled parts), else one after another."""
+        if effective_n_jobs(self.n_jobs) > 1:
+            return Parallel(n_jobs=workers)(delayed(self._fit)(*j) for j in jobs)
+        return [self._fit(*j) for j in jobs]
 
     def _fit(
         self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int

@@ -587,7 +587,8 @@ def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
     base = ["+energy=full", "depth=on", "data=coco", f"data.root={small_dataset}",
             "edges.n_estimators=4", "objectness.fit_images=6", "objectness.iterations=20",
             "n_jobs=1"]  # fmt: skip
-    samples = DATASETS.build(compose(base)["data"]).load()[:6]
+    everything = DATASETS.build(compose(base)["data"]).load()
+    samples = everything[:6]
     merged = Pipeline(compose([*base, "edges.merge_held_out=true"])).fit(samples)
     grown = Pipeline(compose([*base, "edges.merge_held_out=false"])).fit(samples)
     fronts = [merged.front(s) for s in samples]
@@ -598,9 +599,8 @@ def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
         want = halves[i % 2].forests_["rgb"].estimators_[i]
         np.testing.assert_array_equal(tree.predict_proba(x), want.predict_proba(x))
     assert len(merged.edges.forests_["depth"].estimators_) == 4
-    front = merged.front(DATASETS.build(compose(base)["data"]).load()[7])
-    boxes = merged.proposals(front)[1]
-    xs = merged.objectness._features(front, merged.proposals(front)[0], boxes)
+    front = merged.front(everything[7])
+    xs = merged.objectness._features(front, *merged.proposals(front))
     assert len(merged.objectness.first_) == len(grown.objectness.first_) > 1
     for a, b in zip(merged.objectness.first_, grown.objectness.first_, strict=True):
         np.testing.assert_array_equal(a.predict_proba(xs), b.predict_proba(xs))
