@@ -236,21 +236,38 @@ def test_ray_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_overrides) ->
 
 
 @pytest.mark.slow
-def test_per_image_jobs_give_the_same_result(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
-    """n_jobs=2 parallelises images inside a run and changes nothing in the result."""
+def test_jobs_give_the_same_result(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    """n_jobs=2 runs the two folds side by side (protocol.parallel_folds, the default) or
+    one fold at a time with its images on two workers; neither changes the metrics, the
+    predictions, the pictures or the traces of the serial run."""
     import json
 
-    got = {}
-    for n in (1, 2):
-        cwd = tmp_path / f"n{n}"
+    got, preds, files = {}, {}, {}
+    runs = {
+        "1": ["n_jobs=1"],
+        "lanes": ["n_jobs=2"],
+        "images": ["n_jobs=2", "protocol.parallel_folds=false"],
+    }
+    for key, extra in runs.items():
+        cwd = tmp_path / key
         cwd.mkdir()
-        proc = furniseg_cli(["+energy=full", *quick_overrides, f"n_jobs={n}"], cwd)
+        proc = furniseg_cli(["+energy=full", *quick_overrides, *extra], cwd)
         assert proc.returncode == 0, proc.stderr[-3000:]
         (out,) = (cwd / "runs" / "outputs").iterdir()
-        got[n] = json.loads((out / "metrics.json").read_text())
-    for key in ALWAYS:
-        if not key.startswith(("time/", "sampler/proposals_per_s")):
-            assert got[1][key] == pytest.approx(got[2][key]), key
+        got[key] = json.loads((out / "metrics.json").read_text())
+        lines = [json.loads(x) for x in (out / "predictions.jsonl").read_text().splitlines()]
+        preds[key] = [{k: v for k, v in x.items() if k != "timings"} for x in lines]
+        files[key] = sorted(str(p.relative_to(out)) for p in out.rglob("*.png"))
+    assert [p["fold"] for p in preds["1"]] == [0] * 4 + [1] * 4  # eight images, in fold order
+    for key in ("lanes", "images"):
+        for name in ALWAYS:
+            if not name.startswith(("time/", "resources/", "sampler/proposals_per_s")):
+                assert got[key][name] == pytest.approx(got["1"][name]), (key, name)
+        assert preds[key] == preds["1"], key
+        assert files[key] == files["1"], key
+    assert "energy_traces.png" in files["1"] and any(
+        f.startswith("overlays/fold1_") for f in files["1"]
+    )
 
 
 @pytest.mark.slow
@@ -315,3 +332,54 @@ def test_submitit_local_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_ov
     assert proc.returncode == 0, proc.stderr[-3000:]
     _, parent, _ = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
     assert parent.data.tags["furniseg.launcher"] == "submitit_local"
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
+    tmp_path: Path, quick_overrides
+) -> None:
+    """A Ctrl-C while two folds run side by side stops both at once (their workers are
+    terminated, not waited for), exits 130, ends the MLflow run as KILLED and keeps every
+    image already segmented in predictions.jsonl (from the folds' part files)."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
+    env.update(MLFLOW_DISABLE_TELEMETRY="true", PYTHONWARNINGS="ignore")
+    args = [*quick_overrides, "protocol.folds=4", "n_jobs=2"]
+    args = [a for a in args if not a.startswith("optimizer.")]  # the default (slower) schedule
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "furniseg", "+energy=full", *args],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a user's Ctrl-C: Python ignores SIGINT for good when it starts with it ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    outputs = tmp_path / "runs" / "outputs"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if any(p.stat().st_size for p in outputs.glob("*/parts/fold*.jsonl")):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "finished before it could be interrupted"
+    t0 = time.time()
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr[-3000:]
+    assert time.time() - t0 < 30, "the folds in hand were waited for"
+    (out,) = outputs.iterdir()
+    lines = [json.loads(x) for x in (out / "predictions.jsonl").read_text().splitlines()]
+    assert 1 <= len(lines) < 8
+    assert len({(x["fold"], x["image_id"]) for x in lines}) == len(lines)
+    assert not (out / "parts").exists()
+    coco = json.loads((out / "predictions_coco.json").read_text())
+    assert {r["image_id"] for r in coco} <= {x["image_id"] for x in lines}
+    cl = client(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    (run,) = cl.search_runs([cl.get_experiment_by_name("furniseg").experiment_id])
+    assert run.info.status == "KILLED"

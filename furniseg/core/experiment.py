@@ -11,6 +11,7 @@ import statistics
 import sys
 import time
 from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -78,57 +79,195 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
     return c
 
 
+@dataclass
+class ImageRecord:
+    """What the run keeps of one segmented test image; its pictures are on disk already."""
+
+    line: dict[str, Any]  # its line of predictions.jsonl
+    timings: dict[str, float]
+    sampler: tuple[float, float] | None  # (proposals per second, acceptance)
+    trace: tuple[str, list[float]] | None  # (picture stem, energy trace)
+
+
+def image_record(
+    out: Path, fold: int, sample: Sample, pred: Prediction, picture: bool, trace: bool
+) -> ImageRecord:
+    """The record of one image; with ``picture`` its overlay and proposal pictures are
+    written to ``out`` and, with ``trace`` too, its energy trace kept for the trace plot."""
+    e = pred.elements
+    line = {
+        "fold": fold,
+        "image_id": sample.id,
+        "file_name": sample.file_name,
+        "results": coco_results(e),
+        "elements": element_records(e),
+        "timings": pred.timings,
+    }
+    info = pred.selection.info
+    sampler = None
+    if "proposals_per_s" in info:
+        sampler = (float(info["proposals_per_s"]), float(info.get("acceptance", 0.0)))
+    kept = None
+    if picture:
+        stem = f"fold{fold}_{sample.stem}"
+        vis.save_png(
+            out / "overlays" / f"{stem}.png",
+            vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels),
+        )
+        vis.save_png(
+            out / "proposals" / f"{stem}.png",
+            vis.pool_picture(pred.front.rgb, pred.edges.strength, pred.pool.boxes),
+        )
+        if trace and "trace" in info:
+            kept = (stem, list(map(float, info["trace"])))
+    return ImageRecord(line, dict(pred.timings), sampler, kept)
+
+
+@dataclass
+class FoldResult:
+    """One fold, trained and tested: its training times, summed counts and image records
+    (in test order), and the fitted pipeline when asked for."""
+
+    train_s: float
+    fit_stage_s: dict[str, float]
+    counts: ev.Counts
+    images: list[ImageRecord]
+    pipe: Pipeline | None = None
+
+
+def run_fold(
+    cfg: dict[str, Any],
+    fold: int,
+    train: Sequence[Sample],
+    test: Sequence[Sample],
+    out: Path,
+    pictures: tuple[int, int],
+    keep_pipe: bool = False,
+    show_progress: bool = True,
+) -> FoldResult:
+    """Fit a pipeline on ``train`` and segment, score and record ``test`` (images on
+    ``cfg``'s ``n_jobs`` worker processes). ``pictures`` = (images pictured, traces kept):
+    the fold's first images get pictures, the first of those with a trace keep it. Each
+    image's line is also appended to :func:`fold_part` as it is made, so that a run
+    stopped mid-fold keeps the fold's finished images (:func:`merge_parts`)."""
+    from furniseg.core.progress import progress
+
+    n_pictures, n_traces = pictures
+    pipe = Pipeline(cfg)
+    t0 = time.perf_counter()
+    pipe.fit(train)
+    train_s = time.perf_counter() - t0
+    counts = ev.Counts()
+    images: list[ImageRecord] = []
+    preds: Iterator[tuple[Sample, Prediction]] = zip(
+        test, predict_many(pipe, test, pipe.n_jobs), strict=True
+    )
+    if show_progress:
+        preds = progress(preds, total=len(test), desc=f"fold {fold}")
+    traces = 0
+    part = fold_part(out, fold)
+    part.parent.mkdir(parents=True, exist_ok=True)
+    with part.open("w") as fh:
+        for i, (sample, pred) in enumerate(preds):
+            r = image_record(out, fold, sample, pred, i < n_pictures, traces < n_traces)
+            fh.write(json.dumps(r.line) + "\n")
+            fh.flush()
+            traces += r.trace is not None
+            images.append(r)
+            counts += score_prediction(sample, pred, pipe)
+    return FoldResult(train_s, dict(pipe.fit_seconds_), counts, images, pipe if keep_pipe else None)
+
+
+def fold_part(out: Path, fold: int) -> Path:
+    """Where a fold's prediction lines are written while it runs (removed once the run has
+    them in ``predictions.jsonl``)."""
+    return out / "parts" / f"fold{fold}.jsonl"
+
+
+def merge_parts(out: Path) -> int:
+    """Append the whole lines of the fold part files a stopped run left behind to
+    ``predictions.jsonl`` (those of images it does not have yet), in fold order, and remove
+    them; the number of lines added."""
+    parts = sorted((out / "parts").glob("fold*.jsonl"), key=lambda p: int(p.stem[4:]))
+    if not parts:
+        return 0
+    path = out / "predictions.jsonl"
+    have = set()
+    if path.exists():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                have.add((rec["fold"], rec["image_id"]))
+    kept = 0
+    with path.open("a") as fh:
+        for part in parts:
+            for line in part.read_text().splitlines(keepends=True):
+                try:
+                    rec = json.loads(line)
+                except ValueError:  # a line cut short by the stop
+                    continue
+                if line.endswith("\n") and (rec["fold"], rec["image_id"]) not in have:
+                    fh.write(line)
+                    kept += 1
+            part.unlink()
+    if (out / "parts").is_dir() and not any((out / "parts").iterdir()):
+        (out / "parts").rmdir()
+    return kept
+
+
+def _lane_fold(
+    held: tuple[dict[str, Any], list[Sample], Path, tuple[int, int]],
+    fold: int,
+    train: np.ndarray,
+    test: np.ndarray,
+) -> FoldResult:
+    cfg, data, out, pictures = held
+    return run_fold(
+        cfg,
+        fold,
+        [data[i] for i in train],
+        [data[i] for i in test],
+        out,
+        pictures,
+        show_progress=False,
+    )
+
+
+def fold_lanes(cfg: Mapping[str, Any]) -> int:
+    """How many folds run side by side: with ``protocol.parallel_folds`` (cross-validation
+    only), one per core of ``n_jobs`` up to the number of folds; else 1."""
+    from joblib import effective_n_jobs
+
+    protocol = cfg["protocol"]
+    if protocol.get("name", "cv") != "cv" or not protocol.get("parallel_folds", False):
+        return 1
+    return max(1, min(effective_n_jobs(int(cfg.get("n_jobs", 1))), int(protocol.get("folds", 4))))
+
+
 class Recorder:
-    """Per-image outputs, written as each image finishes."""
+    """The run's per-image outputs, appended in fold and test order."""
 
     def __init__(self, out: Path, n_pictures: int, n_traces: int) -> None:
         self.out = out
         out.mkdir(parents=True, exist_ok=True)
         self.pred_file = (out / "predictions.jsonl").open("a")
-        self.n_pictures, self.n_traces = n_pictures, n_traces
-        self.fold_pictures = 0
+        self.pictures = (n_pictures, n_traces)
         self.traces: list[tuple[str, list[float]]] = []
         self.per_image_s: list[float] = []
         self.stage_s: dict[str, list[float]] = {}
         self.sampler: list[tuple[float, float]] = []
 
-    def new_fold(self) -> None:
-        self.fold_pictures = 0
-
-    def add(self, fold: int, sample: Sample, pred: Prediction) -> None:
-        e = pred.elements
-        rec = {
-            "fold": fold,
-            "image_id": sample.id,
-            "file_name": sample.file_name,
-            "results": coco_results(e),
-            "elements": element_records(e),
-            "timings": pred.timings,
-        }
-        self.pred_file.write(json.dumps(rec) + "\n")
+    def add(self, r: ImageRecord) -> None:
+        self.pred_file.write(json.dumps(r.line) + "\n")
         self.pred_file.flush()
-        self.per_image_s.append(pred.timings.get("total", 0.0))
-        for stage, secs in pred.timings.items():
+        self.per_image_s.append(r.timings.get("total", 0.0))
+        for stage, secs in r.timings.items():
             if stage != "total":
                 self.stage_s.setdefault(stage, []).append(float(secs))
-        info = pred.selection.info
-        if "proposals_per_s" in info:
-            self.sampler.append(
-                (float(info["proposals_per_s"]), float(info.get("acceptance", 0.0)))
-            )
-        if self.fold_pictures < self.n_pictures:
-            self.fold_pictures += 1
-            stem = f"fold{fold}_{sample.stem}"
-            vis.save_png(
-                self.out / "overlays" / f"{stem}.png",
-                vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels),
-            )
-            vis.save_png(
-                self.out / "proposals" / f"{stem}.png",
-                vis.pool_picture(pred.front.rgb, pred.edges.strength, pred.pool.boxes),
-            )
-            if len(self.traces) < self.n_traces * (fold + 1) and "trace" in info:
-                self.traces.append((stem, list(map(float, info["trace"]))))
+        if r.sampler is not None:
+            self.sampler.append(r.sampler)
+        if r.trace is not None:
+            self.traces.append(r.trace)
 
     def close(self) -> None:
         self.pred_file.close()
@@ -188,34 +327,23 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
 
 
 def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]:
-    from furniseg.core.progress import progress
-
     all_counts = ev.Counts()
     train_s: list[float] = []
     fit_stage_s: dict[str, list[float]] = {}
-    n_jobs = int(cfg.get("n_jobs", 1))
     last_pipe = None
-    for fold, (train, test) in enumerate(splits(cfg)):
-        pipe = Pipeline(cfg)
-        t0 = time.perf_counter()
-        pipe.fit(train)
-        train_s.append(time.perf_counter() - t0)
-        for stage, secs in pipe.fit_seconds_.items():
+    for fold, res in enumerate(_fold_results(cfg, rec)):
+        train_s.append(res.train_s)
+        for stage, secs in res.fit_stage_s.items():
             fit_stage_s.setdefault(stage, []).append(secs)
-        last_pipe = pipe
-        rec.new_fold()
-        fold_counts = ev.Counts()
-        preds = predict_many(pipe, test, n_jobs)
-        for sample, pred in progress(
-            zip(test, preds, strict=True), total=len(test), desc=f"fold {fold}"
-        ):
-            rec.add(fold, sample, pred)
-            fold_counts += score_prediction(sample, pred, pipe)
-        fm = ev.metrics(fold_counts) if test else {}
-        fm["time/train_s"] = train_s[-1]
+        last_pipe = res.pipe
+        for r in res.images:
+            rec.add(r)
+        fold_part(rec.out, fold).unlink(missing_ok=True)
+        fm = ev.metrics(res.counts) if res.images else {}
+        fm["time/train_s"] = res.train_s
         run.log_metrics(fm, step=fold, prefix="folds/")
-        all_counts += fold_counts
-        np.save(rec.out / f"confusion_fold{fold}.npy", fold_counts.confusion)
+        all_counts += res.counts
+        np.save(rec.out / f"confusion_fold{fold}.npy", res.counts.confusion)
     result = ev.metrics(all_counts) if all_counts.n_gt or all_counts.n_pred else {}
     result["time/train_s"] = float(np.mean(train_s)) if train_s else 0.0
     if rec.per_image_s:
@@ -248,6 +376,35 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
     return result
 
 
+def _fold_results(cfg: dict[str, Any], rec: Recorder) -> Iterator[FoldResult]:
+    """Every fold's result in fold order: with :func:`fold_lanes` > 1 from that many
+    worker processes, each running whole folds with its share of ``n_jobs`` (one process
+    per fold keeps both cores busy where one fold alone leaves one idle: its serial
+    stretches, its workers' start-up; the result does not change); else one fold at a
+    time in this process, on ``n_jobs`` cores."""
+    lanes = fold_lanes(cfg)
+    if lanes <= 1:
+        keep = cfg["protocol"].get("name") == "full"  # its model is saved
+        for fold, (train, test) in enumerate(splits(cfg)):
+            yield run_fold(cfg, fold, train, test, rec.out, rec.pictures, keep_pipe=keep)
+        return
+    from joblib import effective_n_jobs
+
+    from furniseg.core.progress import progress
+
+    data = load_samples(cfg.get("data"), "data")
+    folds = cv_folds(len(data), int(cfg["protocol"].get("folds", 4)), int(cfg.get("seed", 0)))
+    lane_cfg = dict(cfg, n_jobs=max(1, effective_n_jobs(int(cfg.get("n_jobs", 1))) // lanes))
+    results = ordered_map(
+        _lane_fold,
+        (lane_cfg, data, rec.out, rec.pictures),
+        [(fold, tr, te) for fold, (tr, te) in enumerate(folds)],
+        lanes,
+        finish_in_hand=False,
+    )
+    yield from progress(results, total=len(folds), desc=f"folds ({lanes} at a time)")
+
+
 def peak_rss_mb() -> float:
     """Peak resident memory of this process, or of its largest finished worker (n_jobs > 1),
     in MiB (Linux reports ru_maxrss in KiB)."""
@@ -271,6 +428,7 @@ def predict_many(pipe: Pipeline, samples: Sequence[Sample], n_jobs: int) -> Iter
 
 
 def _write_final_artifacts(rec: Recorder, out: Path) -> None:
+    merge_parts(out)  # a stopped run's unfinished folds: their finished images
     path = out / "predictions.jsonl"
     if not path.exists():
         return

@@ -2,8 +2,10 @@
 pipeline) for the whole map, instead of receiving it with every task.
 
 Workers are *spawned* (a fresh interpreter: the parent's threads and compiled state are not
-forked) and ignore Ctrl-C, which the parent turns into stopping the map: images not yet
-started are dropped and the ones in hand finish before the parent goes on.
+forked) and ignore Ctrl-C, which the parent turns into stopping the map: jobs not yet
+started are dropped and the ones in hand finish before the parent goes on (images: a second
+at most), or, for long jobs (``finish_in_hand=False``: whole folds), the workers are
+terminated at once -- also when a job fails, so that the error surfaces without waiting.
 """
 
 from __future__ import annotations
@@ -31,7 +33,11 @@ def _call(job: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
 
 
 def ordered_map(
-    fn: Callable[..., Any], held: Any, jobs: Sequence[tuple[Any, ...]], n_jobs: int
+    fn: Callable[..., Any],
+    held: Any,
+    jobs: Sequence[tuple[Any, ...]],
+    n_jobs: int,
+    finish_in_hand: bool = True,
 ) -> Iterator[Any]:
     """``fn(held, *job)`` for every job, in order, each as soon as it and those before it
     are done: in this process for ``n_jobs`` 1 (or fewer than two jobs), else in
@@ -46,5 +52,11 @@ def ordered_map(
     )
     try:
         yield from pool.map(_call, [(fn, tuple(job)) for job in jobs])
+    except BaseException:
+        if not finish_in_hand:
+            # the executor has no public way to stop running jobs
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
