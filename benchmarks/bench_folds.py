@@ -4,7 +4,7 @@
 
 Runs ``python -m furniseg +energy=full depth=on [--set ...]`` as a user would, in a scratch
 folder per run (the built-in dataset is shared through ``runs/datasets`` of the current
-folder, generated there on first use), ``--repeats`` times each way, alternating
+folder, generated there before the first timed run), ``--repeats`` times each way, alternating
 ``protocol.parallel_folds=true`` and ``=false``, one run at a time. Prints each run's wall
 time, CPU seconds (user + system of the run and its workers), wall per CPU second, and
 whether its metrics equal the first run's (time and memory keys aside). This machine's
@@ -71,6 +71,12 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     datasets = Path.cwd() / "runs" / "datasets"
+    # the dataset made (or found) here first, so that no timed run generates it
+    from furniseg.core import registry as R
+    from furniseg.core.config import compose
+
+    cfg = R.to_plain(compose(["+energy=full", "depth=on", *args.set]))
+    R.DATASETS.build(cfg["data"], where="data").load()
     rows = []
     print(
         f"{'parallel_folds':>14} {'wall s':>8} {'CPU s':>8} {'wall/CPU':>9} {'F1':>6}  same metrics"
