@@ -91,11 +91,12 @@ def main() -> None:
                 f"{100 * r['f1']:6.1f}  {same}",
                 flush=True,
             )
-    for parallel in (True, False):
-        mine = [r["wall"] / r["cpu"] for r in rows if r["parallel"] is parallel]
-        print(f"parallel_folds={parallel}: mean wall per CPU second {sum(mine) / len(mine):.3f}")
     on = [r["wall"] / r["cpu"] for r in rows if r["parallel"]]
     off = [r["wall"] / r["cpu"] for r in rows if not r["parallel"]]
+    for parallel, ratios in ((True, on), (False, off)):
+        print(
+            f"parallel_folds={parallel}: mean wall per CPU second {sum(ratios) / len(ratios):.3f}"
+        )
     print(f"side by side / one at a time: {sum(on) / sum(off):.3f} of the wall for the same work")
 
 

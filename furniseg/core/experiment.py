@@ -50,14 +50,23 @@ def cv_folds(n: int, k: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
     ]
 
 
+def cv_split(cfg: Mapping[str, Any]) -> tuple[list[Sample], list[tuple[np.ndarray, np.ndarray]]]:
+    """Cross-validation's data and its folds' (train, test) indices."""
+    data = load_samples(cfg.get("data"), "data")
+    folds = cv_folds(len(data), int(cfg["protocol"].get("folds", 4)), int(cfg.get("seed", 0)))
+    return data, folds
+
+
 def splits(cfg: Mapping[str, Any]) -> Iterator[tuple[list[Sample], list[Sample]]]:
     protocol = cfg["protocol"]
     name = protocol.get("name", "cv")
-    data = load_samples(cfg.get("data"), "data")
     if name == "cv":
-        for tr, te in cv_folds(len(data), int(protocol.get("folds", 4)), int(cfg.get("seed", 0))):
+        data, folds = cv_split(cfg)
+        for tr, te in folds:
             yield [data[i] for i in tr], [data[i] for i in te]
-    elif name == "transfer":
+        return
+    data = load_samples(cfg.get("data"), "data")
+    if name == "transfer":
         yield data, load_samples(cfg.get("test_data"), "test_data")
     elif name == "full":
         yield data, []
@@ -83,7 +92,7 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
 class ImageRecord:
     """What the run keeps of one segmented test image; its pictures are on disk already."""
 
-    line: dict[str, Any]  # its line of predictions.jsonl
+    line: str  # its line of predictions.jsonl (JSON, no newline)
     timings: dict[str, float]
     sampler: tuple[float, float] | None  # (proposals per second, acceptance)
     trace: tuple[str, list[float]] | None  # (picture stem, energy trace)
@@ -95,14 +104,16 @@ def image_record(
     """The record of one image; with ``picture`` its overlay and proposal pictures are
     written to ``out`` and, with ``trace`` too, its energy trace kept for the trace plot."""
     e = pred.elements
-    line = {
-        "fold": fold,
-        "image_id": sample.id,
-        "file_name": sample.file_name,
-        "results": coco_results(e),
-        "elements": element_records(e),
-        "timings": pred.timings,
-    }
+    line = json.dumps(
+        {
+            "fold": fold,
+            "image_id": sample.id,
+            "file_name": sample.file_name,
+            "results": coco_results(e),
+            "elements": element_records(e),
+            "timings": pred.timings,
+        }
+    )
     info = pred.selection.info
     sampler = None
     if "proposals_per_s" in info:
@@ -170,7 +181,7 @@ def run_fold(
     with part.open("w") as fh:
         for i, (sample, pred) in enumerate(preds):
             r = image_record(out, fold, sample, pred, i < n_pictures, traces < n_traces)
-            fh.write(json.dumps(r.line) + "\n")
+            fh.write(r.line + "\n")
             fh.flush()
             traces += r.trace is not None
             images.append(r)
@@ -258,7 +269,7 @@ class Recorder:
         self.sampler: list[tuple[float, float]] = []
 
     def add(self, r: ImageRecord) -> None:
-        self.pred_file.write(json.dumps(r.line) + "\n")
+        self.pred_file.write(r.line + "\n")
         self.pred_file.flush()
         self.per_image_s.append(r.timings.get("total", 0.0))
         for stage, secs in r.timings.items():
@@ -392,8 +403,7 @@ def _fold_results(cfg: dict[str, Any], rec: Recorder) -> Iterator[FoldResult]:
 
     from furniseg.core.progress import progress
 
-    data = load_samples(cfg.get("data"), "data")
-    folds = cv_folds(len(data), int(cfg["protocol"].get("folds", 4)), int(cfg.get("seed", 0)))
+    data, folds = cv_split(cfg)
     lane_cfg = dict(cfg, n_jobs=max(1, effective_n_jobs(int(cfg.get("n_jobs", 1))) // lanes))
     results = ordered_map(
         _lane_fold,
