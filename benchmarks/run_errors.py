@@ -26,7 +26,10 @@ holding most of each, as ``error_kinds`` counts merged misses) or *separated* (b
 it measures the seam between them in the image -- the grey level across the seam, the
 median along its length (its middle 70 %, away from the corners), the largest deviation
 within 2 px of the seam from the level 3-7 px either side -- and prints its distribution for
-the two kinds of pair: a seam a few grey levels deep is one the image barely shows.
+the two kinds of pair: a seam a few grey levels deep is one the image barely shows. With a
+depth map (``depth_file``) the same profile is read from it, in millimetres (a step farther
+at the seam); and it counts the merged elements on a merged seam under 2 grey levels --
+misses the image does not show.
 """
 
 from __future__ import annotations
@@ -158,9 +161,13 @@ def analyse(run: Path, root: Path, fold: int | None = None, seams: bool = False)
 SEAM_LEVELS = (2, 4, 8)  # grey levels: "no seam to see" below these
 
 
-def seam_contrast(gray: np.ndarray, a: np.ndarray, b: np.ndarray, horizontal: bool) -> float | None:
-    """Depth of the seam between true boxes ``a`` (above / left) and ``b`` in grey levels
-    (see the module docstring); None when it is too short or too near the image's border."""
+def seam_contrast(
+    gray: np.ndarray, a: np.ndarray, b: np.ndarray, horizontal: bool, signed: bool = False
+) -> float | None:
+    """Depth of the seam between true boxes ``a`` (above / left) and ``b`` in the map's
+    units (grey levels; see the module docstring), ``signed``: the largest rise above the
+    flanks (a depth map's gap is farther) instead of the largest deviation either way; None
+    when it is too short or too near the image's border."""
     if horizontal:
         at, lo, hi, img = 0.5 * (a[3] + b[1]), max(a[0], b[0]), min(a[2], b[2]), gray
     else:
@@ -171,7 +178,8 @@ def seam_contrast(gray: np.ndarray, a: np.ndarray, b: np.ndarray, horizontal: bo
         return None
     prof = np.median(img[c - 8 : c + 9, start:stop].astype(np.float64), axis=1)
     flank = np.median(np.r_[prof[1:6], prof[-6:-1]])
-    return float(np.max(np.abs(prof[6:11] - flank)))
+    dev = prof[6:11] - flank
+    return float(np.max(dev if signed else np.abs(dev)))
 
 
 def neighbours(gt: np.ndarray, tol: float = 8.0) -> list[tuple[int, int, bool]]:
@@ -201,14 +209,24 @@ def seam_depths(
 ) -> None:
     """Append to ``out`` the seam depth of one image's neighbouring true elements that the
     run *separated* (both found) or *merged* (both missed, one selected merge holding most of
-    each: ``error_kinds``'s ``which``)."""
+    each: ``error_kinds``'s ``which``); with a depth map also their depth seams (mm, under
+    ``"<kind> depth"``), and under ``"merged elements"`` / ``"unseen elements"`` one entry per
+    element on a measured merged seam / on one under 2 grey levels (the image cannot tell
+    it from that neighbour)."""
     pairs = neighbours(gt)
     if not pairs:
         return
     img = cv2.imread(str(root / im["file_name"]), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise SystemExit(f"{root / im['file_name']}: cannot read the image")
+    depth = None
+    if im.get("depth_file"):
+        raw = cv2.imread(str(root / im["depth_file"]), cv2.IMREAD_UNCHANGED)
+        if raw is None:
+            raise SystemExit(f"{root / im['depth_file']}: cannot read the depth map")
+        depth = raw.astype(np.float64) * 1000.0 / float(im.get("depth_scale", 1000))
     merges = [set(elems) for kind, _, elems in which if kind == "merge"]
+    seams_of: dict[int, list[float]] = defaultdict(list)
     for i, j, horizontal in pairs:
         if i not in miss and j not in miss:
             kind = "separated"
@@ -217,13 +235,24 @@ def seam_depths(
         else:
             continue
         v = seam_contrast(img, gt[i], gt[j], horizontal)
-        if v is not None:
-            out[kind].append(v)
+        if v is None:
+            continue
+        out[kind].append(v)
+        if depth is not None:
+            d = seam_contrast(depth, gt[i], gt[j], horizontal, signed=True)
+            out.setdefault(f"{kind} depth", []).append(np.nan if d is None else d)
+        if kind == "merged":
+            seams_of[i].append(v)
+            seams_of[j].append(v)
+    for values in seams_of.values():
+        out.setdefault("merged elements", []).append(1.0)
+        if min(values) < SEAM_LEVELS[0]:
+            out.setdefault("unseen elements", []).append(1.0)
 
 
 def report_seams(res: dict[str, list[float]]) -> None:
-    for kind, values in res.items():
-        a = np.asarray(values)
+    for kind in ("merged", "separated"):
+        a = np.asarray(res.get(kind, []))
         if not len(a):
             print(f"{kind} neighbours: none")
             continue
@@ -231,6 +260,16 @@ def report_seams(res: dict[str, list[float]]) -> None:
         low = " / ".join(f"{(a < t).mean():.2f}" for t in SEAM_LEVELS)
         print(f"{kind} neighbours: {len(a)} pairs; seam depth (grey levels) p10/25/50/75/90 "
               f"{q}; share under {' / '.join(map(str, SEAM_LEVELS))}: {low}")  # fmt: skip
+        d = np.asarray(res.get(f"{kind} depth", []), dtype=np.float64)
+        if len(d) and np.isfinite(d).any():
+            qd = " / ".join(f"{v:.1f}" for v in np.nanpercentile(d, [10, 25, 50, 75, 90]))
+            print(f"  depth seam (mm farther) p10/25/50/75/90 {qd}")
+    n = len(res.get("merged elements", []))
+    if n:
+        print(
+            f"merged elements on a measured seam: {n}, of them on one under {SEAM_LEVELS[0]} "
+            f"grey levels (not in the image): {len(res.get('unseen elements', []))}"
+        )
 
 
 def report(res: dict[str, Any]) -> None:

@@ -103,17 +103,25 @@ def test_synthetic_runs_find_their_cache_folder(
 
 
 def test_seams_measure_merged_and_separated_neighbours(tmp_path: Path) -> None:
-    """Image 1: two stacked drawers with a dark seam between them, merged by the run.
-    Image 2: two doors side by side with no seam to see, both found."""
+    """Image 1: two stacked drawers with a dark seam between them, 5 mm deep in the depth
+    map, merged by the run. Image 2: two doors side by side with no seam to see, both
+    found. Image 3: two stacked drawers with no seam to see, merged."""
     root = tmp_path / "data"
     (root / "rgb").mkdir(parents=True)
+    (root / "depth").mkdir()
     img = np.full((160, 200, 3), 128, np.uint8)
     img[49:51, :100] = 68  # the seam at y = 50, 60 grey levels deep
     cv2.imwrite(str(root / "rgb" / "1.png"), img)
-    cv2.imwrite(str(root / "rgb" / "2.png"), np.full((160, 200, 3), 128, np.uint8))
-    truth = {1: [(0, 0, 100, 50), (0, 50, 100, 100)], 2: [(0, 0, 100, 150), (100, 0, 200, 150)]}
+    depth = np.full((160, 200), 1500, np.uint16)  # millimetres
+    depth[49:51, :100] = 1505
+    cv2.imwrite(str(root / "depth" / "1.png"), depth)
+    for i in (2, 3):
+        cv2.imwrite(str(root / "rgb" / f"{i}.png"), np.full((160, 200, 3), 128, np.uint8))
+    truth = {1: [(0, 0, 100, 50), (0, 50, 100, 100)], 2: [(0, 0, 100, 150), (100, 0, 200, 150)],
+             3: [(0, 0, 100, 50), (0, 50, 100, 100)]}  # fmt: skip
     ann = {
         "images": [{"id": i, "file_name": f"rgb/{i}.png", "width": 200, "height": 160}
+                   | ({"depth_file": "depth/1.png", "depth_scale": 1000} if i == 1 else {})
                    for i in truth],
         "annotations": [{"id": 10 * i + k, "image_id": i, "category_id": 2, "bbox": xywh(*b),
                          "area": 1.0, "iscrowd": 0}
@@ -126,17 +134,23 @@ def test_seams_measure_merged_and_separated_neighbours(tmp_path: Path) -> None:
     preds = [
         {"image_id": 1, "results": [{"bbox": xywh(0, 0, 100, 100)}]},
         {"image_id": 2, "results": [{"bbox": xywh(*b)} for b in truth[2]]},
+        {"image_id": 3, "results": [{"bbox": xywh(0, 0, 100, 100)}]},
     ]
     (run / "predictions.jsonl").write_text("\n".join(json.dumps(p) for p in preds) + "\n")
     gt = np.array(truth[1], float)
     assert neighbours(gt) == [(0, 1, True)]
     assert neighbours(np.array(truth[2], float)) == [(0, 1, False)]
     res = analyse(run, root, seams=True)["seams"]
-    assert res["merged"] == [pytest.approx(60.0)]
+    assert res["merged"] == [pytest.approx(60.0), 0.0]
     assert res["separated"] == [0.0]
+    assert res["merged depth"] == [pytest.approx(5.0)]  # image 1's only: 3 has no depth
+    assert len(res["merged elements"]) == 4 and len(res["unseen elements"]) == 2
     script = str(BENCH / "run_errors.py")
     out = subprocess.run([sys.executable, script, str(run), "--root", str(root), "--seams"],
                          capture_output=True, text=True)  # fmt: skip
     assert out.returncode == 0, out.stderr
-    assert "merged neighbours: 1 pairs" in out.stdout
+    assert "merged neighbours: 2 pairs" in out.stdout
+    assert "depth seam (mm farther) p10/25/50/75/90 5.0 / 5.0 / 5.0 / 5.0 / 5.0" in out.stdout
+    assert "merged elements on a measured seam: 4, of them on one under 2 grey levels" in out.stdout
+    assert "(not in the image): 2" in out.stdout
     assert "separated neighbours: 1 pairs" in out.stdout

@@ -21,8 +21,9 @@ handles: true        # handle layout inside the box (weighting.handles detectors
 handle_spread: false # with handles: how spread out the handle mass is across the box; sessions 13-14: F1 +0.3 / -0.6 on two data seeds and more merges, so off (docs/objectness.md)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 through: false       # every map's cues add the strongest line running through the box to both its sides (a merge's gap; a panel's inner frame stops short); session 17: +0.2 F1 / -0.1 combined over three seeds, merges not fewer, so off (docs/objectness.md)
-mirror: false        # also train on every training front's mirror image (its own pool); session 19 (with parts 2): F1 +0.6, combined +0.6 over seeds 0-2, under the spread, for proposing on twice the fronts, so off (docs/objectness.md)
+mirror: false        # also train on every training front's mirror image (its own pool); session 19 (with parts 2): F1 +0.6, combined +0.6 over seeds 0-2, under the spread, for proposing on twice the fronts, so off; with parts 4 (session 22, seed 0): F1 -0.9, combined -1.0 and 18 min instead of 6-8.5 (docs/objectness.md)
 parts: 4             # the stack's cross-fitting: 4 first-stage models, each fitted without one quarter of the images (2 = halves: F1 -1.1, combined -1.7 over seeds 0-2, session 19; docs/objectness.md)
 last_parts: 1        # the last stage as that many ensembles on disjoint shares of its max_rows rows, fitted side by side, scores averaged; session 20: 2 took -5.5 s of training per fold but +0.07 s per test image and F1 -1.0, combined -1.4 on seed 0, so 1 (docs/objectness.md)
+mirror_test: false   # test-time mirror: every box also scored on the mirrored front (image, depth, edge maps and boxes flipped), the two scores averaged; session 22: F1 -0.4, combined -0.5 on seed 0, merges 89 -> 89, +0.35 s per image, so off (docs/objectness.md)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0

@@ -160,6 +160,17 @@ def mirrored(front: Front) -> Front:
     )
 
 
+def mirrored_edges(edges: EdgeMap | None) -> EdgeMap | None:
+    """The edge map of ``mirrored(front)``: every layer flipped left to right (the maps
+    are per-pixel probabilities, so flipping them is the mirror's map)."""
+    if edges is None:
+        return None
+    flip = lambda m: np.ascontiguousarray(m[:, ::-1])  # noqa: E731
+    return EdgeMap(
+        flip(edges.strength), flip(edges.binary), {k: flip(v) for k, v in edges.layers.items()}
+    )
+
+
 def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """(N,) the best IoU of each box with a true box (0 without true boxes)."""
     if not len(gt) or not len(boxes):
@@ -197,7 +208,11 @@ class LearnedObjectness(Objectness):
     into (each first-stage model learns from all but one part: 2 = halves; at most one part
     per training image); ``last_parts`` how many ensembles the last stage is (each on its
     own random share of the ``max_rows`` rows, fitted side by side, their scores averaged:
-    ``MeanOf``; 1 = one ensemble on them all); ``copies`` adds that many photometric copies of every training front
+    ``MeanOf``; 1 = one ensemble on them all); ``mirror_test`` scores every box on the front
+    and, flipped, on its mirror image (``mirrored``, ``mirrored_edges``) and averages the two
+    (test-time augmentation: the cues that read where a handle sits are not symmetric, so a
+    stack that saw fronts hinged one way more often scores the other way lower; off in the
+    constructor and the YAML); ``copies`` adds that many photometric copies of every training front
     (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
     crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
     pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
@@ -234,6 +249,7 @@ class LearnedObjectness(Objectness):
         mirror: bool = False,
         parts: int = 2,
         last_parts: int = 1,
+        mirror_test: bool = False,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -262,6 +278,7 @@ class LearnedObjectness(Objectness):
         self.mirror = mirror
         self.parts = parts
         self.last_parts = last_parts
+        self.mirror_test = mirror_test
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
@@ -461,6 +478,15 @@ class LearnedObjectness(Objectness):
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         if not self.first_ or not len(boxes):
             return np.ones(len(boxes))
+        s = self._score(front, edges, boxes)
+        if not getattr(self, "mirror_test", False):  # models saved before the option
+            return s
+        w = front.width
+        flipped = np.c_[w - boxes[:, 2], boxes[:, 1], w - boxes[:, 0], boxes[:, 3]]
+        return 0.5 * (s + self._score(mirrored(front), mirrored_edges(edges), flipped))
+
+    def _score(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
+        """The stack's score of every box on one view of the front."""
         x = self._features(front, edges, boxes)
         s = np.mean([_proba(c, x) for c in self.first_], axis=0)
         if self.second_ is None:

@@ -500,6 +500,57 @@ def test_edge_cues_option_trains_on_and_scores_with_the_edge_map():
     assert old.edge_cues is False
 
 
+def knobbed(seed: int, sides: tuple[str, str]) -> Front:
+    """``chest(seed)`` with a knob near one edge of every drawer -- ``sides`` per column,
+    "left" or "right" (dark in the image, 3 cm nearer in depth) -- and, as true elements,
+    only the drawers knobbed on the left: a front unlike its own mirror image, whose
+    elements only the knob tells from the rest of the pool."""
+    front, gt, _ = chest(seed)
+    for x0, y0, x1, y1 in gt.astype(int):
+        side = sides[0] if x0 < 200 else sides[1]
+        x, y = (x0 + 20 if side == "left" else x1 - 32), (y0 + y1) // 2
+        front.rgb[y - 6 : y + 6, x : x + 12] = 30
+        front.depth[y - 6 : y + 6, x : x + 12] = 1.47
+    left = [x0 < 200 and sides[0] == "left" or x0 >= 200 and sides[1] == "left" for x0 in gt[:, 0]]
+    front.gt_boxes, front.gt_labels = gt[left], front.gt_labels[left]
+    return front
+
+
+def test_mirror_test_averages_the_score_of_the_front_and_of_its_mirror():
+    """``mirror_test``: every box's score is the mean of the stack's score on the front and
+    of the same stack's score of the flipped box on the mirrored front (its edge maps
+    flipped with it), so a stack that reads a door hinged left and one hinged right
+    differently scores them alike."""
+    from furniseg.plugins.objectness.learned import mirrored_edges
+
+    train = [knobbed(s, ("left", "right")) for s in range(1, 9)]
+    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "edge_cues": True,
+           "handles": True, "learning_rate": 0.02}  # fmt: skip
+    propose = lambda f: (gap_edges(f), propose_confusions(f)[1])  # noqa: E731
+    plain = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose)
+    both = OBJECTNESS.build(cfg | {"mirror_test": True}, use_depth=True).fit_pools(train, propose)
+    front = knobbed(9, ("right", "right"))  # every knob where no training element had one
+    _, gt, conf = chest(9)
+    boxes = np.concatenate([gt, conf])
+    edges = gap_edges(front)
+    flipped = np.c_[400 - boxes[:, 2], boxes[:, 1], 400 - boxes[:, 0], boxes[:, 3]]
+    own = plain.score(front, edges, boxes)
+    seen = plain.score(mirrored(front), mirrored_edges(edges), flipped)
+    # the right-knobbed drawers look like no training element, their mirror images like all
+    assert own[: len(gt)].max() < 0.5 < seen[: len(gt)].max()
+    s = both.score(front, edges, boxes)
+    assert np.allclose(s, 0.5 * (own + seen))  # ... and the option averages them
+    # the mirrored front's own scores are the same average, box for box
+    assert np.allclose(both.score(mirrored(front), mirrored_edges(edges), flipped), s)
+    m = mirrored_edges(edges)
+    assert np.array_equal(m.strength, edges.strength[:, ::-1])
+    assert np.array_equal(m.layers["rgb"], edges.layers["rgb"][:, ::-1])
+    assert mirrored_edges(None) is None
+    # models saved before the option score one view
+    del both.mirror_test
+    assert np.array_equal(both.score(front, edges, boxes), own)
+
+
 def _edge_sum(front: Front, edges: EdgeMap, boxes: np.ndarray) -> tuple[float, int]:
     return float(edges.strength.sum()), len(boxes)
 
