@@ -47,7 +47,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import error_kinds  # noqa: E402
 
+from furniseg.core.errors import InputError  # noqa: E402
 from furniseg.core.geometry import xywh_to_xyxy  # noqa: E402
+from furniseg.data.coco import read_depth  # noqa: E402
 
 SIDE_BINS = [0, 20, 30, 45, 70, 100, np.inf]  # px, the element's shorter side in the image
 AREA_BINS = [0, 0.02, 0.04, 0.08, 0.16, np.inf]  # element area / front area
@@ -210,9 +212,8 @@ def seam_depths(
     """Append to ``out`` the seam depth of one image's neighbouring true elements that the
     run *separated* (both found) or *merged* (both missed, one selected merge holding most of
     each: ``error_kinds``'s ``which``); with a depth map also their depth seams (mm, under
-    ``"<kind> depth"``), and under ``"merged elements"`` / ``"unseen elements"`` one entry per
-    element on a measured merged seam / on one under 2 grey levels (the image cannot tell
-    it from that neighbour)."""
+    ``"<kind> depth"``), and under ``"merged elements"`` each merged element's shallowest
+    measured merged seam (under 2 grey levels the image cannot tell it from that neighbour)."""
     pairs = neighbours(gt)
     if not pairs:
         return
@@ -221,10 +222,15 @@ def seam_depths(
         raise SystemExit(f"{root / im['file_name']}: cannot read the image")
     depth = None
     if im.get("depth_file"):
-        raw = cv2.imread(str(root / im["depth_file"]), cv2.IMREAD_UNCHANGED)
-        if raw is None:
-            raise SystemExit(f"{root / im['depth_file']}: cannot read the depth map")
-        depth = raw.astype(np.float64) * 1000.0 / float(im.get("depth_scale", 1000))
+        try:  # metres, as the dataset loader reads it; the seams in millimetres
+            depth = 1000.0 * read_depth(
+                root / str(im["depth_file"]),
+                float(im.get("depth_scale", 1000)),
+                img.shape,
+                root / str(im["file_name"]),
+            ).astype(np.float64)
+        except InputError as e:
+            raise SystemExit(str(e)) from None
     merges = [set(elems) for kind, _, elems in which if kind == "merge"]
     seams_of: dict[int, list[float]] = defaultdict(list)
     for i, j, horizontal in pairs:
@@ -245,9 +251,7 @@ def seam_depths(
             seams_of[i].append(v)
             seams_of[j].append(v)
     for values in seams_of.values():
-        out.setdefault("merged elements", []).append(1.0)
-        if min(values) < SEAM_LEVELS[0]:
-            out.setdefault("unseen elements", []).append(1.0)
+        out.setdefault("merged elements", []).append(min(values))
 
 
 def report_seams(res: dict[str, list[float]]) -> None:
@@ -264,11 +268,12 @@ def report_seams(res: dict[str, list[float]]) -> None:
         if len(d) and np.isfinite(d).any():
             qd = " / ".join(f"{v:.1f}" for v in np.nanpercentile(d, [10, 25, 50, 75, 90]))
             print(f"  depth seam (mm farther) p10/25/50/75/90 {qd}")
-    n = len(res.get("merged elements", []))
-    if n:
+    shallowest = np.asarray(res.get("merged elements", []))
+    if len(shallowest):
         print(
-            f"merged elements on a measured seam: {n}, of them on one under {SEAM_LEVELS[0]} "
-            f"grey levels (not in the image): {len(res.get('unseen elements', []))}"
+            f"merged elements on a measured seam: {len(shallowest)}, of them on one under "
+            f"{SEAM_LEVELS[0]} grey levels (not in the image): "
+            f"{int((shallowest < SEAM_LEVELS[0]).sum())}"
         )
 
 

@@ -144,7 +144,8 @@ def test_seams_measure_merged_and_separated_neighbours(tmp_path: Path) -> None:
     assert res["merged"] == [pytest.approx(60.0), 0.0]
     assert res["separated"] == [0.0]
     assert res["merged depth"] == [pytest.approx(5.0)]  # image 1's only: 3 has no depth
-    assert len(res["merged elements"]) == 4 and len(res["unseen elements"]) == 2
+    # each merged element's shallowest merged seam: image 1's two at 60, image 3's at 0
+    assert sorted(res["merged elements"]) == [0.0, 0.0, pytest.approx(60.0), pytest.approx(60.0)]
     script = str(BENCH / "run_errors.py")
     out = subprocess.run([sys.executable, script, str(run), "--root", str(root), "--seams"],
                          capture_output=True, text=True)  # fmt: skip

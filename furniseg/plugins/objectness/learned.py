@@ -147,7 +147,6 @@ def mirrored(front: Front) -> Front:
     left and right, handles on either side -- so the mirror image is another plausible
     front, with its own proposal pool (unlike ``jittered``, whose boxes stay the same)."""
     w = front.width
-    gt = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
     flip = np.array([[-1.0, 0.0, w], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     depth = None if front.depth is None else np.ascontiguousarray(front.depth[:, ::-1])
     return Front(
@@ -155,9 +154,15 @@ def mirrored(front: Front) -> Front:
         np.ascontiguousarray(front.rgb[:, ::-1]),
         depth,
         flip @ np.asarray(front.H, dtype=np.float64),
-        np.c_[w - gt[:, 2], gt[:, 1], w - gt[:, 0], gt[:, 3]],
+        mirrored_boxes(front.gt_boxes, w),
         np.asarray(front.gt_labels).copy(),
     )
+
+
+def mirrored_boxes(boxes: np.ndarray, width: float) -> np.ndarray:
+    """(N, 4) xyxy boxes of a front ``width`` wide, as they lie in its mirror image."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    return np.c_[width - b[:, 2], b[:, 1], width - b[:, 0], b[:, 3]]
 
 
 def mirrored_edges(edges: EdgeMap | None) -> EdgeMap | None:
@@ -481,8 +486,7 @@ class LearnedObjectness(Objectness):
         s = self._score(front, edges, boxes)
         if not getattr(self, "mirror_test", False):  # models saved before the option
             return s
-        w = front.width
-        flipped = np.c_[w - boxes[:, 2], boxes[:, 1], w - boxes[:, 0], boxes[:, 3]]
+        flipped = mirrored_boxes(boxes, front.width)
         return 0.5 * (s + self._score(mirrored(front), mirrored_edges(edges), flipped))
 
     def _score(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
