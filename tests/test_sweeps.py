@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 import multiprocessing as mp
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -334,15 +335,36 @@ def test_submitit_local_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_ov
     assert parent.data.tags["furniseg.launcher"] == "submitit_local"
 
 
+def _children(pid: int) -> list[int]:
+    """The live child processes of ``pid`` (Linux /proc)."""
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        out += [int(x) for x in (task / "children").read_text().split()]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie, exited but not yet reaped, is not running)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return fields[0] != "Z"
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize(
+    ("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"]
+)
 def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
-    tmp_path: Path, quick_overrides
+    tmp_path: Path, quick_overrides, signum: int, code: int
 ) -> None:
-    """A Ctrl-C while two folds run side by side stops both at once (their workers are
-    terminated, not waited for), exits 130, ends the MLflow run as KILLED and keeps every
-    image already segmented in predictions.jsonl (from the folds' part files)."""
+    """A Ctrl-C, or a SIGTERM (``kill``, a scheduler's time limit) sent to the main process
+    alone, while two folds run side by side stops both at once: their worker processes are
+    terminated, not waited for and not left running; it exits 130 (143 for SIGTERM), ends
+    the MLflow run as KILLED and keeps every image already segmented in predictions.jsonl
+    (from the folds' part files)."""
     import json
-    import signal
     import subprocess
     import sys
     import time
@@ -368,11 +390,17 @@ def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
             break
         time.sleep(0.05)
     assert proc.poll() is None, "finished before it could be interrupted"
+    workers = _children(proc.pid)
+    assert len(workers) >= 2, workers  # the two fold workers (and multiprocessing's tracker)
     t0 = time.time()
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr[-3000:]
+    assert proc.returncode == code, stderr[-3000:]
     assert time.time() - t0 < 30, "the folds in hand were waited for"
+    deadline = time.time() + 10  # the resource tracker exits once its pipe closes
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not [w for w in workers if _alive(w)], "worker processes left running"
     (out,) = outputs.iterdir()
     lines = [json.loads(x) for x in (out / "predictions.jsonl").read_text().splitlines()]
     assert 1 <= len(lines) < 8

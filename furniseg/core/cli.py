@@ -1,7 +1,8 @@
 """Shared command-line behaviour: exit codes and one-line errors (SPEC).
 
 0 success; 2 bad input or bad config (one line on stderr, no traceback unless
-HYDRA_FULL_ERROR=1); 1 an internal error.
+HYDRA_FULL_ERROR=1); 1 an internal error; 130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM
+(128 + the signal number, as a shell reports a process the signal killed).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any, NoReturn
 
-from furniseg.core.errors import FurnisegError, interrupt_in
+from furniseg.core.errors import FurnisegError, interrupt_in, stop_on_sigterm, terminated
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -22,20 +23,31 @@ def fail(message: str, code: int = 2) -> NoReturn:
     sys.exit(code)
 
 
+def interrupted(exc: BaseException) -> NoReturn:
+    """Exit as an interrupt: 143 after a SIGTERM, else 130."""
+    if terminated(exc):
+        print("terminated", file=sys.stderr)
+        sys.exit(143)
+    print("interrupted", file=sys.stderr)
+    sys.exit(130)
+
+
 def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-    """Run fn, mapping user errors to exit 2 and interrupts to 130."""
+    """Run fn, mapping user errors to exit 2 and interrupts to 130 (Ctrl-C) or 143 (SIGTERM,
+    which from here on stops the run as a Ctrl-C does)."""
     try:
-        return fn(*args, **kwargs)
+        with stop_on_sigterm():
+            return fn(*args, **kwargs)
     except FurnisegError as exc:
         fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 2)
     except Exception as exc:
-        if not interrupt_in(exc):  # Ctrl-C inside compiled code arrives as a SystemError
+        # Ctrl-C inside compiled code arrives as a SystemError; after a SIGTERM, an error
+        # such as a worker the same signal killed is part of the stop
+        if not (interrupt_in(exc) or terminated(exc)):
             raise
-        print("interrupted", file=sys.stderr)
-        sys.exit(130)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        sys.exit(130)
+        interrupted(exc)
+    except KeyboardInterrupt as exc:
+        interrupted(exc)
 
 
 def parse_kv(argv: list[str], allowed: dict[str, Any], prog: str) -> dict[str, Any]:

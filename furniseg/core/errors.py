@@ -1,4 +1,14 @@
-"""Errors a user can act on. Both map to exit code 2 with one line on stderr (SPEC)."""
+"""Errors a user can act on (both map to exit code 2 with one line on stderr, SPEC), and the
+interrupts: Ctrl-C (SIGINT, exit 130) and SIGTERM (exit 143), which a batch scheduler sends
+at a job's time limit and ``kill`` sends by default."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
 
 
 class FurnisegError(Exception):
@@ -23,6 +33,57 @@ def interrupt_in(exc: BaseException) -> bool:
     x: BaseException | None = exc
     while x is not None and id(x) not in seen:
         if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        x = x.__cause__ or x.__context__
+    return False
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread as an interrupt, so that it takes every path a
+    Ctrl-C takes: worker processes stopped, finished images kept, the MLflow run KILLED."""
+
+
+_TERMINATED = False
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    global _TERMINATED
+    if _TERMINATED:
+        return  # a second SIGTERM while stopping: let the first one finish the clean-up
+    _TERMINATED = True
+    raise Terminated(f"terminated (signal {signum})")
+
+
+@contextmanager
+def stop_on_sigterm() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` in this process; the previous
+    handler is restored after it (a joblib launcher's worker, say, is then stopped as it
+    expects). A no-op outside the main thread (signal handlers can only be set there) and
+    when SIGTERM is ignored (a parent that wants it ignored keeps it so)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous in (signal.SIG_IGN, _raise_terminated):
+        yield
+        return
+    signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def terminated(exc: BaseException | None = None) -> bool:
+    """True when this process has received a SIGTERM (or ``exc``'s chain holds one). An error
+    that surfaces after it -- a worker the same signal killed, say -- is part of the stop."""
+    if _TERMINATED:
+        return True
+    seen: set[int] = set()
+    x: BaseException | None = exc
+    while x is not None and id(x) not in seen:
+        if isinstance(x, Terminated):
             return True
         seen.add(id(x))
         x = x.__cause__ or x.__context__

@@ -20,7 +20,7 @@ import numpy as np
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core import visualize as vis
-from furniseg.core.errors import ConfigError, interrupt_in
+from furniseg.core.errors import ConfigError, interrupt_in, terminated
 from furniseg.core.parallel import ordered_map
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.results import coco_results, element_records
@@ -324,7 +324,9 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         status = "KILLED"
         raise
     except Exception as exc:
-        if interrupt_in(exc):  # Ctrl-C inside compiled code arrives as a SystemError
+        # Ctrl-C inside compiled code arrives as a SystemError; after a SIGTERM, an error such
+        # as a fold worker the same signal killed is part of the stop
+        if interrupt_in(exc) or terminated(exc):
             status = "KILLED"
             raise KeyboardInterrupt from exc
         raise

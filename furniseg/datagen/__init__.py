@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from furniseg.core.errors import FurnisegError
+from furniseg.core.errors import FurnisegError, stop_on_sigterm, terminated
 from furniseg.data.params import GeneratorParams
 
 USAGE = (
@@ -38,12 +38,14 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         out, params = parse_args(argv)
-        path = generate_to(out, params)
+        with stop_on_sigterm():
+            path = generate_to(out, params)
     except FurnisegError as exc:
         print(f"furniseg.datagen: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("furniseg.datagen: interrupted, nothing written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        stopped = "terminated" if terminated(exc) else "interrupted"
+        print(f"furniseg.datagen: {stopped}, nothing written", file=sys.stderr)
+        return 143 if terminated(exc) else 130
     print(f"wrote {params.n} images to {path}")
     return 0

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from furniseg.core import evaluation as ev
-from furniseg.core.errors import InputError, interrupt_in
+from furniseg.core.errors import InputError, interrupt_in, terminated
 from furniseg.core.parallel import ordered_map
 from furniseg.predict.inputs import Inputs, discover, load
 from furniseg.predict.outputs import Writer, counts_from_json
@@ -30,6 +30,7 @@ KEYS: dict[str, Any] = {
     "n_jobs": "1",  # images segmented at once, one worker process each (-1: all cores)
 }
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143  # SIGTERM: 128 + 15
 
 
 def _bool(key: str, text: str) -> bool:
@@ -170,15 +171,15 @@ def predict_batch(
                 flush=True,
             )
             keep(item, rec)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         done = len(writer.records)
         print(
-            f"interrupted: {done} of {len(items)} images done (kept in {folder}); rerun the same "
+            f"{'terminated' if terminated(exc) else 'interrupted'}: {done} of {len(items)} images done (kept in {folder}); rerun the same "
             "command to finish the rest",
             file=err,
             flush=True,
         )
-        return EXIT_INTERRUPTED
+        return EXIT_TERMINATED if terminated(exc) else EXIT_INTERRUPTED
     writer.flush(items)
     if inputs.has_truth and writer.records:
         metrics = ev.metrics(total)

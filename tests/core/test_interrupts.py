@@ -1,10 +1,16 @@
 """A Ctrl-C that lands inside compiled (numba) code arrives as a SystemError chained to the
-KeyboardInterrupt; the command-line layer must still treat it as an interrupt (exit 130)."""
+KeyboardInterrupt; the command-line layer must still treat it as an interrupt (exit 130).
+A SIGTERM is an interrupt too (exit 143)."""
 
 from __future__ import annotations
 
+import os
+import signal
+import time
+
 import pytest
 
+from furniseg.core import errors
 from furniseg.core.cli import guarded
 from furniseg.core.errors import interrupt_in
 
@@ -46,3 +52,44 @@ def test_guarded_lets_other_internal_errors_through():
 
     with pytest.raises(SystemError, match="a real bug"):
         guarded(boom)
+
+
+def test_guarded_turns_sigterm_into_an_interrupt_that_exits_143(monkeypatch, capsys):
+    """SIGTERM (``kill``, a scheduler's time limit) takes the Ctrl-C path -- ``finally``
+    blocks and ``except KeyboardInterrupt`` clean-ups run -- and exits 143; the process's
+    own SIGTERM handler is back afterwards."""
+    monkeypatch.setattr(errors, "_TERMINATED", False)
+    before = signal.getsignal(signal.SIGTERM)
+    cleaned: list[str] = []
+
+    def long_job() -> None:
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(10)
+            raise AssertionError("SIGTERM did not stop the job")
+        except KeyboardInterrupt as exc:
+            cleaned.append(type(exc).__name__)
+            raise
+
+    with pytest.raises(SystemExit) as info:
+        guarded(long_job)
+    assert info.value.code == 143
+    assert cleaned == ["Terminated"]
+    assert "terminated" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_an_error_after_a_sigterm_is_part_of_the_stop(monkeypatch, capsys):
+    """A worker killed by the same SIGTERM surfaces as an ordinary error in the parent
+    (BrokenProcessPool); once a SIGTERM has arrived it exits 143, not 1 with a traceback."""
+    monkeypatch.setattr(errors, "_TERMINATED", True)
+
+    def broken() -> None:
+        raise RuntimeError("A process in the process pool was terminated abruptly")
+
+    with pytest.raises(SystemExit) as info:
+        guarded(broken)
+    assert info.value.code == 143
+    monkeypatch.setattr(errors, "_TERMINATED", False)
+    with pytest.raises(RuntimeError):
+        guarded(broken)

@@ -58,8 +58,15 @@ def test_exit_codes_and_one_line_per_bad_file(tmp_path, real_model):
     assert r.returncode == 0 and "model=" in r.stdout and "front=" in r.stdout
 
 
-@pytest.mark.parametrize("n_jobs", ["1", "2"])
-def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_model, n_jobs):
+@pytest.mark.parametrize(
+    ("n_jobs", "signum"),
+    [("1", signal.SIGINT), ("2", signal.SIGINT), ("2", signal.SIGTERM)],
+    ids=["ctrl-c-1", "ctrl-c-2", "sigterm-2"],
+)
+def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_model, n_jobs, signum):
+    """A Ctrl-C, or a SIGTERM to the process (``kill``, a scheduler's time limit), stops the
+    batch: every finished image is kept whole, it exits 130 (143 for SIGTERM) and the same
+    command run again segments only the rest."""
     n = 8
     d = picture_folder(tmp_path / "imgs", n)
     out = tmp_path / "out"
@@ -89,12 +96,14 @@ def test_sigint_keeps_finished_images_and_the_rerun_completes(tmp_path, real_mod
             break
         time.sleep(0.05)
     assert proc.poll() is None, "finished before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr
+    term = signum == signal.SIGTERM
+    assert proc.returncode == (143 if term else 130), stderr
     done = sorted(p.stem for p in (out / "elements").glob("*.json"))
     assert 2 <= len(done) < n, "the interrupt should land mid-folder"
-    assert f"interrupted: {len(done)} of {n} images done" in stderr
+    stopped = "terminated" if term else "interrupted"
+    assert f"{stopped}: {len(done)} of {n} images done" in stderr
     assert not list(out.rglob("*.tmp"))
     for p in (out / "elements").glob("*.json"):
         json.loads(p.read_text())  # every kept record is whole
