@@ -172,6 +172,13 @@ def predict_batch(
             )
             keep(item, rec)
     except KeyboardInterrupt as exc:
+        # an image whose record was written just as the interrupt landed, before it was
+        # kept: it is done (a rerun skips it), so the COCO files list it too
+        late = [it for it in todo if it.stem not in writer.records and writer.done(it)]
+        for it in late:
+            writer.add(it, writer.done(it) or {})
+        if late:
+            writer.flush(items)
         done = len(writer.records)
         print(
             f"{'terminated' if terminated(exc) else 'interrupted'}: {done} of {len(items)} images done (kept in {folder}); rerun the same "

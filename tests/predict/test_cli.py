@@ -174,3 +174,37 @@ def test_round_trip_train_full_then_predict_a_new_set(tmp_path, monkeypatch):
     model_dir = Path(pipe.model_dir_)
     assert sum(f.stat().st_size for f in model_dir.iterdir()) < 100 * 2**20
     assert (model_dir / "model.json").is_file()
+
+
+def test_an_interrupt_just_after_a_record_is_written_still_lists_that_image(
+    tmp_path, real_model, monkeypatch
+):
+    """The interrupt can land between an image's record reaching the disk and the batch
+    keeping it. That image is done (a rerun skips it), so images.json and the COCO results
+    list it too: what is on disk and what the folder's index says agree."""
+    import io
+
+    from furniseg.predict import outputs
+    from furniseg.predict.run import KEYS, predict_batch
+
+    d = picture_folder(tmp_path / "imgs", 3)
+    out = tmp_path / "out"
+    write = outputs.Writer.write
+    calls = []
+
+    def write_then_interrupt(self, *a, **k):
+        rec = write(self, *a, **k)
+        calls.append(rec["file_name"])
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # the record is on disk, the batch has not kept it
+        return rec
+
+    monkeypatch.setattr(outputs.Writer, "write", write_then_interrupt)
+    args = {**KEYS, "model": str(real_model), "input": str(d), "out": str(out), "n_jobs": "1"}
+    err = io.StringIO()
+    assert predict_batch(args, io.StringIO(), err) == 130
+    done = sorted(p.stem for p in (out / "elements").glob("*.json"))
+    assert done == ["img00", "img01"]
+    images = json.loads((out / "images.json").read_text())["images"]
+    assert sorted(Path(im["file_name"]).stem for im in images) == done
+    assert "interrupted: 2 of 3 images done" in err.getvalue()
