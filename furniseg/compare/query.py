@@ -9,7 +9,7 @@ from typing import Any
 from furniseg.core.errors import InputError
 from furniseg.core.sweep import SWEEP_TAG
 from furniseg.core.tracking import retrying
-from furniseg.core.versions import TAG_PREFIX
+from furniseg.core.versions import MACHINE_PREFIX, TAG_PREFIX
 
 REQUIRED = ("structure/precision", "structure/recall", "structure/f1")
 
@@ -39,10 +39,16 @@ class RunRow:
 
     @property
     def versions(self) -> dict[str, str]:
-        """The libraries the run recorded (``furniseg.lib.<name>`` tags): name -> version;
+        """The libraries the run recorded (``furniseg.lib.<name>`` tags): name -> version,
+        and the machine (``furniseg.machine.<name>``: ``machine cpu`` -> its model ...);
         empty for a run made before furniseg recorded them."""
-        return {
+        libs = {
             k.removeprefix(TAG_PREFIX): v for k, v in self.tags.items() if k.startswith(TAG_PREFIX)
+        }
+        return libs | {
+            "machine " + k.removeprefix(MACHINE_PREFIX): v
+            for k, v in self.tags.items()
+            if k.startswith(MACHINE_PREFIX)
         }
 
     @property

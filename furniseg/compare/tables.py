@@ -130,8 +130,9 @@ def extra_table(rows: Sequence[RunRow]) -> str:
 
 
 def versions_table(rows: Sequence[RunRow]) -> str | None:
-    """The libraries whose versions (``furniseg.lib.*`` tags) differ between the runs, one
-    column per run; None when they agree. Rounding differences between library releases
+    """The libraries whose versions (``furniseg.lib.*`` tags), or the machine facts
+    (``furniseg.machine.*``), that differ between the runs, one column per run; None when
+    they agree. Rounding differences between library releases
     can move a run's figures by a point or two (docs/results.md, "Reproducibility"), so a
     comparison across installs says so."""
     versions = [r.versions for r in rows]
@@ -143,7 +144,8 @@ def versions_table(rows: Sequence[RunRow]) -> str | None:
     out = [[lib, *(v.get(lib, "–") for v in versions)] for lib in differ]
     return (
         "### Library versions differ\n\n"
-        "These runs were made with different installs; a difference of a point or two "
-        'between them can come from the libraries\' rounding alone ("–": a run made '
-        "before furniseg recorded versions).\n\n" + _table(head, out)
+        "These runs were made with different installs or on different machines (`machine "
+        "...` rows: the CPU, its widest vector extension, the C library); a difference of a "
+        'point or two between them can come from the libraries\' rounding alone ("–": a run '
+        "made before furniseg recorded it).\n\n" + _table(head, out)
     )

@@ -9,13 +9,17 @@ last columns of a row, a SIMD tail), the HSV conversion and ``warpPerspective`` 
 5e-5 (``benchmarks/lib_rounding.py``), and moves the main job's F1 by 0.8 points. So every
 MLflow run is tagged with these versions (``furniseg.lib.<name>``) and every saved model
 records them in ``model.json``: two runs are comparable to the digit only when their tags
-agree.
+agree. The machine matters too: the same pinned install gave F1 87.1 / combined 79.5 on one
+machine and 85.5 / 77.7 on an AVX2-only AMD EPYC (session 23), as libraries pick their SIMD
+code paths (and the C library its maths) at run time. So runs are also tagged with the CPU
+model, its widest vector extension and the C library (``furniseg.machine.<name>``).
 """
 
 from __future__ import annotations
 
 import platform
 from importlib import metadata
+from pathlib import Path
 
 # (tag name, distributions that provide it, first found wins)
 LIBRARIES: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -37,6 +41,9 @@ LIBRARIES: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("mlflow", ("mlflow", "mlflow-skinny")),
 )
 TAG_PREFIX = "furniseg.lib."
+MACHINE_PREFIX = "furniseg.machine."
+# widest first: the first the CPU has is the one vectorised library code paths use
+SIMD = ("avx512f", "avx2", "avx", "sse4_2", "neon", "asimd")
 
 
 def library_versions() -> dict[str, str]:
@@ -53,9 +60,40 @@ def library_versions() -> dict[str, str]:
     return out
 
 
+def machine(cpuinfo: str | None = None) -> dict[str, str]:
+    """``{"cpu": "AMD EPYC", "simd": "avx2", "libc": "glibc 2.36", "arch": "x86_64"}``: what
+    besides the libraries decides their rounding. ``cpuinfo`` is /proc/cpuinfo's text (read
+    when None; elsewhere ``platform.processor()`` names the CPU and ``simd`` is left out)."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text(errors="replace")
+        except OSError:
+            cpuinfo = ""
+    out = {"arch": platform.machine() or "?"}
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        key, sep, val = line.partition(":")
+        if sep and key.strip() not in fields:
+            fields[key.strip()] = val.strip()
+    name = fields.get("model name") or fields.get("Model") or platform.processor()
+    if name:
+        out["cpu"] = " ".join(name.split())[:100]
+    flags = set((fields.get("flags") or fields.get("Features") or "").split())
+    simd = next((f for f in SIMD if f in flags), None)
+    if simd:
+        out["simd"] = simd
+    libc, ver = platform.libc_ver()
+    if libc:
+        out["libc"] = f"{libc} {ver}"
+    return out
+
+
 def version_tags() -> dict[str, str]:
-    """:func:`library_versions` as MLflow tags (``furniseg.lib.numpy`` ...)."""
-    return {TAG_PREFIX + k: v for k, v in library_versions().items()}
+    """:func:`library_versions` and :func:`machine` as MLflow tags (``furniseg.lib.numpy``,
+    ``furniseg.machine.cpu`` ...)."""
+    return {TAG_PREFIX + k: v for k, v in library_versions().items()} | {
+        MACHINE_PREFIX + k: v for k, v in machine().items()
+    }
 
 
 def differences(saved: dict[str, str], current: dict[str, str] | None = None) -> list[str]:

@@ -234,6 +234,7 @@ def test_runs_from_different_installs_are_flagged(tmp_path: Path) -> None:
     want = {ids[0]: here["opencv"], ids[1]: "0.0.1"}
     assert row[1:] == [want[r.run_id] for r in rep.selection.rows] and len(by_label) == 2
     assert not cells(rep.markdown, "numpy")  # only what differs is listed
+    assert not cells(rep.markdown, "machine cpu")  # both runs were made here
     summary = json.loads((tmp_path / "out" / "compare.json").read_text())
     got = {r["run_id"]: r["versions"]["opencv"] for r in summary["runs"]}
     assert got == want
@@ -243,3 +244,20 @@ def test_runs_from_one_install_have_no_versions_section(sweep_store, tmp_path: P
     _, uri, parent_id, _ = sweep_store
     rep = compare(parent=parent_id, out=tmp_path / "o", tracking_uri=uri, overlays=0)
     assert "Library versions" not in rep.markdown
+
+
+def test_runs_from_different_machines_are_flagged(tmp_path: Path) -> None:
+    """One pinned install gives figures a point or two apart on two machines, so a
+    comparison across machines says which facts differ (``furniseg.machine.*`` tags)."""
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    for i, cpu in enumerate(["AMD EPYC", "Intel(R) Xeon(R) Platinum 8375C"]):
+        run = Run(uri, "furniseg", name=f"run{i}", tags={"furniseg.overrides": f"seed={i}"})
+        run.set_tags({"furniseg.machine.cpu": cpu})  # as if made on that machine
+        run.log_params({"optimizer.name": "rjmcmc", "depth.enabled": "True"})
+        run.log_metrics(KNOWN["full"][3])
+        run.end("FINISHED")
+    rep = compare(experiment="furniseg", out=tmp_path / "out", tracking_uri=uri, overlays=0)
+    assert "### Library versions differ" in rep.markdown
+    (row,) = cells(rep.markdown, "machine cpu")
+    assert sorted(row[1:]) == ["AMD EPYC", "Intel(R) Xeon(R) Platinum 8375C"]
+    assert not cells(rep.markdown, "opencv")

@@ -21,7 +21,31 @@ def test_library_versions_are_the_installed_ones():
     assert v["opencv"].startswith(cv2.__version__)
     assert {"hydra-core", "omegaconf", "mlflow"} <= set(v)
     tags = V.version_tags()
-    assert tags == {f"furniseg.lib.{k}": x for k, x in v.items()}
+    assert {k: x for k, x in tags.items() if k.startswith("furniseg.lib.")} == {
+        f"furniseg.lib.{k}": x for k, x in v.items()
+    }
+    assert {k for k in tags if not k.startswith("furniseg.lib.")} == {
+        f"furniseg.machine.{k}" for k in V.machine()
+    }
+
+
+def test_machine_names_the_cpu_its_widest_vector_extension_and_the_c_library():
+    """Runs on one pinned install differ by a point or two between machines, so runs are
+    tagged with what decides the libraries' code paths (read from /proc/cpuinfo)."""
+    info = (
+        "processor\t: 0\nmodel name\t: Intel(R) Xeon(R)   Platinum 8375C CPU @ 2.90GHz\n"
+        "flags\t\t: fpu sse4_2 avx avx2 fma avx512f avx512bw\n\n"
+        "processor\t: 1\nmodel name\t: Intel(R) Xeon(R) Platinum 8375C CPU @ 2.90GHz\n"
+        "flags\t\t: fpu sse4_2 avx avx2 fma avx512f avx512bw\n"
+    )
+    m = V.machine(info)
+    assert m["cpu"] == "Intel(R) Xeon(R) Platinum 8375C CPU @ 2.90GHz"
+    assert m["simd"] == "avx512f" and m["arch"] == platform.machine()
+    amd = V.machine("model name\t: AMD EPYC\nflags\t\t: fpu sse4_2 avx avx2 fma\n")
+    assert amd["cpu"] == "AMD EPYC" and amd["simd"] == "avx2"
+    if platform.libc_ver()[0]:
+        assert m["libc"].startswith(platform.libc_ver()[0])
+    assert "simd" not in V.machine("")  # no /proc/cpuinfo: the CPU's name only, if known
 
 
 def test_differences_name_changed_libraries_only():
