@@ -58,14 +58,16 @@ def _raise_terminated(signum: int, frame: FrameType | None) -> None:
 @contextmanager
 def stop_on_sigterm() -> Iterator[None]:
     """Within the block, SIGTERM raises :class:`Terminated` in this process; the previous
-    handler is restored after it (a joblib launcher's worker, say, is then stopped as it
-    expects). A no-op outside the main thread (signal handlers can only be set there) and
-    when SIGTERM is ignored (a parent that wants it ignored keeps it so)."""
+    handler is restored after it. Only a SIGTERM that would kill the process (the default
+    action) is taken over: outside the main thread (signal handlers can only be set there),
+    when SIGTERM is ignored, or when a launcher has a handler of its own -- submitit's jobs
+    log and bypass it, since Slurm sends SIGTERM ahead of a preemption it requeues after --
+    the block runs as it would without it."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = signal.getsignal(signal.SIGTERM)
-    if previous in (signal.SIG_IGN, _raise_terminated):
+    if previous is not signal.SIG_DFL:
         yield
         return
     signal.signal(signal.SIGTERM, _raise_terminated)

@@ -93,3 +93,22 @@ def test_an_error_after_a_sigterm_is_part_of_the_stop(monkeypatch, capsys):
     monkeypatch.setattr(errors, "_TERMINATED", False)
     with pytest.raises(RuntimeError):
         guarded(broken)
+
+
+def test_a_launchers_own_sigterm_handler_is_left_alone(monkeypatch):
+    """submitit's jobs bypass SIGTERM (Slurm sends it ahead of a preemption they requeue
+    after); inside such a job the run must not turn it into a stop."""
+    monkeypatch.setattr(errors, "_TERMINATED", False)
+    seen: list[int] = []
+    before = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append(signum))
+    try:
+
+        def job() -> str:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.2)  # the handler runs between bytecodes
+            return "went on"
+
+        assert guarded(job) == "went on"
+        assert seen == [signal.SIGTERM]
+    finally:
+        signal.signal(signal.SIGTERM, before)
