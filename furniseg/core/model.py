@@ -36,7 +36,7 @@ import numpy as np
 
 from furniseg import __version__
 from furniseg.core.errors import ConfigError, InputError
-from furniseg.core.versions import differences, library_versions
+from furniseg.core.versions import differences, library_versions, machine
 
 FORMAT = "furniseg-model"
 FORMAT_VERSION = 1
@@ -191,6 +191,7 @@ def save_model(pipe: Any, path: str | os.PathLike[str]) -> Path:
         "format_version": FORMAT_VERSION,
         "furniseg_version": __version__,
         "versions": _versions(),
+        "machine": machine(),  # informational: another CPU can round differently
         "fitted": bool(getattr(pipe, "fitted_", False)),
         "config": pipe.cfg,
         "components": entries,

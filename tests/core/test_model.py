@@ -204,6 +204,9 @@ def test_versions_recorded_and_a_change_warned_on_load(pipe, saved, caplog):
     v = meta["versions"]
     assert v["numpy"] == np.__version__ and v["scikit-learn"] == sklearn.__version__
     assert v["opencv"].startswith(cv2.__version__) and v["furniseg"] == M.__version__
+    from furniseg.core.versions import machine
+
+    assert meta["machine"] == machine()  # recorded, not compared: no warning on another CPU
     with caplog.at_level("WARNING", logger="furniseg.model"):
         M.load_model(saved)  # the same install: nothing to say
     assert not [r for r in caplog.records if "library versions" in r.getMessage()]
