@@ -174,14 +174,17 @@ def predict_batch(
     except KeyboardInterrupt as exc:
         # an image whose record was written just as the interrupt landed, before it was
         # kept: it is done (a rerun skips it), so the COCO files list it too
-        late = [it for it in todo if it.stem not in writer.records and writer.done(it)]
-        for it in late:
-            writer.add(it, writer.done(it) or {})
+        late = False
+        for it in todo:
+            if it.stem not in writer.records and (rec := writer.done(it)) is not None:
+                writer.add(it, rec)
+                late = True
         if late:
             writer.flush(items)
         done = len(writer.records)
+        stopped = "terminated" if terminated(exc) else "interrupted"
         print(
-            f"{'terminated' if terminated(exc) else 'interrupted'}: {done} of {len(items)} images done (kept in {folder}); rerun the same "
+            f"{stopped}: {done} of {len(items)} images done (kept in {folder}); rerun the same "
             "command to finish the rest",
             file=err,
             flush=True,
