@@ -1,7 +1,9 @@
 # P(proposal is one whole element), learned on the training images' real proposal pools
 # (furniseg/plugins/objectness/learned.py); multiplied into the entry weights of E_w.
 name: learned
-fit_images: 120      # training fronts whose pools are generated for it (evenly spaced; 80: -1.7 F1, docs/objectness.md)
+fit_images: null     # training fronts whose pools are generated for it, evenly spaced (null: all; the main job's
+                     # folds have 120; 80: -1.7 F1; a cap of 120 on 320 training images: -1.7 F1, -2.2 combined,
+                     # docs/objectness.md "Session 24")
 iou: 0.75            # a proposal is an element if its IoU with a true one exceeds this (0.65, the evaluation's: -0.7 F1 depth on, -1.6 off; 0.7: F1 -0.1, combined +0.5, precision -1.4 over seeds 0-2; depth off +0.35 / +0.85 / -1.0 over seeds 0-1; docs/objectness.md)
 ignore: null         # proposals with IoU in (ignore, iou] left out of training (0.65: the near-hits the evaluation counts as found); session 18: -0.4 F1 / -0.8 combined on seeds 0-1, so off
 max_rows: 40000      # training rows, randomly subsampled above this (with context: each half fit gets half)

@@ -8,7 +8,7 @@ error (fragments and merges of elements, see docs/selection.md). This stage supp
 missing factor P(r is an element | I), multiplied into the entry weights.
 
 Training data are exactly the confusions selection meets: the fitted edge, line, proposal
-and augmentation stages are run on up to ``fit_images`` training fronts; a proposal is
+and augmentation stages are run on the training fronts (at most ``fit_images``); a proposal is
 positive when its IoU with a true element exceeds ``iou`` (the evaluation's criterion),
 and the true boxes are added as positives. The features are renderer-independent cues
 (``cues.py``: border support, coverage and interior crossing lines of the image's
@@ -187,7 +187,7 @@ def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
 class LearnedObjectness(Objectness):
     """P(element | proposal) from a boosted-tree classifier over border and crossing cues.
 
-    ``fit_images`` training fronts (evenly spaced) give the pools; ``iou`` makes a proposal
+    ``fit_images`` training fronts (evenly spaced; None: all of them) give the pools; ``iou`` makes a proposal
     positive; ``ignore`` (None: off) leaves the proposals whose IoU with a true box lies in
     (``ignore``, ``iou``] out of training -- near-hits the evaluation counts as found but
     the stricter positives would teach as negatives (detectors' usual ignore band);
@@ -230,7 +230,7 @@ class LearnedObjectness(Objectness):
     def __init__(
         self,
         use_depth: bool = False,
-        fit_images: int = 120,
+        fit_images: int | None = None,
         iou: float = 0.65,
         ignore: float | None = None,
         max_rows: int = 40000,
@@ -298,8 +298,10 @@ class LearnedObjectness(Objectness):
     def fit_pools(
         self, fronts: Sequence[Front], propose: Callable[[Front], tuple[EdgeMap, np.ndarray]]
     ) -> LearnedObjectness:
-        if self.fit_images < 1:
-            raise ConfigError(f"objectness.fit_images: expected >= 1, got {self.fit_images}")
+        if self.fit_images is not None and self.fit_images < 1:
+            raise ConfigError(
+                f"objectness.fit_images: expected null (all) or >= 1, got {self.fit_images}"
+            )
         if self.rounds < 1:
             raise ConfigError(f"objectness.rounds: expected >= 1, got {self.rounds}")
         if self.parts < 2:
@@ -315,7 +317,8 @@ class LearnedObjectness(Objectness):
         fronts = [f for f in fronts if len(f.gt_boxes)]
         if not fronts:
             return self
-        pick = np.unique(np.linspace(0, len(fronts) - 1, min(self.fit_images, len(fronts))))
+        n_fit = len(fronts) if self.fit_images is None else min(self.fit_images, len(fronts))
+        pick = np.unique(np.linspace(0, len(fronts) - 1, n_fit))
         picked = [fronts[i] for i in pick.astype(int)]
         views = picked + [mirrored(f) for f in picked] if self.mirror else picked
         # per training image: its pool, then its photometric copies and its mirror's pools

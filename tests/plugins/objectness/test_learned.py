@@ -272,6 +272,22 @@ def test_bad_stack_settings_are_config_errors(bad):
         model.fit_pools([chest(1)[0]], propose_confusions)
 
 
+@pytest.mark.parametrize(
+    ("fit_images", "used"), [(None, [1, 2, 3, 4, 5]), (3, [1, 3, 5]), (9, None)]
+)
+def test_fit_images_picks_evenly_spaced_training_fronts_and_null_takes_all(fit_images, used):
+    train = [chest(s)[0] for s in range(1, 6)]
+    seen: list[int] = []
+
+    def propose(front: Front) -> tuple[None, np.ndarray]:
+        seen.append(int(front.sample_id))
+        return propose_confusions(front)
+
+    cfg = {"name": "learned", "fit_images": fit_images, "iterations": 20, "context": False}
+    OBJECTNESS.build(cfg, use_depth=False).fit_pools(train, propose)
+    assert sorted(set(seen)) == (used or [1, 2, 3, 4, 5])  # more than there are: all
+
+
 def test_depth_steps_tell_a_shelf_recess_from_a_box_cut_through_it():
     depth = np.full((200, 300), 1.0)
     depth[50:150, 60:240] = 1.3  # an open shelf: its back wall 30 cm behind the front
