@@ -8,7 +8,8 @@ import warnings
 import hydra
 from omegaconf import DictConfig
 
-from furniseg.core.cli import fail, guarded
+from furniseg.core.cli import fail, guarded, interrupted
+from furniseg.core.errors import interrupt_in, terminated
 
 # launcher YAMLs share their names with the launcher plugins' own schemas; the merge is intended
 warnings.filterwarnings("ignore", message=r"(?s).*validated against ConfigStore schema")
@@ -46,7 +47,11 @@ def main() -> None:
         _task()
     except SystemExit as exc:
         raise exc
+    except KeyboardInterrupt as exc:  # a sweep's launching process (a job's own is guarded)
+        interrupted(exc)
     except Exception as exc:  # pragma: no cover - Hydra reports its own
+        if interrupt_in(exc) or terminated(exc):
+            interrupted(exc)
         fail(str(exc), 1)
 
 

@@ -411,3 +411,63 @@ def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
     cl = client(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
     (run,) = cl.search_runs([cl.get_experiment_by_name("furniseg").experiment_id])
     assert run.info.status == "KILLED"
+
+
+@pytest.mark.slow
+def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
+    tmp_path: Path, quick_overrides
+) -> None:
+    """``kill PID`` reaches a joblib sweep's launching process alone. It passes the SIGTERM on
+    to its workers and waits for them: the jobs in hand stop as their own SIGTERM would
+    (KILLED, their finished images kept), no further job starts, no worker is left running
+    and the sweep exits 143 with its parent run KILLED. (Before, the launching process died
+    at once, the parent stayed RUNNING and the orphaned workers ran the rest of the sweep.)"""
+    import json
+    import subprocess
+    import sys
+    import time
+
+    env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
+    env.update(MLFLOW_DISABLE_TELEMETRY="true", PYTHONWARNINGS="ignore")
+    args = [a for a in quick_overrides if not a.startswith("optimizer.")]  # slower jobs
+    presets = "full,cover,overlap,weight,state_size,label_smoothing"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "furniseg", "-m", f"+energy={presets}", *args]
+        + ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    outputs = tmp_path / "runs" / "outputs"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if any(p.stat().st_size for p in outputs.glob("*/parts/fold*.jsonl")):
+            break  # a job is segmenting its test images
+        time.sleep(0.05)
+    assert proc.poll() is None, "finished before it could be stopped"
+    workers = _children(proc.pid)
+    assert len(workers) >= 2, workers  # joblib's workers (and the resource trackers)
+    t0 = time.time()
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143, stderr[-3000:]
+    assert time.time() - t0 < 30
+    deadline = time.time() + 10  # the resource trackers exit once their pipes close
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not [w for w in workers if _alive(w)], "worker processes left running"
+    cl, parents, children = sweep_runs(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    (parent,) = parents
+    assert parent.info.status == "KILLED"
+    assert 1 <= len(children) < 6, "jobs went on after the SIGTERM"
+    states = [c.info.status for c in children]
+    assert "KILLED" in states and set(states) <= {"KILLED", "FINISHED"}, states
+    for c in children:
+        out = outputs / c.info.run_id
+        assert not (out / "parts").exists()
+        lines = (out / "predictions.jsonl").read_text().splitlines()
+        assert all(json.loads(x)["image_id"] for x in lines)
+    time.sleep(1.0)  # nothing runs on: no job writes a run after the stop
+    assert len(sweep_runs(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")[2]) == len(children)

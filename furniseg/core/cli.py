@@ -13,7 +13,13 @@ import traceback
 from collections.abc import Callable
 from typing import Any, NoReturn
 
-from furniseg.core.errors import FurnisegError, interrupt_in, stop_on_sigterm, terminated
+from furniseg.core.errors import (
+    FurnisegError,
+    in_sweep_worker,
+    interrupt_in,
+    stop_on_sigterm,
+    terminated,
+)
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -24,12 +30,16 @@ def fail(message: str, code: int = 2) -> NoReturn:
 
 
 def interrupted(exc: BaseException) -> NoReturn:
-    """Exit as an interrupt: 143 after a SIGTERM, else 130."""
-    if terminated(exc):
-        print("terminated", file=sys.stderr)
-        sys.exit(143)
-    print("interrupted", file=sys.stderr)
-    sys.exit(130)
+    """Exit as an interrupt: 143 after a SIGTERM, else 130. In a sweep's worker process
+    (joblib), the job's clean-up done, the process itself exits: a ``SystemExit`` would only
+    end the job, and the worker would go on to the launcher's next one."""
+    code = 143 if terminated(exc) else 130
+    print("terminated" if code == 143 else "interrupted", file=sys.stderr)
+    if in_sweep_worker():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:

@@ -4,10 +4,13 @@ at a job's time limit and ``kill`` sends by default."""
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from types import FrameType
 
 
@@ -55,14 +58,83 @@ def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     raise Terminated(f"terminated (signal {signum})")
 
 
+#: set by a sweep whose jobs run in worker processes (joblib) to the launching process's pid:
+#: a worker whose job an interrupt stopped exits instead of taking the launcher's next job
+WORKER_OF_ENV = "FURNISEG_SWEEP_WORKERS_OF"
+
+#: seconds a sweep's launching process waits, after a SIGTERM, for the worker processes it
+#: passed the signal on to (each ends its job's MLflow run KILLED and keeps its finished
+#: images, in a second or two) before the launcher kills what is left; Slurm's default
+#: KillWait, between its SIGTERM and its SIGKILL, is 30 s
+FORWARD_GRACE_S = 20.0
+
+
+def child_processes() -> list[int]:
+    """The live child processes of this process, the resource trackers of multiprocessing and
+    loky left out (they hold no work and exit when this process closes their pipe). Linux
+    (``/proc``); elsewhere, none."""
+    pids: list[int] = []
+    try:
+        tasks = list(Path(f"/proc/{os.getpid()}/task").iterdir())
+    except OSError:
+        return []
+    for task in tasks:
+        try:
+            pids += [int(x) for x in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    out = []
+    for pid in dict.fromkeys(pids):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"resource_tracker" not in cmd and running(pid):
+            out.append(pid)
+    return out
+
+
+def running(pid: int) -> bool:
+    """True while ``pid`` runs: a zombie (exited, not yet reaped) does not."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def _forward_then_raise(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM in a sweep's launching process: passed on to its worker processes, which stop
+    their jobs as a SIGTERM of their own does; once they have exited (or after
+    :data:`FORWARD_GRACE_S`), :class:`Terminated` here."""
+    global _TERMINATED
+    if _TERMINATED:
+        return
+    _TERMINATED = True
+    workers = child_processes()
+    for pid in workers:
+        try:
+            os.kill(pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    deadline = time.monotonic() + FORWARD_GRACE_S
+    while time.monotonic() < deadline and any(running(p) for p in workers):
+        time.sleep(0.05)
+    raise Terminated(f"terminated (signal {signum})")
+
+
 @contextmanager
-def stop_on_sigterm() -> Iterator[None]:
+def stop_on_sigterm(forward: bool = False) -> Iterator[None]:
     """Within the block, SIGTERM raises :class:`Terminated` in this process; the previous
     handler is restored after it. Only a SIGTERM that would kill the process (the default
     action) is taken over: outside the main thread (signal handlers can only be set there),
     when SIGTERM is ignored, or when a launcher has a handler of its own -- submitit's jobs
     log and bypass it, since Slurm sends SIGTERM ahead of a preemption it requeues after --
-    the block runs as it would without it."""
+    the block runs as it would without it.
+
+    ``forward``: first pass the signal on to this process's workers and wait for them
+    (:func:`_forward_then_raise`); for a launcher that runs the jobs in child processes
+    (joblib), where ``kill PID`` reaches the launching process alone."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -70,11 +142,17 @@ def stop_on_sigterm() -> Iterator[None]:
     if previous is not signal.SIG_DFL:
         yield
         return
-    signal.signal(signal.SIGTERM, _raise_terminated)
+    signal.signal(signal.SIGTERM, _forward_then_raise if forward else _raise_terminated)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def in_sweep_worker() -> bool:
+    """True in a worker process of a sweep whose launcher runs jobs in child processes."""
+    pid = os.environ.get(WORKER_OF_ENV)
+    return pid is not None and pid != str(os.getpid())
 
 
 def terminated(exc: BaseException | None = None) -> bool:

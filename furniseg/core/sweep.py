@@ -6,21 +6,38 @@ environment, for launchers whose workers are forked after the sweep starts). The
 is ended FINISHED when every child finished, else FAILED (KILLED when a child was), also
 when the sweep dies half-way (Hydra skips ``on_multirun_end`` then, so an ``atexit`` hook
 ends it).
+
+With a launcher whose jobs run in this process's children (joblib), a SIGTERM to this
+process (``kill PID``) is passed on to the workers, and waited for: each stops its job as
+its own SIGTERM would (the child run KILLED, the finished images kept) and then exits, so
+that it takes no further job; the sweep exits 143. A child its worker could not end (the
+worker was killed first) is ended KILLED here. Without this, the launching process died at
+once, its parent run stayed RUNNING and the workers, orphaned, ran the rest of the sweep.
 """
 
 from __future__ import annotations
 
 import atexit
 import os
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from furniseg.core.errors import WORKER_OF_ENV, stop_on_sigterm
 from furniseg.core.tracking import PARENT_ENV, PARENT_FILE, Run, retrying
 
 SWEEP_TAG = "furniseg.sweep"
+
+
+def runs_jobs_in_children(config: DictConfig) -> bool:
+    """True for a launcher that runs the jobs in child processes of this one (joblib's);
+    not for the basic one (jobs in this process) nor submitit's (jobs of a scheduler, or
+    local processes it manages and signals itself)."""
+    target = str(OmegaConf.select(config, "hydra.launcher._target_", default="") or "")
+    return "joblib" in target.lower()
 
 
 def sweep_overrides(config: DictConfig) -> list[str]:
@@ -41,10 +58,13 @@ class SweepCallback(Callback):
         self.run: Run | None = None
         self.compare = compare
         self.uri: str | None = None
+        self.children_local = False
+        self._signals = ExitStack()
+        self._ended = False  # on_multirun_end ran: the launcher returned every job
 
     def __getstate__(self) -> dict[str, Any]:
         # launchers pickle the callbacks into their workers; the parent run stays here
-        return {**self.__dict__, "run": None}
+        return {**self.__dict__, "run": None, "_signals": None}
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         tr = config.get("tracking") or {}
@@ -70,9 +90,14 @@ class SweepCallback(Callback):
         (sweep_dir / PARENT_FILE).write_text(self.run.id)
         os.environ[PARENT_ENV] = self.run.id
         atexit.register(self._finish)
+        self.children_local = runs_jobs_in_children(config)
+        if self.children_local:
+            os.environ[WORKER_OF_ENV] = str(os.getpid())
+            self._signals.enter_context(stop_on_sigterm(forward=True))
         print(f"MLflow sweep (parent) run: {self.run.id}")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        self._ended = True
         self._finish()
         if self.compare and self.run is not None and self.run.status == "FINISHED":
             from furniseg.compare import compare
@@ -84,6 +109,8 @@ class SweepCallback(Callback):
 
     def _finish(self) -> None:
         """End the parent from its children's states (idempotent)."""
+        if self._signals is not None:
+            self._signals.close()
         run = self.run
         if run is None or run.status is not None:
             return
@@ -94,6 +121,13 @@ class SweepCallback(Callback):
             max_results=50000,
         )
         states = [r.info.status for r in children]
+        if self.children_local and not self._ended:
+            # the sweep stopped half-way and the launcher has killed its workers: a child
+            # still RUNNING lost its process before it could end itself
+            for i, r in enumerate(children):
+                if states[i] == "RUNNING":
+                    retrying(run.client.set_terminated, r.info.run_id, "KILLED")
+                    states[i] = "KILLED"
         run.set_tags(
             {
                 "furniseg.children": str(len(children)),

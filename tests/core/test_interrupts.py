@@ -112,3 +112,57 @@ def test_a_launchers_own_sigterm_handler_is_left_alone(monkeypatch):
         assert seen == [signal.SIGTERM]
     finally:
         signal.signal(signal.SIGTERM, before)
+
+
+def test_forwarding_sigterm_stops_the_workers_first_and_waits_for_them(monkeypatch):
+    """A sweep's launching process (``forward=True``) passes SIGTERM on to its child
+    processes, waits until they have exited, then raises :class:`Terminated` itself; a child
+    that ignores the signal is waited for only up to the grace period."""
+    import subprocess
+    import sys
+
+    monkeypatch.setattr(errors, "_TERMINATED", False)
+    monkeypatch.setattr(errors, "FORWARD_GRACE_S", 1.5)
+    # one worker that cleans up for 0.5 s after its SIGTERM, one that ignores SIGTERM
+    slow = (
+        "import signal, sys, time\n"
+        "signal.signal(signal.SIGTERM, lambda *a: (time.sleep(0.5), sys.exit(0)))\n"
+        "print('ready', flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    stubborn = (
+        "import signal, time\n"
+        "signal.signal(signal.SIGTERM, signal.SIG_IGN)\n"
+        "print('ready', flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    procs = [
+        subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+        for code in (slow, stubborn)
+    ]
+    try:
+        for p in procs:
+            assert p.stdout is not None and p.stdout.readline().strip() == "ready"
+        assert {p.pid for p in procs} <= set(errors.child_processes())
+        t0 = time.monotonic()
+        with pytest.raises(errors.Terminated), errors.stop_on_sigterm(forward=True):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(10)
+        waited = time.monotonic() - t0
+        assert procs[0].poll() == 0  # it got the signal and finished its clean-up
+        assert procs[1].poll() is None  # it ignored it ...
+        assert 1.4 < waited < 5  # ... and was waited for up to the grace period only
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+    assert not errors.running(procs[1].pid)
+
+
+def test_only_a_sweeps_worker_process_counts_as_one(monkeypatch):
+    monkeypatch.delenv(errors.WORKER_OF_ENV, raising=False)
+    assert not errors.in_sweep_worker()
+    monkeypatch.setenv(errors.WORKER_OF_ENV, str(os.getpid()))  # the launching process
+    assert not errors.in_sweep_worker()
+    monkeypatch.setenv(errors.WORKER_OF_ENV, str(os.getpid() + 1))
+    assert errors.in_sweep_worker()
