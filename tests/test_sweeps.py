@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from furniseg.core.config import compose
+from furniseg.core.errors import children_of, running
 from furniseg.core.tracking import Run, client
 
 PRESETS = ["cover", "overlap", "weight", "full"]
@@ -335,23 +336,6 @@ def test_submitit_local_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_ov
     assert parent.data.tags["furniseg.launcher"] == "submitit_local"
 
 
-def _children(pid: int) -> list[int]:
-    """The live child processes of ``pid`` (Linux /proc)."""
-    out: list[int] = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        out += [int(x) for x in (task / "children").read_text().split()]
-    return out
-
-
-def _alive(pid: int) -> bool:
-    """True while ``pid`` runs (a zombie, exited but not yet reaped, is not running)."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-    return fields[0] != "Z"
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"]
@@ -390,7 +374,7 @@ def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
             break
         time.sleep(0.05)
     assert proc.poll() is None, "finished before it could be interrupted"
-    workers = _children(proc.pid)
+    workers = children_of(proc.pid)
     assert len(workers) >= 2, workers  # the two fold workers (and multiprocessing's tracker)
     t0 = time.time()
     proc.send_signal(signum)
@@ -398,9 +382,9 @@ def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
     assert proc.returncode == code, stderr[-3000:]
     assert time.time() - t0 < 30, "the folds in hand were waited for"
     deadline = time.time() + 10  # the resource tracker exits once its pipe closes
-    while time.time() < deadline and any(_alive(w) for w in workers):
+    while time.time() < deadline and any(running(w) for w in workers):
         time.sleep(0.1)
-    assert not [w for w in workers if _alive(w)], "worker processes left running"
+    assert not [w for w in workers if running(w)], "worker processes left running"
     (out,) = outputs.iterdir()
     lines = [json.loads(x) for x in (out / "predictions.jsonl").read_text().splitlines()]
     assert 1 <= len(lines) < 8
@@ -447,7 +431,7 @@ def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
             break  # a job is segmenting its test images
         time.sleep(0.05)
     assert proc.poll() is None, "finished before it could be stopped"
-    workers = _children(proc.pid)
+    workers = children_of(proc.pid)
     assert len(workers) >= 2, workers  # joblib's workers (and the resource trackers)
     t0 = time.time()
     proc.send_signal(signal.SIGTERM)
@@ -455,9 +439,9 @@ def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
     assert proc.returncode == 143, stderr[-3000:]
     assert time.time() - t0 < 30
     deadline = time.time() + 10  # the resource trackers exit once their pipes close
-    while time.time() < deadline and any(_alive(w) for w in workers):
+    while time.time() < deadline and any(running(w) for w in workers):
         time.sleep(0.1)
-    assert not [w for w in workers if _alive(w)], "worker processes left running"
+    assert not [w for w in workers if running(w)], "worker processes left running"
     cl, parents, children = sweep_runs(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
     (parent,) = parents
     assert parent.info.status == "KILLED"

@@ -10,6 +10,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from types import FrameType
 
@@ -50,11 +51,15 @@ class Terminated(KeyboardInterrupt):
 _TERMINATED = False
 
 
-def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+def _raise_terminated(signum: int, frame: FrameType | None, forward: bool = False) -> None:
+    """SIGTERM: :class:`Terminated` here; with ``forward`` (a sweep's launching process),
+    first passed on to the worker processes and waited for (:func:`_stop_workers`)."""
     global _TERMINATED
     if _TERMINATED:
         return  # a second SIGTERM while stopping: let the first one finish the clean-up
     _TERMINATED = True
+    if forward:
+        _stop_workers()
     raise Terminated(f"terminated (signal {signum})")
 
 
@@ -69,13 +74,11 @@ WORKER_OF_ENV = "FURNISEG_SWEEP_WORKERS_OF"
 FORWARD_GRACE_S = 20.0
 
 
-def child_processes() -> list[int]:
-    """The live child processes of this process, the resource trackers of multiprocessing and
-    loky left out (they hold no work and exit when this process closes their pipe). Linux
-    (``/proc``); elsewhere, none."""
+def children_of(pid: int) -> list[int]:
+    """The child processes of ``pid``, zombies included (Linux ``/proc``; elsewhere, none)."""
     pids: list[int] = []
     try:
-        tasks = list(Path(f"/proc/{os.getpid()}/task").iterdir())
+        tasks = list(Path(f"/proc/{pid}/task").iterdir())
     except OSError:
         return []
     for task in tasks:
@@ -83,8 +86,14 @@ def child_processes() -> list[int]:
             pids += [int(x) for x in (task / "children").read_text().split()]
         except OSError:
             continue
+    return list(dict.fromkeys(pids))
+
+
+def child_processes() -> list[int]:
+    """The live child processes of this process, the resource trackers of multiprocessing and
+    loky left out (they hold no work and exit when this process closes their pipe)."""
     out = []
-    for pid in dict.fromkeys(pids):
+    for pid in children_of(os.getpid()):
         try:
             cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
         except OSError:
@@ -103,14 +112,9 @@ def running(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
-def _forward_then_raise(signum: int, frame: FrameType | None) -> None:
-    """SIGTERM in a sweep's launching process: passed on to its worker processes, which stop
-    their jobs as a SIGTERM of their own does; once they have exited (or after
-    :data:`FORWARD_GRACE_S`), :class:`Terminated` here."""
-    global _TERMINATED
-    if _TERMINATED:
-        return
-    _TERMINATED = True
+def _stop_workers() -> None:
+    """SIGTERM passed on to this process's workers, which stop their jobs as a SIGTERM of
+    their own does; back once they have exited, or after :data:`FORWARD_GRACE_S`."""
     workers = child_processes()
     for pid in workers:
         try:
@@ -120,7 +124,6 @@ def _forward_then_raise(signum: int, frame: FrameType | None) -> None:
     deadline = time.monotonic() + FORWARD_GRACE_S
     while time.monotonic() < deadline and any(running(p) for p in workers):
         time.sleep(0.05)
-    raise Terminated(f"terminated (signal {signum})")
 
 
 @contextmanager
@@ -133,7 +136,7 @@ def stop_on_sigterm(forward: bool = False) -> Iterator[None]:
     the block runs as it would without it.
 
     ``forward``: first pass the signal on to this process's workers and wait for them
-    (:func:`_forward_then_raise`); for a launcher that runs the jobs in child processes
+    (:func:`_stop_workers`); for a launcher that runs the jobs in child processes
     (joblib), where ``kill PID`` reaches the launching process alone."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -142,7 +145,7 @@ def stop_on_sigterm(forward: bool = False) -> Iterator[None]:
     if previous is not signal.SIG_DFL:
         yield
         return
-    signal.signal(signal.SIGTERM, _forward_then_raise if forward else _raise_terminated)
+    signal.signal(signal.SIGTERM, partial(_raise_terminated, forward=forward))
     try:
         yield
     finally:
