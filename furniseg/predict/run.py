@@ -174,13 +174,12 @@ def predict_batch(
     except KeyboardInterrupt as exc:
         # an image whose record was written just as the interrupt landed, before it was
         # kept: it is done (a rerun skips it), so the COCO files list it too
-        late = False
         for it in todo:
             if it.stem not in writer.records and (rec := writer.done(it)) is not None:
                 writer.add(it, rec)
-                late = True
-        if late:
-            writer.flush(items)
+        # always rewritten: the interrupt may also have landed between keep()'s add and the
+        # end of its flush, which leaves the COCO files one image short (or a .tmp behind)
+        writer.flush(items)
         done = len(writer.records)
         stopped = "terminated" if terminated(exc) else "interrupted"
         print(

@@ -208,3 +208,40 @@ def test_an_interrupt_just_after_a_record_is_written_still_lists_that_image(
     images = json.loads((out / "images.json").read_text())["images"]
     assert sorted(Path(im["file_name"]).stem for im in images) == done
     assert "interrupted: 2 of 3 images done" in err.getvalue()
+
+
+def test_an_interrupt_inside_the_index_rewrite_still_lists_that_image(
+    tmp_path, real_model, monkeypatch
+):
+    """The interrupt can also land after an image is kept but before the folder's index is
+    rewritten for it (images.json and the COCO results one image short: CI saw it with
+    ``n_jobs=2``). The stop rewrites the index, so disk and index agree, no .tmp left."""
+    import io
+
+    from furniseg.predict import outputs
+    from furniseg.predict.run import KEYS, predict_batch
+
+    d = picture_folder(tmp_path / "imgs", 3)
+    out = tmp_path / "out"
+    flush = outputs.Writer.flush
+    calls = []
+
+    def interrupt_the_second_flush(self, items):
+        calls.append(len(self.records))
+        if len(calls) == 2:
+            (out / "images.json.tmp").write_text("{")  # half-written when the signal lands
+            raise KeyboardInterrupt
+        return flush(self, items)
+
+    monkeypatch.setattr(outputs.Writer, "flush", interrupt_the_second_flush)
+    args = {**KEYS, "model": str(real_model), "input": str(d), "out": str(out), "n_jobs": "1"}
+    err = io.StringIO()
+    assert predict_batch(args, io.StringIO(), err) == 130
+    done = sorted(p.stem for p in (out / "elements").glob("*.json"))
+    assert done == ["img00", "img01"]
+    images = json.loads((out / "images.json").read_text())["images"]
+    assert sorted(Path(im["file_name"]).stem for im in images) == done
+    coco = json.loads((out / "predictions_coco.json").read_text())
+    assert {r["image_id"] for r in coco} <= {im["id"] for im in images}
+    assert not list(out.rglob("*.tmp"))
+    assert "interrupted: 2 of 3 images done" in err.getvalue()
