@@ -182,12 +182,8 @@ def test_an_interrupt_just_after_a_record_is_written_still_lists_that_image(
     """The interrupt can land between an image's record reaching the disk and the batch
     keeping it. That image is done (a rerun skips it), so images.json and the COCO results
     list it too: what is on disk and what the folder's index says agree."""
-    import io
-
     from furniseg.predict import outputs
-    from furniseg.predict.run import KEYS, predict_batch
 
-    d = picture_folder(tmp_path / "imgs", 3)
     out = tmp_path / "out"
     write = outputs.Writer.write
     calls = []
@@ -200,14 +196,24 @@ def test_an_interrupt_just_after_a_record_is_written_still_lists_that_image(
         return rec
 
     monkeypatch.setattr(outputs.Writer, "write", write_then_interrupt)
+    images = _stopped_after_two_of_three(tmp_path, real_model, out)
+    assert sorted(Path(im["file_name"]).stem for im in images) == ["img00", "img01"]
+
+
+def _stopped_after_two_of_three(tmp_path: Path, real_model: Path, out: Path) -> list[dict]:
+    """Run predict_batch in this process on three pictures, with an interrupt the caller has
+    injected into the second image; check it stops with two done; images.json's entries."""
+    import io
+
+    from furniseg.predict.run import KEYS, predict_batch
+
+    d = picture_folder(tmp_path / "imgs", 3)
     args = {**KEYS, "model": str(real_model), "input": str(d), "out": str(out), "n_jobs": "1"}
     err = io.StringIO()
     assert predict_batch(args, io.StringIO(), err) == 130
-    done = sorted(p.stem for p in (out / "elements").glob("*.json"))
-    assert done == ["img00", "img01"]
-    images = json.loads((out / "images.json").read_text())["images"]
-    assert sorted(Path(im["file_name"]).stem for im in images) == done
+    assert sorted(p.stem for p in (out / "elements").glob("*.json")) == ["img00", "img01"]
     assert "interrupted: 2 of 3 images done" in err.getvalue()
+    return json.loads((out / "images.json").read_text())["images"]
 
 
 def test_an_interrupt_inside_the_index_rewrite_still_lists_that_image(
@@ -216,12 +222,8 @@ def test_an_interrupt_inside_the_index_rewrite_still_lists_that_image(
     """The interrupt can also land after an image is kept but before the folder's index is
     rewritten for it (images.json and the COCO results one image short: CI saw it with
     ``n_jobs=2``). The stop rewrites the index, so disk and index agree, no .tmp left."""
-    import io
-
     from furniseg.predict import outputs
-    from furniseg.predict.run import KEYS, predict_batch
 
-    d = picture_folder(tmp_path / "imgs", 3)
     out = tmp_path / "out"
     flush = outputs.Writer.flush
     calls = []
@@ -234,14 +236,8 @@ def test_an_interrupt_inside_the_index_rewrite_still_lists_that_image(
         return flush(self, items)
 
     monkeypatch.setattr(outputs.Writer, "flush", interrupt_the_second_flush)
-    args = {**KEYS, "model": str(real_model), "input": str(d), "out": str(out), "n_jobs": "1"}
-    err = io.StringIO()
-    assert predict_batch(args, io.StringIO(), err) == 130
-    done = sorted(p.stem for p in (out / "elements").glob("*.json"))
-    assert done == ["img00", "img01"]
-    images = json.loads((out / "images.json").read_text())["images"]
-    assert sorted(Path(im["file_name"]).stem for im in images) == done
+    images = _stopped_after_two_of_three(tmp_path, real_model, out)
+    assert sorted(Path(im["file_name"]).stem for im in images) == ["img00", "img01"]
     coco = json.loads((out / "predictions_coco.json").read_text())
     assert {r["image_id"] for r in coco} <= {im["id"] for im in images}
     assert not list(out.rglob("*.tmp"))
-    assert "interrupted: 2 of 3 images done" in err.getvalue()
