@@ -198,9 +198,11 @@ def fold_part(out: Path, fold: int) -> Path:
 def merge_parts(out: Path) -> int:
     """Append the whole lines of the fold part files a stopped run left behind to
     ``predictions.jsonl`` (those of images it does not have yet), in fold order, and remove
-    them; the number of lines added."""
+    them, and the ``parts`` folder once empty (as every finished fold leaves it); the number
+    of lines added."""
     parts = sorted((out / "parts").glob("fold*.jsonl"), key=lambda p: int(p.stem[4:]))
     if not parts:
+        _remove_if_empty(out / "parts")
         return 0
     path = out / "predictions.jsonl"
     have = set()
@@ -221,9 +223,13 @@ def merge_parts(out: Path) -> int:
                     fh.write(line)
                     kept += 1
             part.unlink()
-    if (out / "parts").is_dir() and not any((out / "parts").iterdir()):
-        (out / "parts").rmdir()
+    _remove_if_empty(out / "parts")
     return kept
+
+
+def _remove_if_empty(folder: Path) -> None:
+    if folder.is_dir() and not any(folder.iterdir()):
+        folder.rmdir()
 
 
 def _lane_fold(

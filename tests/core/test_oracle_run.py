@@ -165,6 +165,8 @@ def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
         assert run.data.tags[f"furniseg.lib.{lib}"] == ver, lib
     arts = {a.path for a in client.list_artifacts(run.info.run_id)}
     assert {"predictions_coco.json", "metrics.json", "config.json", "overlays"} <= arts
+    # the folds' part files, merged as each fold ended, leave no empty folder behind
+    assert not (tmp_path / "runs" / "outputs" / run.info.run_id / "parts").exists()
 
 
 def test_failed_run_is_marked_failed_and_keeps_outputs(tmp_path, monkeypatch):
