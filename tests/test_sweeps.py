@@ -398,14 +398,23 @@ def test_ctrl_c_stops_folds_side_by_side_and_keeps_their_finished_images(
 
 
 @pytest.mark.slow
-def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
-    tmp_path: Path, quick_overrides
+@pytest.mark.parametrize(
+    "how, code",
+    [("kill -TERM PID", 143), ("kill -INT PID", 130), ("Ctrl-C", 130)],
+    ids=["sigterm", "sigint-to-the-launcher", "ctrl-c-to-the-group"],
+)
+def test_a_stopped_joblib_sweep_stops_its_workers_and_ends_every_run(
+    tmp_path: Path, quick_overrides, how: str, code: int
 ) -> None:
-    """``kill PID`` reaches a joblib sweep's launching process alone. It passes the SIGTERM on
-    to its workers and waits for them: the jobs in hand stop as their own SIGTERM would
-    (KILLED, their finished images kept), no further job starts, no worker is left running
-    and the sweep exits 143 with its parent run KILLED. (Before, the launching process died
-    at once, the parent stayed RUNNING and the orphaned workers ran the rest of the sweep.)"""
+    """``kill PID`` (SIGTERM) and ``kill -INT PID`` reach a joblib sweep's launching process
+    alone. It passes the stop on to its workers and waits for them: the jobs in hand stop as
+    their own SIGTERM would (KILLED, their finished images kept), no further job starts, no
+    worker is left running and the sweep exits 143 (130) with its parent run KILLED. A
+    Ctrl-C reaches every process of the group: each worker stops on its own SIGINT, and the
+    SIGTERM the launching process passes on after it must not cut that clean-up short.
+    (Before, after a SIGTERM the launching process died at once, the parent stayed RUNNING
+    and the orphaned workers ran the rest of the sweep; after ``kill -INT PID`` joblib
+    killed the workers mid-job, leaving their finished images in unmerged ``parts/``.)"""
     import json
     import subprocess
     import sys
@@ -423,6 +432,9 @@ def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,  # its own process group, for the Ctrl-C
+        # a shell's background job ignores SIGINT, and the child would inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     outputs = tmp_path / "runs" / "outputs"
     deadline = time.time() + 300
@@ -434,9 +446,12 @@ def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
     workers = children_of(proc.pid)
     assert len(workers) >= 2, workers  # joblib's workers (and the resource trackers)
     t0 = time.time()
-    proc.send_signal(signal.SIGTERM)
+    if how == "Ctrl-C":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGTERM if how == "kill -TERM PID" else signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 143, stderr[-3000:]
+    assert proc.returncode == code, stderr[-3000:]
     assert time.time() - t0 < 30
     deadline = time.time() + 10  # the resource trackers exit once their pipes close
     while time.time() < deadline and any(running(w) for w in workers):
@@ -445,12 +460,12 @@ def test_sigterm_to_a_joblib_sweep_stops_its_workers_and_ends_every_run(
     cl, parents, children = sweep_runs(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
     (parent,) = parents
     assert parent.info.status == "KILLED"
-    assert 1 <= len(children) < 6, "jobs went on after the SIGTERM"
+    assert 1 <= len(children) < 6, "jobs went on after the stop"
     states = [c.info.status for c in children]
     assert "KILLED" in states and set(states) <= {"KILLED", "FINISHED"}, states
     for c in children:
         out = outputs / c.info.run_id
-        assert not (out / "parts").exists()
+        assert not (out / "parts").exists(), (c.info.status, stderr[-3000:])
         lines = (out / "predictions.jsonl").read_text().splitlines()
         assert all(json.loads(x)["image_id"] for x in lines)
     time.sleep(1.0)  # nothing runs on: no job writes a run after the stop

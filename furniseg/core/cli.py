@@ -18,6 +18,7 @@ from furniseg.core.errors import (
     in_sweep_worker,
     interrupt_in,
     stop_on_sigterm,
+    stop_once_on_sigint,
     terminated,
 )
 
@@ -46,7 +47,7 @@ def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Run fn, mapping user errors to exit 2 and interrupts to 130 (Ctrl-C) or 143 (SIGTERM,
     which from here on stops the run as a Ctrl-C does)."""
     try:
-        with stop_on_sigterm():
+        with stop_on_sigterm(), stop_once_on_sigint():  # the latter in a sweep worker only
             return fn(*args, **kwargs)
     except FurnisegError as exc:
         fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 2)

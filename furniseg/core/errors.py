@@ -8,7 +8,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
@@ -49,14 +49,15 @@ class Terminated(KeyboardInterrupt):
 
 
 _TERMINATED = False
+_INTERRUPTED = False  # a SIGINT taken over by :func:`stop_once_on_sigint` has arrived
 
 
 def _raise_terminated(signum: int, frame: FrameType | None, forward: bool = False) -> None:
     """SIGTERM: :class:`Terminated` here; with ``forward`` (a sweep's launching process),
     first passed on to the worker processes and waited for (:func:`_stop_workers`)."""
     global _TERMINATED
-    if _TERMINATED:
-        return  # a second SIGTERM while stopping: let the first one finish the clean-up
+    if _TERMINATED or _INTERRUPTED:
+        return  # a second stop signal while stopping: let the first one finish the clean-up
     _TERMINATED = True
     if forward:
         _stop_workers()
@@ -138,18 +139,61 @@ def stop_on_sigterm(forward: bool = False) -> Iterator[None]:
     ``forward``: first pass the signal on to this process's workers and wait for them
     (:func:`_stop_workers`); for a launcher that runs the jobs in child processes
     (joblib), where ``kill PID`` reaches the launching process alone."""
-    if threading.current_thread() is not threading.main_thread():
+    with _taken_over(signal.SIGTERM, signal.SIG_DFL, partial(_raise_terminated, forward=forward)):
+        yield
+
+
+@contextmanager
+def _taken_over(sig: int, default: object, handler: Callable[..., None]) -> Iterator[None]:
+    """``handler`` for ``sig`` within the block, the previous handler back after it; only in
+    the main thread (where signal handlers can be set) and only when ``sig`` has its
+    ``default`` handler, else the block runs as it would without it."""
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(sig) is not default
+    ):
         yield
         return
-    previous = signal.getsignal(signal.SIGTERM)
-    if previous is not signal.SIG_DFL:
-        yield
-        return
-    signal.signal(signal.SIGTERM, partial(_raise_terminated, forward=forward))
+    previous = signal.signal(sig, handler)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.signal(sig, previous)
+
+
+def _raise_interrupted(signum: int, frame: FrameType | None, forward: bool = False) -> None:
+    """SIGINT: KeyboardInterrupt, as Python's own handler raises, but once: a later SIGINT or
+    SIGTERM is ignored, so that the clean-up the first one started runs to its end. With
+    ``forward`` (a sweep's launching process) the workers are stopped first and waited for
+    (:func:`_stop_workers`), and a second Ctrl-C stops the waiting."""
+    global _INTERRUPTED
+    if _INTERRUPTED or _TERMINATED:
+        if forward:
+            raise KeyboardInterrupt("interrupted again while stopping the workers")
+        return
+    _INTERRUPTED = True
+    if forward:
+        _stop_workers()
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def stop_once_on_sigint(forward: bool = False) -> Iterator[None]:
+    """Within the block, in a sweep's processes only, SIGINT raises KeyboardInterrupt once
+    (:func:`_raise_interrupted`); elsewhere, or when SIGINT does not have Python's default
+    handler, the block runs as it would without it.
+
+    A Ctrl-C reaches the whole process group, and a joblib sweep's launching process passes
+    the stop on to its workers as well: a worker (:func:`in_sweep_worker`) must not let that
+    second signal cut its job's clean-up short. ``forward`` (the launching process): pass the
+    SIGINT on first, as SIGTERM is (:func:`stop_on_sigterm`) -- ``kill -INT PID`` reaches the
+    launching process alone, and its launcher would otherwise kill the workers mid-job."""
+    if not (forward or in_sweep_worker()):
+        yield
+        return
+    handler = partial(_raise_interrupted, forward=forward)
+    with _taken_over(signal.SIGINT, signal.default_int_handler, handler):
+        yield
 
 
 def in_sweep_worker() -> bool:

@@ -26,7 +26,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from furniseg.core.errors import WORKER_OF_ENV, stop_on_sigterm
+from furniseg.core.errors import WORKER_OF_ENV, stop_on_sigterm, stop_once_on_sigint
 from furniseg.core.tracking import PARENT_ENV, PARENT_FILE, Run, retrying
 
 SWEEP_TAG = "furniseg.sweep"
@@ -94,6 +94,7 @@ class SweepCallback(Callback):
         if self.children_local:
             os.environ[WORKER_OF_ENV] = str(os.getpid())
             self._signals.enter_context(stop_on_sigterm(forward=True))
+            self._signals.enter_context(stop_once_on_sigint(forward=True))
         print(f"MLflow sweep (parent) run: {self.run.id}")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:

@@ -114,14 +114,28 @@ def test_a_launchers_own_sigterm_handler_is_left_alone(monkeypatch):
         signal.signal(signal.SIGTERM, before)
 
 
-def test_forwarding_sigterm_stops_the_workers_first_and_waits_for_them(monkeypatch):
-    """A sweep's launching process (``forward=True``) passes SIGTERM on to its child
-    processes, waits until they have exited, then raises :class:`Terminated` itself; a child
-    that ignores the signal is waited for only up to the grace period."""
+@pytest.fixture
+def python_sigint():
+    """SIGINT with Python's own handler, as in a terminal (a shell's background job, CI's
+    perhaps, starts with SIGINT ignored); the previous handler is back afterwards."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["sigterm", "sigint"])
+def test_forwarding_stops_the_workers_first_and_waits_for_them(monkeypatch, python_sigint, sig):
+    """A sweep's launching process (``forward=True``) passes SIGTERM -- and SIGINT, as a
+    SIGTERM -- on to its child processes, waits until they have exited, then raises
+    :class:`Terminated` (KeyboardInterrupt) itself; a child that ignores the signal is
+    waited for only up to the grace period."""
     import subprocess
     import sys
 
     monkeypatch.setattr(errors, "_TERMINATED", False)
+    monkeypatch.setattr(errors, "_INTERRUPTED", False)
+    block = errors.stop_on_sigterm if sig == signal.SIGTERM else errors.stop_once_on_sigint
+    raised = errors.Terminated if sig == signal.SIGTERM else KeyboardInterrupt
     monkeypatch.setattr(errors, "FORWARD_GRACE_S", 1.5)
     # one worker that cleans up for 0.5 s after its SIGTERM, one that ignores SIGTERM
     slow = (
@@ -145,8 +159,8 @@ def test_forwarding_sigterm_stops_the_workers_first_and_waits_for_them(monkeypat
             assert p.stdout is not None and p.stdout.readline().strip() == "ready"
         assert {p.pid for p in procs} <= set(errors.child_processes())
         t0 = time.monotonic()
-        with pytest.raises(errors.Terminated), errors.stop_on_sigterm(forward=True):
-            os.kill(os.getpid(), signal.SIGTERM)
+        with pytest.raises(raised), block(forward=True):
+            os.kill(os.getpid(), sig)
             time.sleep(10)
         waited = time.monotonic() - t0
         assert procs[0].poll() == 0  # it got the signal and finished its clean-up
@@ -157,6 +171,37 @@ def test_forwarding_sigterm_stops_the_workers_first_and_waits_for_them(monkeypat
             p.kill()
             p.wait()
     assert not errors.running(procs[1].pid)
+
+
+def test_a_sweep_worker_stops_on_the_first_sigint_and_finishes_its_clean_up(
+    monkeypatch, python_sigint
+):
+    """In a joblib sweep's worker a Ctrl-C arrives twice -- from the terminal to the whole
+    process group, then passed on by the launching process as a SIGTERM -- and a user may
+    press it twice: the first raises KeyboardInterrupt, the later ones must not cut the
+    job's clean-up short. Outside a sweep worker SIGINT is left as it is."""
+    monkeypatch.setattr(errors, "_TERMINATED", False)
+    monkeypatch.setattr(errors, "_INTERRUPTED", False)
+    monkeypatch.delenv(errors.WORKER_OF_ENV, raising=False)
+    with errors.stop_once_on_sigint():
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    monkeypatch.setenv(errors.WORKER_OF_ENV, str(os.getpid() + 1))
+    cleaned: list[str] = []
+    with pytest.raises(SystemExit) as info, errors.stop_on_sigterm(), errors.stop_once_on_sigint():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(10)
+            raise AssertionError("SIGINT did not stop the job")
+        except KeyboardInterrupt:
+            os.kill(os.getpid(), signal.SIGTERM)
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the handlers run between bytecodes
+            cleaned.append("done")
+            raise SystemExit(130) from None
+    assert info.value.code == 130 and cleaned == ["done"]
+    assert not errors.terminated()  # the SIGTERM was part of the stop: exit 130, not 143
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
 def test_only_a_sweeps_worker_process_counts_as_one(monkeypatch):
