@@ -68,7 +68,7 @@ def _raise_terminated(signum: int, frame: FrameType | None, forward: bool = Fals
 #: a worker whose job an interrupt stopped exits instead of taking the launcher's next job
 WORKER_OF_ENV = "FURNISEG_SWEEP_WORKERS_OF"
 
-#: seconds a sweep's launching process waits, after a SIGTERM, for the worker processes it
+#: seconds a sweep's launching process waits, after a SIGTERM or SIGINT, for the workers it
 #: passed the signal on to (each ends its job's MLflow run KILLED and keeps its finished
 #: images, in a second or two) before the launcher kills what is left; Slurm's default
 #: KillWait, between its SIGTERM and its SIGKILL, is 30 s

@@ -7,12 +7,15 @@ is ended FINISHED when every child finished, else FAILED (KILLED when a child wa
 when the sweep dies half-way (Hydra skips ``on_multirun_end`` then, so an ``atexit`` hook
 ends it).
 
-With a launcher whose jobs run in this process's children (joblib), a SIGTERM to this
-process (``kill PID``) is passed on to the workers, and waited for: each stops its job as
-its own SIGTERM would (the child run KILLED, the finished images kept) and then exits, so
-that it takes no further job; the sweep exits 143. A child its worker could not end (the
-worker was killed first) is ended KILLED here. Without this, the launching process died at
-once, its parent run stayed RUNNING and the workers, orphaned, ran the rest of the sweep.
+With a launcher whose jobs run in this process's children (joblib), a SIGTERM or SIGINT to
+this process alone (``kill PID``, ``kill -INT PID``) is passed on to the workers as a
+SIGTERM, and waited for: each stops its job as its own SIGTERM would (the child run KILLED,
+the finished images kept) and then exits, so that it takes no further job; the sweep exits
+143 (130). A worker ignores any signal after its first, so a Ctrl-C that reached the whole
+group is not followed by a SIGTERM that cuts its clean-up short. A child its worker could
+not end (the worker was killed first) is ended KILLED here. Without this, after a SIGTERM
+the launching process died at once, its parent run stayed RUNNING and the workers,
+orphaned, ran the rest of the sweep; after a SIGINT joblib killed the workers mid-job.
 """
 
 from __future__ import annotations
