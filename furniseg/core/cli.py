@@ -21,6 +21,7 @@ from furniseg.core.errors import (
     stop_once_on_sigint,
     terminated,
 )
+from furniseg.core.parallel import worker_death
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -44,8 +45,9 @@ def interrupted(exc: BaseException) -> NoReturn:
 
 
 def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-    """Run fn, mapping user errors to exit 2 and interrupts to 130 (Ctrl-C) or 143 (SIGTERM,
-    which from here on stops the run as a Ctrl-C does)."""
+    """Run fn, mapping user errors to exit 2, a worker process that died to exit 1 with one
+    line naming it, and interrupts to 130 (Ctrl-C) or 143 (SIGTERM, which from here on stops
+    the run as a Ctrl-C does)."""
     try:
         with stop_on_sigterm(), stop_once_on_sigint():  # the latter in a sweep worker only
             return fn(*args, **kwargs)
@@ -54,9 +56,12 @@ def guarded(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     except Exception as exc:
         # Ctrl-C inside compiled code arrives as a SystemError; after a SIGTERM, an error
         # such as a worker the same signal killed is part of the stop
-        if not (interrupt_in(exc) or terminated(exc)):
+        if interrupt_in(exc) or terminated(exc):
+            interrupted(exc)
+        died = worker_death(exc)
+        if died is None:
             raise
-        interrupted(exc)
+        fail(died, 1)
     except KeyboardInterrupt as exc:
         interrupted(exc)
 

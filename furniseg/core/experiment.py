@@ -21,7 +21,7 @@ from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core import visualize as vis
 from furniseg.core.errors import ConfigError, interrupt_in, terminated
-from furniseg.core.parallel import ordered_map
+from furniseg.core.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.results import coco_results, element_records
 from furniseg.core.summary import summary_table
@@ -253,12 +253,10 @@ def _lane_fold(
 def fold_lanes(cfg: Mapping[str, Any]) -> int:
     """How many folds run side by side: with ``protocol.parallel_folds`` (cross-validation
     only), one per core of ``n_jobs`` up to the number of folds; else 1."""
-    from joblib import effective_n_jobs
-
     protocol = cfg["protocol"]
     if protocol.get("name", "cv") != "cv" or not protocol.get("parallel_folds", False):
         return 1
-    return max(1, min(effective_n_jobs(int(cfg.get("n_jobs", 1))), int(protocol.get("folds", 4))))
+    return max(1, min(resolve_n_jobs(int(cfg.get("n_jobs", 1))), int(protocol.get("folds", 4))))
 
 
 class Recorder:
@@ -318,7 +316,11 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
     try:
         run.log_params(flatten(cfg))
         (out / "config.json").write_text(json.dumps(cfg, indent=2))
-        result = _run_folds(cfg, run, rec)
+        # n_jobs=-1: every core this run may use, its share of them in a sweep whose
+        # launcher runs jobs side by side (core/parallel.py); the stages see the number
+        n_jobs = resolve_n_jobs(int(cfg.get("n_jobs", 1)))
+        run.set_tags({"furniseg.n_jobs": str(n_jobs)})
+        result = _run_folds(dict(cfg, n_jobs=n_jobs), run, rec)
         result["time/total_s"] = time.perf_counter() - t_start
         result["resources/peak_rss_mb"] = peak_rss_mb()
         run.log_metrics(result)
@@ -335,6 +337,9 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         if interrupt_in(exc) or terminated(exc):
             status = "KILLED"
             raise KeyboardInterrupt from exc
+        died = worker_death(exc)  # a fold's, a test image's or a training pool's worker
+        if died is not None:
+            raise WorkerDied(f"{died}; run {run.id} FAILED, finished images in {out}") from exc
         raise
     finally:
         rec.close()
@@ -407,18 +412,17 @@ def _fold_results(cfg: dict[str, Any], rec: Recorder) -> Iterator[FoldResult]:
         for fold, (train, test) in enumerate(splits(cfg)):
             yield run_fold(cfg, fold, train, test, rec.out, rec.pictures, keep_pipe=keep)
         return
-    from joblib import effective_n_jobs
-
     from furniseg.core.progress import progress
 
     data, folds = cv_split(cfg)
-    lane_cfg = dict(cfg, n_jobs=max(1, effective_n_jobs(int(cfg.get("n_jobs", 1))) // lanes))
+    lane_cfg = dict(cfg, n_jobs=max(1, resolve_n_jobs(int(cfg.get("n_jobs", 1))) // lanes))
     results = ordered_map(
         _lane_fold,
         (lane_cfg, data, rec.out, rec.pictures),
         [(fold, tr, te) for fold, (tr, te) in enumerate(folds)],
         lanes,
         finish_in_hand=False,
+        what="fold",
     )
     yield from progress(results, total=len(folds), desc=f"folds ({lanes} at a time)")
 
@@ -442,7 +446,7 @@ def _predict(pipe: Pipeline, sample: Sample) -> Prediction:
 def predict_many(pipe: Pipeline, samples: Sequence[Sample], n_jobs: int) -> Iterator[Prediction]:
     """Predictions in order; with ``n_jobs`` > 1 from worker processes that receive the
     fitted pipeline once per fold, not with every image."""
-    return ordered_map(_predict, pipe, [(s,) for s in samples], n_jobs)
+    return ordered_map(_predict, pipe, [(s,) for s in samples], n_jobs, what="test image")
 
 
 def _write_final_artifacts(rec: Recorder, out: Path) -> None:

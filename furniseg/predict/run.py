@@ -12,7 +12,7 @@ from typing import Any, TextIO
 
 from furniseg.core import evaluation as ev
 from furniseg.core.errors import InputError, interrupt_in, terminated
-from furniseg.core.parallel import ordered_map
+from furniseg.core.parallel import WorkerDied, ordered_map
 from furniseg.predict.inputs import Inputs, discover, load
 from furniseg.predict.outputs import Writer, counts_from_json
 from furniseg.predict.reading import MAX_PIXELS, parse_quad
@@ -145,7 +145,7 @@ def predict_batch(
     job = (max_pixels, args["depth_nan"], inputs.has_truth)
     try:
         # n_jobs > 1: worker processes that hold the model for the whole batch
-        results = ordered_map(_segment, pipe, [(item, *job) for item in todo], n_jobs)
+        results = ordered_map(_segment, pipe, [(item, *job) for item in todo], n_jobs, what="image")
         for item, res in zip(todo, results, strict=True):
             if res[0] == "input":
                 n_failed += 1
@@ -171,6 +171,15 @@ def predict_batch(
                 flush=True,
             )
             keep(item, rec)
+    except WorkerDied as exc:
+        writer.flush(items)
+        print(
+            f"error: {exc}; {len(writer.records)} of {len(items)} images done (kept in "
+            f"{folder}); rerun the same command to finish the rest",
+            file=err,
+            flush=True,
+        )
+        return 1
     except KeyboardInterrupt as exc:
         # an image whose record was written just as the interrupt landed, before it was
         # kept: it is done (a rerun skips it), so the COCO files list it too

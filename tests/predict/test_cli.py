@@ -241,3 +241,36 @@ def test_an_interrupt_inside_the_index_rewrite_still_lists_that_image(
     coco = json.loads((out / "predictions_coco.json").read_text())
     assert {r["image_id"] for r in coco} <= {im["id"] for im in images}
     assert not list(out.rglob("*.tmp"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("when", ["start", "mid"])
+def test_a_worker_killed_ends_the_batch_with_exit_1_and_keeps_its_images(
+    tmp_path, real_model, when
+):
+    """A worker of ``n_jobs=2`` killed while it starts, or after images are done: the batch
+    ends at once with exit 1 and one line naming the worker, every finished image kept and
+    listed in the folder's index, and the same command run again finishes the rest."""
+    from procs import SPAWNED, ended_failed, kill_a_worker, start
+
+    n = 8
+    d = picture_folder(tmp_path / "imgs", n)
+    out = tmp_path / "out"
+    args = [f"model={real_model}", f"input={d}", f"out={out}"]
+    proc = start([*args, "n_jobs=2"], tmp_path, module="furniseg.predict")
+    t0 = time.time()
+    ready = (out, "elements/*.json")
+    victim = kill_a_worker(proc, SPAWNED, when, ready if when == "mid" else None)
+    line = ended_failed(proc, t0)
+    assert f"pid {victim}, killed by SIGKILL" in line and "rerun the same command" in line, line
+    done = sorted(p.stem for p in (out / "elements").glob("*.json"))
+    assert len(done) < n
+    if when == "mid":
+        assert done
+    assert f"{len(done)} of {n} images done" in line
+    images = json.loads((out / "images.json").read_text())["images"] if done else []
+    assert sorted(Path(im["file_name"]).stem for im in images) == done
+    r = cli(*args, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    again = f", {len(done)} already done" if done else ""
+    assert f"{n} of {n} images segmented{again} -> " in r.stdout
