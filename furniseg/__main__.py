@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 
@@ -10,6 +11,7 @@ from omegaconf import DictConfig
 
 from furniseg.core.cli import fail, guarded, interrupted
 from furniseg.core.errors import interrupt_in, terminated
+from furniseg.core.parallel import SWEEP_JOBS_ENV
 
 # launcher YAMLs share their names with the launcher plugins' own schemas; the merge is intended
 warnings.filterwarnings("ignore", message=r"(?s).*validated against ConfigStore schema")
@@ -25,8 +27,11 @@ def _precheck(argv: list[str]) -> None:
         return  # --help, --cfg, -cd ...: Hydra's own business
     overrides = [a for a in argv if not a.startswith("-")]
     # every job of a sweep, the config's own hydra.sweeper.params (+experiment=...) included
-    for job in expand_sweep(overrides, multirun=bool(flags)):
+    jobs = expand_sweep(overrides, multirun=bool(flags))
+    for job in jobs:
         validate(compose([o for o in job if not o.lstrip("+~").startswith("hydra")]))
+    # the sweep's launching process shares the cores among the jobs (core/sweep.py)
+    os.environ[SWEEP_JOBS_ENV] = str(len(jobs))
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")

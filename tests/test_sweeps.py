@@ -148,18 +148,23 @@ def test_named_sweep_presets_compose(name: str) -> None:
     assert cfg["energy"] is not None and cfg["tracking"]["experiment"] == name
 
 
-@pytest.mark.parametrize("launcher", ["joblib", "submitit_local", "submitit_slurm", "ray"])
-def test_launcher_configs_name_their_plugin(launcher: str) -> None:
+def _launcher_cfg(launcher: str, *overrides: str) -> dict:
     from hydra import compose as hcompose
     from hydra import initialize_config_module
+    from omegaconf import OmegaConf
 
     with initialize_config_module("furniseg.conf", version_base="1.3"):
         cfg = hcompose(
             "config",
-            overrides=[f"hydra/launcher={launcher}", "+energy=full"],
+            overrides=[f"hydra/launcher={launcher}", "+energy=full", *overrides],
             return_hydra_config=True,
         )
-    target = cfg.hydra.launcher._target_
+    return OmegaConf.to_container(cfg.hydra.launcher, resolve=False)
+
+
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local", "submitit_slurm", "ray"])
+def test_launcher_configs_name_their_plugin(launcher: str) -> None:
+    target = _launcher_cfg(launcher)["_target_"]
     module = target.rsplit(".", 1)[0]
     assert module.startswith("hydra_plugins.")
     if launcher != "ray" or importlib.util.find_spec("hydra_plugins.hydra_ray_launcher"):
@@ -222,19 +227,26 @@ def test_failed_job_ends_parent_failed(tmp_path: Path, furniseg_cli, quick_overr
     reason="the [ray] extra (hydra-ray-launcher, ray) is not installed",
 )
 def test_ray_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_overrides) -> None:
+    """The jobs keep the default n_jobs: ray runs as many at once as it has CPUs, so each
+    job's -1 is its share."""
     proc = furniseg_cli(
         [
             "-m",
             "+energy=cover,full",
-            *quick_overrides,
+            *[a for a in quick_overrides if a != "n_jobs=1"],
             "hydra/launcher=ray",
             "hydra.launcher.ray.init.num_cpus=2",
         ],
         tmp_path,
         env={"RAY_USAGE_STATS_ENABLED": "0"},
+        timeout=420,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
+    _, _, children = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
+    from furniseg.core.parallel import cores_per_job, usable_cores
+
+    share = cores_per_job(_launcher_cfg("ray"), 2, usable_cores())
+    assert {c.data.tags["furniseg.n_jobs"] for c in children} == {str(share)}
 
 
 @pytest.mark.slow
@@ -334,6 +346,38 @@ def test_submitit_local_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_ov
     assert proc.returncode == 0, proc.stderr[-3000:]
     _, parent, _ = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
     assert parent.data.tags["furniseg.launcher"] == "submitit_local"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("launcher", "n_jobs"),
+    [("joblib", None), ("joblib", "2"), ("submitit_local", None), ("submitit_local", "2")],
+    ids=["joblib-default", "joblib-2", "submitit_local-default", "submitit_local-2"],
+)
+def test_sweep_jobs_with_the_default_or_an_explicit_n_jobs_finish(
+    tmp_path: Path, furniseg_cli, quick_overrides, launcher: str, n_jobs: str | None
+) -> None:
+    """Jobs side by side that keep ``n_jobs=-1`` each take their share of the cores; an
+    explicit ``n_jobs=2`` starts worker pools inside the launcher's workers (the folds side by
+    side). Both finish: before, a joblib job's pool died at start ("cannot find context for
+    'loky'") and the job waited for ever."""
+    from furniseg.core.parallel import cores_per_job, usable_cores
+
+    args = [a for a in quick_overrides if a != "n_jobs=1"]
+    args += [f"n_jobs={n_jobs}"] if n_jobs else []
+    extra = ["hydra.launcher.n_jobs=2"] if launcher == "joblib" else []
+    proc = furniseg_cli(
+        ["-m", "+energy=cover,full", *args, f"hydra/launcher={launcher}", *extra],
+        tmp_path,
+        timeout=420,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "cannot find context" not in proc.stderr
+    _, _, children = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
+    share = cores_per_job(_launcher_cfg(launcher, *extra), 2, usable_cores()) or usable_cores()
+    expected = n_jobs or str(share)
+    assert {c.data.tags["furniseg.n_jobs"] for c in children} == {expected}
+    assert {c.data.params["n_jobs"] for c in children} == {n_jobs or "-1"}
 
 
 @pytest.mark.slow

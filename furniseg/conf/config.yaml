@@ -20,7 +20,8 @@ seed: 0
 n_jobs: -1              # cores for one run (-1: all available, 1: this process only): folds side
                         # by side (protocol.parallel_folds), else per-image work and the parallel
                         # parts of training; the result does not change (docs/experiments.md).
-                        # With a parallel Hydra launcher, set 1.
+                        # In a sweep whose launcher runs jobs side by side, -1 is the job's
+                        # share of the cores.
 front:
   long_side: 500        # the rectified front is resized so that its longer side has this many px
 artifacts:

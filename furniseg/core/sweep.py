@@ -30,6 +30,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from furniseg.core.errors import WORKER_OF_ENV, stop_on_sigterm, stop_once_on_sigint
+from furniseg.core.parallel import JOB_CORES_ENV, SWEEP_JOBS_ENV, cores_per_job, usable_cores
 from furniseg.core.tracking import PARENT_ENV, PARENT_FILE, Run, retrying
 
 SWEEP_TAG = "furniseg.sweep"
@@ -41,6 +42,24 @@ def runs_jobs_in_children(config: DictConfig) -> bool:
     local processes it manages and signals itself)."""
     target = str(OmegaConf.select(config, "hydra.launcher._target_", default="") or "")
     return "joblib" in target.lower()
+
+
+def share_cores(config: DictConfig) -> None:
+    """Give each job its share of the cores (:data:`JOB_CORES_ENV`, which the jobs inherit),
+    for a launcher that runs jobs side by side on this machine: a job's ``n_jobs=-1`` is then
+    its share, not every core (core/parallel.py). Left unset for the basic launcher and for
+    Slurm, where a job may use every core it sees."""
+    launcher = OmegaConf.to_container(config.hydra.launcher, resolve=True)
+    jobs = os.environ.get(SWEEP_JOBS_ENV, "")
+    share = cores_per_job(
+        launcher if isinstance(launcher, dict) else {},
+        int(jobs) if jobs.isdigit() else None,
+        usable_cores(),
+    )
+    if share is None:
+        os.environ.pop(JOB_CORES_ENV, None)
+    else:
+        os.environ[JOB_CORES_ENV] = str(share)
 
 
 def sweep_overrides(config: DictConfig) -> list[str]:
@@ -93,6 +112,7 @@ class SweepCallback(Callback):
         (sweep_dir / PARENT_FILE).write_text(self.run.id)
         os.environ[PARENT_ENV] = self.run.id
         atexit.register(self._finish)
+        share_cores(config)
         self.children_local = runs_jobs_in_children(config)
         if self.children_local:
             os.environ[WORKER_OF_ENV] = str(os.getpid())
@@ -144,3 +164,4 @@ class SweepCallback(Callback):
             run.end("KILLED" if "KILLED" in states else "FAILED")
         if os.environ.get(PARENT_ENV) == run.id:
             os.environ.pop(PARENT_ENV, None)
+            os.environ.pop(JOB_CORES_ENV, None)
