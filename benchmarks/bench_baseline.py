@@ -27,10 +27,10 @@ import time
 
 import numpy as np
 
+from furniseg.app.config import compose
+from furniseg.app.experiment import cv_folds, score_prediction
 from furniseg.core import evaluation as ev
-from furniseg.core.config import compose
 from furniseg.core.energy import EnergyContext
-from furniseg.core.experiment import cv_folds, score_prediction
 from furniseg.core.geometry import front_to_image
 from furniseg.core.pipeline import Pipeline, image_seed
 from furniseg.core.registry import DATASETS, OPTIMIZERS

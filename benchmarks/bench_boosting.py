@@ -49,7 +49,7 @@ def synthetic(n: int, f: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def from_pools(path: str, n: int) -> tuple[np.ndarray, np.ndarray]:
-    from furniseg.core.config import compose
+    from furniseg.app.config import compose
     from furniseg.core.pipeline import Pipeline
     from furniseg.core.registry import DATASETS
     from furniseg.plugins.objectness.learned import features, iou_to_truth

@@ -72,8 +72,8 @@ def main() -> None:
     args = ap.parse_args()
     datasets = Path.cwd() / "runs" / "datasets"
     # the dataset made (or found) here first, so that no timed run generates it
+    from furniseg.app.config import compose
     from furniseg.core import registry as R
-    from furniseg.core.config import compose
 
     cfg = R.to_plain(compose(["+energy=full", "depth=on", *args.set]))
     R.DATASETS.build(cfg["data"], where="data").load()

@@ -38,8 +38,8 @@ from sklearn.metrics import roc_auc_score
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import HEAD, build_cache, row, run_selection, with_params  # noqa: E402
 
-from furniseg.core.config import compose  # noqa: E402
-from furniseg.core.experiment import cv_folds  # noqa: E402
+from furniseg.app.config import compose  # noqa: E402
+from furniseg.app.experiment import cv_folds  # noqa: E402
 from furniseg.core.geometry import box_area, box_intersection  # noqa: E402
 from furniseg.core.pipeline import Pipeline, build_components  # noqa: E402
 from furniseg.core.registry import DATASETS, MOVES, OBJECTNESS  # noqa: E402

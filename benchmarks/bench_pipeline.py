@@ -35,10 +35,10 @@ from typing import Any
 
 import numpy as np
 
+from furniseg.app.config import compose, group_options
+from furniseg.app.experiment import cv_folds
 from furniseg.core import evaluation as ev
-from furniseg.core.config import compose, group_options
 from furniseg.core.energy import EnergyContext, State, entry_weights, total_energy
-from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import box_area, box_intersection, box_iou
 from furniseg.core.pipeline import Pipeline, build_components, image_seed
 from furniseg.core.registry import DATASETS, ENERGY_TERMS, MOVES, OPTIMIZERS

@@ -6,7 +6,7 @@ pipeline reaches the workers.
 Fits the configured pipeline (``+energy=full``) on ``--train`` built-in images, then
 predicts ``--test`` others three ways, side by side in one run: in this process; with
 joblib shipping the pipeline with every task batch (how ``predict_many`` worked before
-``core.parallel``); and with ``core.parallel.ordered_map``, whose spawned workers receive
+``app.parallel``); and with ``core.parallel.ordered_map``, whose spawned workers receive
 the pipeline once. Prints wall seconds, images per second, the speed-up over serial and
 the pickled pipeline's size, and checks that all three give the same elements.
 """
@@ -22,8 +22,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from furniseg.core.config import compose  # noqa: E402
-from furniseg.core.experiment import predict_many  # noqa: E402
+from furniseg.app.config import compose  # noqa: E402
+from furniseg.app.experiment import predict_many  # noqa: E402
 from furniseg.core.pipeline import Pipeline  # noqa: E402
 from furniseg.core.registry import DATASETS  # noqa: E402
 

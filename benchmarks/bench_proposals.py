@@ -36,9 +36,9 @@ import cv2
 import numpy as np
 import yaml
 
+from furniseg.app.experiment import cv_folds
 from furniseg.core import evaluation as ev
 from furniseg.core.evaluation import proposal_hit_mask, proposal_hits
-from furniseg.core.experiment import cv_folds
 from furniseg.core.geometry import rectify
 from furniseg.core.registry import AUGMENTERS, DATASETS, EDGES, LINES, PROPOSERS
 from furniseg.core.types import EdgeMap, Front, Lines

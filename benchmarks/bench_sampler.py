@@ -23,8 +23,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+from furniseg.app.config import compose  # noqa: E402
 from furniseg.core import sampler  # noqa: E402
-from furniseg.core.config import compose  # noqa: E402
 from furniseg.core.energy import EnergyContext, grid_pool, random_pool  # noqa: E402
 from furniseg.core.pipeline import build_components  # noqa: E402
 from furniseg.core.registry import ENERGY_TERMS, MOVES  # noqa: E402

@@ -27,9 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
+from furniseg.app.config import compose
+from furniseg.app.experiment import cv_split
+from furniseg.app.model import load_model, save_model
 from furniseg.core import evaluation as ev
-from furniseg.core.config import compose
-from furniseg.core.experiment import cv_split
 from furniseg.core.geometry import box_iou, front_to_image
 from furniseg.core.pipeline import Pipeline, image_seed
 from furniseg.core.types import N_LABELS
@@ -111,11 +112,11 @@ def main(argv: list[str] | None = None) -> int:
         model = Path(args.models) / f"fold{fold}" if args.models else None
         t0 = time.perf_counter()
         if model is not None and model.exists():
-            pipe = Pipeline.load(str(model))
+            pipe = load_model(str(model))
         else:
             pipe = Pipeline(cfg).fit([data[i] for i in train])
             if model is not None:
-                pipe.save(str(model))
+                save_model(pipe, str(model))
         print(f"fold {fold}: pipeline ready in {time.perf_counter() - t0:.0f} s", flush=True)
         counts = {k: ev.Counts() for k in names}
         hits = dict.fromkeys(names, 0)

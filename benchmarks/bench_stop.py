@@ -24,7 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from furniseg.core.errors import children_of, running
+from furniseg.app.signals import children_of, running
 
 PRESETS = "full,cover,overlap,weight,state_size,label_smoothing"
 QUICK = ["protocol.folds=2", "edges=canny", "weighting=shape_only", "augment=none"]

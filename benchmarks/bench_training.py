@@ -34,8 +34,8 @@ from sklearn.ensemble import RandomForestClassifier
 
 import furniseg.core.pipeline as pipeline_mod
 import furniseg.plugins.objectness.learned as learned_mod
-from furniseg.core.config import compose
-from furniseg.core.experiment import splits
+from furniseg.app.config import compose
+from furniseg.app.experiment import splits
 
 Mark = tuple[str, float, float]
 

@@ -130,7 +130,7 @@ def scoring_time(models, fronts, n_boxes: int = 1500, n_images: int = 10) -> tup
 def grip_cost(fronts: list[Front], n_images: int = 20) -> str:
     """CPU ms per front of the depth handle mass with and without the cut-in grips,
     interleaved on the same fronts (one side-by-side measurement)."""
-    from furniseg.plugins.weighting.handles import depth_handle_mass
+    from furniseg.ops.handles import depth_handle_mass
 
     cost = {False: [], True: []}
     for f in fronts[:n_images]:

@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 sys.path.insert(0, ".")
-from furniseg.core.versions import library_versions  # noqa: E402
+from furniseg.app.versions import library_versions  # noqa: E402
 
 
 def operations() -> dict[str, Callable[[], np.ndarray]]:

@@ -138,7 +138,7 @@ def true_handle_mass(sample, front: Front, scale: float = 0.5) -> np.ndarray:
 def with_true_handles(samples, fronts: list[Front], cfg: dict) -> np.ndarray:
     """Oracle confusion of ``cfg`` (depth on) with the depth handle cue replaced by a
     perfect detector's (``true_handle_mass``), everything else as it is."""
-    import furniseg.plugins.weighting.handles as handles_mod
+    import furniseg.ops.handles as handles_mod
 
     masses = {id(f.depth): true_handle_mass(s, f) for s, f in zip(samples, fronts, strict=True)}
     real = handles_mod.depth_handle_cues
@@ -203,9 +203,9 @@ def perception_ceiling(records: list[dict], n_images: int) -> None:
 
 def error_breakdown(samples, fronts: list[Front], cfg: dict, use_depth: bool) -> None:
     """The oracle errors of ``cfg`` (4-fold CV) broken down by what the image offers."""
+    from furniseg.ops.handles import depth_handle_cues, rgb_handle_cues
     from furniseg.plugins.weighting.context import context_features
     from furniseg.plugins.weighting.features import depth_shape_features, rgb_shape_features
-    from furniseg.plugins.weighting.handles import depth_handle_cues, rgb_handle_cues
 
     preds: dict = {}
     conf, _, _ = oracle_cv(fronts, cfg, use_depth, preds=preds)

@@ -9,9 +9,9 @@ import warnings
 import hydra
 from omegaconf import DictConfig
 
-from furniseg.core.cli import fail, guarded, interrupted
-from furniseg.core.errors import interrupt_in, terminated
-from furniseg.core.parallel import SWEEP_JOBS_ENV
+from furniseg.app.cli import fail, guarded, interrupted
+from furniseg.app.parallel import SWEEP_JOBS_ENV
+from furniseg.app.signals import interrupt_in, terminated
 
 # launcher YAMLs share their names with the launcher plugins' own schemas; the merge is intended
 warnings.filterwarnings("ignore", message=r"(?s).*validated against ConfigStore schema")
@@ -20,7 +20,7 @@ warnings.filterwarnings("ignore", message=r"(?s).*validated against ConfigStore 
 def _precheck(argv: list[str]) -> None:
     """Compose and validate every job before Hydra launches anything, so that a bad
     config stops with exit code 2 and one line, and no run is started."""
-    from furniseg.core.config import compose, expand_sweep, validate
+    from furniseg.app.config import compose, expand_sweep, validate
 
     flags = [a for a in argv if a.startswith("-")]
     if any(f not in ("-m", "--multirun") for f in flags):
@@ -30,14 +30,14 @@ def _precheck(argv: list[str]) -> None:
     jobs = expand_sweep(overrides, multirun=bool(flags))
     for job in jobs:
         validate(compose([o for o in job if not o.lstrip("+~").startswith("hydra")]))
-    # the sweep's launching process shares the cores among the jobs (core/sweep.py)
+    # the sweep's launching process shares the cores among the jobs (app/sweep.py)
     os.environ[SWEEP_JOBS_ENV] = str(len(jobs))
 
 
 @hydra.main(config_path="conf", config_name="config", version_base="1.3")
 def _task(cfg: DictConfig) -> float:
-    from furniseg.core.config import require_energy
-    from furniseg.core.experiment import run_experiment
+    from furniseg.app.config import require_energy
+    from furniseg.app.experiment import run_experiment
     from furniseg.core.registry import to_plain
 
     plain = to_plain(cfg)

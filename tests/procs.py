@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from furniseg.core.errors import children_of
+from furniseg.app.signals import children_of
 
 SPAWNED = b"spawn_main"  # the standard library's spawned workers (folds, images)
 LOKY = b"popen_loky_posix"  # joblib's workers (training)

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from furniseg.core.config import compose
-from furniseg.core.errors import children_of, running
-from furniseg.core.tracking import Run, client
+from furniseg.app.config import compose
+from furniseg.app.signals import children_of, running
+from furniseg.app.tracking import Run, client
 
 PRESETS = ["cover", "overlap", "weight", "full"]
 ALWAYS = (
@@ -90,7 +90,7 @@ def _job(args: tuple[str, str, int]) -> tuple[str, int]:
     run.log_metrics({k: 0.5 for k in ALWAYS})
     run.set_tags({"done": "yes"})
     run.end("FINISHED")
-    from furniseg.core import tracking
+    from furniseg.app import tracking
 
     return run.id, tracking.retries_done
 
@@ -243,7 +243,7 @@ def test_ray_launcher_two_jobs(tmp_path: Path, furniseg_cli, quick_overrides) ->
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     _, _, children = check_sweep(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}", 2)
-    from furniseg.core.parallel import cores_per_job, usable_cores
+    from furniseg.app.parallel import cores_per_job, usable_cores
 
     share = cores_per_job(_launcher_cfg("ray"), 2, usable_cores())
     assert {c.data.tags["furniseg.n_jobs"] for c in children} == {str(share)}
@@ -291,7 +291,7 @@ def test_store_busy_longer_than_sqlite_timeout_is_retried(tmp_path: Path) -> Non
     import sqlite3
     import threading
 
-    from furniseg.core import tracking
+    from furniseg.app import tracking
 
     db = tmp_path / "mlflow.db"
     run = Run(f"sqlite:///{db}", "furniseg", name="busy")
@@ -322,7 +322,7 @@ def test_store_busy_longer_than_sqlite_timeout_is_retried(tmp_path: Path) -> Non
 def test_energy_ablation_preset_runs_every_energy_and_prints_tables(
     tmp_path: Path, furniseg_cli, quick_overrides
 ) -> None:
-    from furniseg.core.config import group_options
+    from furniseg.app.config import group_options
 
     presets = group_options("energy")
     proc = furniseg_cli(
@@ -361,7 +361,7 @@ def test_sweep_jobs_with_the_default_or_an_explicit_n_jobs_finish(
     explicit ``n_jobs=2`` starts worker pools inside the launcher's workers (the folds side by
     side). Both finish: before, a joblib job's pool died at start ("cannot find context for
     'loky'") and the job waited for ever."""
-    from furniseg.core.parallel import cores_per_job, usable_cores
+    from furniseg.app.parallel import cores_per_job, usable_cores
 
     args = [a for a in quick_overrides if a != "n_jobs=1"]
     args += [f"n_jobs={n_jobs}"] if n_jobs else []

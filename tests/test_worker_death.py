@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from procs import LOKY, SPAWNED, ended_failed, kill_a_worker, start
 
-from furniseg.core.tracking import client
+from furniseg.app.tracking import client
 
 pytestmark = pytest.mark.slow
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from furniseg.core.cli import fail, guarded, parse_kv
+from furniseg.app.cli import fail, guarded, parse_kv
 from furniseg.core.errors import InputError
 
 KEYS = {"experiment": None, "parent": None, "out": None, "tracking_uri": None, "overlays": "4"}
@@ -19,7 +19,7 @@ KEYS = {"experiment": None, "parent": None, "out": None, "tracking_uri": None, "
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_kv(sys.argv[1:] if argv is None else argv, KEYS, "furniseg.compare")
-    from furniseg.core.tracking import tracking_uri
+    from furniseg.app.tracking import tracking_uri
 
     uri = tracking_uri(args["tracking_uri"]) if args["tracking_uri"] else None
     if uri is None and not _has_store():
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> None:
         n = int(args["overlays"])
     except ValueError:
         fail(f"overlays: expected an int, got {args['overlays']!r}")
-    from furniseg.compare import compare
+    from furniseg.app.compare import compare
 
     rep = guarded(compare, args["experiment"], args["parent"], args["out"], uri, n)
     print(rep.markdown)

@@ -38,4 +38,4 @@ hydra:
     chdir: false
   callbacks:
     mlflow_sweep:
-      _target_: furniseg.core.sweep.SweepCallback
+      _target_: furniseg.app.sweep.SweepCallback

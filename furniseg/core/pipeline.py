@@ -270,19 +270,6 @@ class Pipeline:
             timings=t,
         )
 
-    def save(self, path: str) -> None:
-        """Write the fitted pipeline (config + every plugin's learned state) to a folder."""
-        from furniseg.core.model import save_model
-
-        save_model(self, path)
-
-    @classmethod
-    def load(cls, path_or_run_id: str) -> Pipeline:
-        """A fitted pipeline from a model folder or the MLflow run that saved it."""
-        from furniseg.core.model import load_model
-
-        return load_model(path_or_run_id)
-
 
 def _pools_of(
     pipe: Pipeline, fronts: Sequence[Front], read: Callable[..., Any] | None

@@ -8,7 +8,7 @@ Plugin contract (all kinds), in the manner of scikit-learn estimators:
 * A plugin whose ``__init__`` accepts ``use_depth`` is told whether depth is on; with
   depth off it must not read ``Front.depth`` (which is then None anyway).
 * Fitted plugins can be saved: ``get_state() -> dict`` of arrays/JSON values and
-  ``set_state(dict)`` (see ``furniseg.core.model``); the default pickles sklearn parts.
+  ``set_state(dict)`` (see ``furniseg.app.model``); the default pickles sklearn parts.
 
 Kinds and what a plugin of each kind provides (see ``furniseg.core.interfaces``):
 ``dataset`` (``load() -> list[Sample]``), ``edges`` (``fit``, ``detect``), ``lines``

@@ -7,8 +7,9 @@ from collections.abc import Iterator
 import numpy as np
 
 from furniseg.core.types import Sample
-from furniseg.data.layout import Layout, make_layout
+from furniseg.data.layout import make_layout
 from furniseg.data.params import GeneratorParams
+from furniseg.data.parts import Layout
 from furniseg.data.render import Camera, render
 from furniseg.data.scene import Scene, build_scene
 from furniseg.data.sensor import camera_rgb, kinect_depth

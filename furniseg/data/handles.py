@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from furniseg.data.layout import Cell, Handle, Layout
+from furniseg.data.parts import Cell, Handle, Layout
 
 KINDS = ("bar", "knob", "cup", "grip", "none")
 

@@ -6,14 +6,10 @@ A layout is pure geometry (no camera, no colours); ``scene`` turns it into 3D su
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
-Sides = tuple[
-    float, float, float, float
-]  # thickness of the neighbouring strip: left, top, right, bottom
+from furniseg.data.handles import place_handles
+from furniseg.data.parts import Cell, Layout, Rect, Sides
 
 ARCHETYPES: dict[str, float] = {
     "wardrobe": 0.13,
@@ -26,40 +22,6 @@ ARCHETYPES: dict[str, float] = {
     "mixed": 0.12,
     "nightstand": 0.05,
 }
-
-
-@dataclass
-class Handle:
-    kind: str  # bar, knob, cup, grip
-    rect: Rect
-    proud: float  # how far it stands out of the front (grip: how deep it is cut in)
-
-
-@dataclass
-class Cell:
-    kind: str  # door, drawer, shelf
-    rect: Rect  # opening in the carcass face
-    sides: Sides
-    front: Rect | None = None  # visible front of a door or drawer
-    hinge: str = ""  # "L" or "R" for doors
-    style: str = "flat"  # flat, shaker, glass
-    handles: list[Handle] = field(default_factory=list)
-
-
-@dataclass
-class Layout:
-    archetype: str
-    W: float
-    H: float
-    D: float
-    base: str  # plinth, legs, none
-    base_h: float
-    overlay: bool  # fronts cover the carcass edges (True) or sit inside the openings
-    front_t: float  # front board thickness (how far fronts stand proud)
-    gap: float
-    t_side: float
-    strips: list[Rect]
-    cells: list[Cell]
 
 
 class _Builder:
@@ -294,7 +256,5 @@ def make_layout(rng: np.random.Generator) -> Layout:
     layout = Layout(
         archetype, W, H, D, base, base_h, overlay, float(front_t), gap, t_side, b.strips, b.cells
     )
-    from furniseg.data.handles import place_handles
-
     place_handles(layout, rng)
     return layout

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from furniseg.data.layout import Cell, Layout
 from furniseg.data.materials import WOODS, Material, finish_material, make_material
+from furniseg.data.parts import Cell, Layout
 from furniseg.data.render import Camera, Light, Quad, Recess, add_box
 
 LABEL_INDEX = {"door": 0, "drawer": 1, "shelf": 2}

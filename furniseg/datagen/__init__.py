@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from furniseg.core.errors import FurnisegError, stop_on_sigterm, terminated
+from furniseg.app.signals import stop_on_sigterm, terminated
+from furniseg.core.errors import FurnisegError
 from furniseg.data.params import GeneratorParams
 
 USAGE = (

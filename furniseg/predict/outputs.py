@@ -24,9 +24,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from furniseg.app import visualize as vis
+from furniseg.app.results import coco_results, element_records
 from furniseg.core import evaluation as ev
-from furniseg.core import visualize as vis
-from furniseg.core.results import coco_results, element_records
 from furniseg.core.types import CATEGORY_IDS, LABELS, Elements, Prediction
 from furniseg.predict.inputs import Item, Loaded
 

@@ -10,9 +10,10 @@ import traceback
 from pathlib import Path
 from typing import Any, TextIO
 
+from furniseg.app.parallel import WorkerDied, ordered_map
+from furniseg.app.signals import interrupt_in, terminated
 from furniseg.core import evaluation as ev
-from furniseg.core.errors import InputError, interrupt_in, terminated
-from furniseg.core.parallel import WorkerDied, ordered_map
+from furniseg.core.errors import InputError
 from furniseg.predict.inputs import Inputs, discover, load
 from furniseg.predict.outputs import Writer, counts_from_json
 from furniseg.predict.reading import MAX_PIXELS, parse_quad
@@ -71,7 +72,7 @@ def _segment(
 ) -> tuple[Any, ...]:
     """One image read, checked, segmented and scored: ``("ok", loaded, prediction, counts)``,
     ``("input", message)`` for bad input, ``("internal", message, traceback)`` for a bug."""
-    from furniseg.core.experiment import score_prediction
+    from furniseg.app.experiment import score_prediction
 
     try:
         loaded = load(item, pipe.use_depth, max_pixels, depth_nan, has_truth)
@@ -97,7 +98,7 @@ def predict_batch(
     args: dict[str, Any], out: TextIO | None = None, err: TextIO | None = None
 ) -> int:
     """Run the batch described by the parsed ``key=value`` arguments; the exit code."""
-    from furniseg.core.model import load_model
+    from furniseg.app.model import load_model
 
     out, err = out or sys.stdout, err or sys.stderr
     for key in ("model", "input"):
@@ -225,7 +226,7 @@ def predict_batch(
 
 
 def main(argv: list[str] | None = None) -> int:
-    from furniseg.core.cli import guarded, parse_kv
+    from furniseg.app.cli import guarded, parse_kv
 
     args = parse_kv(list(sys.argv[1:] if argv is None else argv), KEYS, "furniseg.predict")
     return int(guarded(predict_batch, args))

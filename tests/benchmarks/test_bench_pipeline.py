@@ -12,7 +12,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from bench_pipeline import error_kinds, merge_split_change  # noqa: E402
 
-from furniseg.core.config import compose  # noqa: E402
+from furniseg.app.config import compose  # noqa: E402
 from furniseg.core.energy import EnergyContext, State, total_energy  # noqa: E402
 from furniseg.core.pipeline import build_components  # noqa: E402
 from furniseg.core.registry import ENERGY_TERMS  # noqa: E402

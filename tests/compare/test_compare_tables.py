@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from furniseg.app.tracking import Run, client
 from furniseg.compare import compare
-from furniseg.core.tracking import Run, client
 
 KNOWN = {  # label -> (optimizer, depth, energy, metrics)
     "cover": (
@@ -216,7 +216,7 @@ def test_nothing_to_compare_is_one_line_and_exit_2(sweep_store, args, capsys) ->
 
 
 def test_runs_from_different_installs_are_flagged(tmp_path: Path) -> None:
-    from furniseg.core.versions import library_versions
+    from furniseg.app.versions import library_versions
 
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     here = library_versions()

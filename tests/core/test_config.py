@@ -8,8 +8,8 @@ from importlib import resources
 
 import pytest
 
+from furniseg.app.config import compose, expand_sweep, group_options, validate
 from furniseg.core import registry as R
-from furniseg.core.config import compose, expand_sweep, group_options, validate
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 

@@ -265,7 +265,7 @@ def test_pipeline_on_random_small_images(tiny_pipe, rgb, quad, holes):
 
 @pytest.fixture(scope="module")
 def real_pipe() -> Pipeline:
-    from furniseg.core.config import compose
+    from furniseg.app.config import compose
 
     cfg = compose(
         [

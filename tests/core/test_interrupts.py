@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from furniseg.core import errors
-from furniseg.core.cli import guarded
-from furniseg.core.errors import interrupt_in
+from furniseg.app import signals as errors
+from furniseg.app.cli import guarded
+from furniseg.app.signals import interrupt_in
 
 
 def _interrupt_inside_compiled_code() -> None:

@@ -13,7 +13,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "predict"))
 import tinyplug as T  # noqa: E402
 
-from furniseg.core import model as M  # noqa: E402
+from furniseg.app import model as M  # noqa: E402
 from furniseg.core.errors import ConfigError, InputError  # noqa: E402
 from furniseg.core.pipeline import Pipeline  # noqa: E402
 
@@ -38,7 +38,7 @@ def same_predictions(a: Pipeline, b: Pipeline, samples) -> None:
 
 
 def test_round_trip_keeps_predictions_and_state_types(pipe, saved):
-    loaded = Pipeline.load(str(saved))
+    loaded = M.load_model(str(saved))
     assert loaded.fitted_ and loaded.cfg == pipe.cfg and loaded.use_depth
     w0, w1 = pipe.plugins["weighting"], loaded.plugins["weighting"]
     assert type(w1.classes_) is tuple and w1.classes_ == w0.classes_
@@ -66,8 +66,8 @@ def test_layout_prefers_arrays_and_json_to_pickle(saved):
     assert sum(p.stat().st_size for p in saved.iterdir()) < M.MAX_MODEL_BYTES
 
 
-def test_pipeline_save_delegates(pipe, tmp_path):
-    pipe.save(str(tmp_path / "m"))
+def test_save_model_takes_a_path_string(pipe, tmp_path):
+    M.save_model(pipe, str(tmp_path / "m"))
     assert (tmp_path / "m" / "model.json").is_file()
     # the model.json itself names the model too
     assert M.load_model(tmp_path / "m" / "model.json").model_dir_ == str(tmp_path / "m")
@@ -147,7 +147,7 @@ def test_interrupted_save_is_not_a_model(pipe, saved):
 
 
 def test_load_by_mlflow_run_id(pipe, saved, tmp_path, monkeypatch):
-    from furniseg.core.tracking import Run
+    from furniseg.app.tracking import Run
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
@@ -178,7 +178,7 @@ def test_load_by_mlflow_run_id(pipe, saved, tmp_path, monkeypatch):
 def test_real_plugins_round_trip(tmp_path):
     """The configured default plugins (canny, hough, line_pairs, split_merge, shape_only,
     rjmcmc, the full energy) survive save/load with identical predictions."""
-    from furniseg.core.config import compose
+    from furniseg.app.config import compose
 
     cfg = compose(
         [
@@ -204,7 +204,7 @@ def test_versions_recorded_and_a_change_warned_on_load(pipe, saved, caplog):
     v = meta["versions"]
     assert v["numpy"] == np.__version__ and v["scikit-learn"] == sklearn.__version__
     assert v["opencv"].startswith(cv2.__version__) and v["furniseg"] == M.__version__
-    from furniseg.core.versions import machine
+    from furniseg.app.versions import machine
 
     assert meta["machine"] == machine()  # recorded, not compared: no warning on another CPU
     with caplog.at_level("WARNING", logger="furniseg.model"):

@@ -124,7 +124,7 @@ class KeepPool:
 def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
     from mlflow.tracking import MlflowClient
 
-    from furniseg.core.experiment import run_experiment
+    from furniseg.app.experiment import run_experiment
 
     monkeypatch.chdir(tmp_path)
     m = run_experiment(oracle_cfg())
@@ -158,7 +158,7 @@ def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
     assert sorted(h.step for h in hist) == [0, 1]
     assert run.data.params["protocol.folds"] == "2"
     assert run.data.tags["furniseg.version"]
-    from furniseg.core.versions import library_versions
+    from furniseg.app.versions import library_versions
 
     # the numerical libraries behind the figures, so two runs can be checked as comparable
     for lib, ver in library_versions().items():
@@ -172,7 +172,7 @@ def test_oracle_selection_scores_one(tmp_path, monkeypatch, capsys):
 def test_failed_run_is_marked_failed_and_keeps_outputs(tmp_path, monkeypatch):
     from mlflow.tracking import MlflowClient
 
-    from furniseg.core.experiment import run_experiment
+    from furniseg.app.experiment import run_experiment
 
     @R.OPTIMIZERS.register("oracle_test_broken")
     class Broken(SelectCertain):

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from furniseg.core.parallel import (
+from furniseg.app.parallel import (
     JOB_CORES_ENV,
     WorkerDied,
     cores_per_job,

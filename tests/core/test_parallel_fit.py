@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from furniseg.core.config import compose
+from furniseg.app.config import compose
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from furniseg.core.progress import progress
+from furniseg.app.progress import progress
 
 
 def test_quiet_without_a_terminal_and_debug_lines(capsys, caplog) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 import scipy
 import sklearn
 
-from furniseg.core import versions as V
+from furniseg.app import versions as V
 
 
 def test_library_versions_are_the_installed_ones():

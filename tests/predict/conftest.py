@@ -11,7 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import tinyplug as T  # noqa: E402
 
-from furniseg.core.model import save_model  # noqa: E402
+from furniseg.app.model import save_model  # noqa: E402
 
 REAL_OVERRIDES = [
     "+energy=full",
@@ -40,7 +40,7 @@ def tiny_depth_model(tmp_path_factory) -> Path:
 def real_model(tmp_path_factory) -> Path:
     """The configured real plugins with a short annealing schedule, for subprocess runs
     (a child process only knows the plugins shipped with furniseg)."""
-    from furniseg.core.config import compose
+    from furniseg.app.config import compose
     from furniseg.core.pipeline import Pipeline
 
     pipe = Pipeline(compose(REAL_OVERRIDES)).fit([T.furniture(i, 240, 320) for i in range(12)])

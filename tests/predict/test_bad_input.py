@@ -14,7 +14,7 @@ import tinyplug as T
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from furniseg.core.model import load_model
+from furniseg.app.model import load_model
 from furniseg.core.types import Sample
 
 
@@ -275,7 +275,7 @@ def test_random_bytes_are_input_errors_never_crashes(tmp_path_factory, data, ext
 
 
 def test_an_internal_error_on_one_image_is_exit_1_and_the_batch_goes_on(tmp_path, predict):
-    from furniseg.core.model import save_model
+    from furniseg.app.model import save_model
     from furniseg.core.pipeline import Pipeline
 
     cfg = T.tiny_cfg()

@@ -130,9 +130,9 @@ def test_round_trip_train_full_then_predict_a_new_set(tmp_path, monkeypatch):
     """Train on 12 built-in images with protocol=full, predict a separately generated set
     by run id, and get exactly the metrics of (a) evaluating that set in-process with the
     loaded model and (b) the experiment's own evaluation of it (protocol=transfer)."""
+    from furniseg.app.experiment import score_prediction
+    from furniseg.app.model import load_model
     from furniseg.core import evaluation as ev
-    from furniseg.core.experiment import score_prediction
-    from furniseg.core.model import load_model
     from furniseg.data.coco import load_dataset
 
     fast = ["optimizer.steps_per_temp=100", "optimizer.alpha=0.9", "data.n=12"]

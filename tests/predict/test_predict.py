@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import tinyplug as T
 
+from furniseg.app.experiment import score_prediction
+from furniseg.app.model import load_model
 from furniseg.core import evaluation as ev
-from furniseg.core.experiment import score_prediction
 from furniseg.core.geometry import box_corners, transform_points
-from furniseg.core.model import load_model
 from furniseg.data.coco import load_dataset
 
 

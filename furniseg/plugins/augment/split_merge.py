@@ -25,10 +25,9 @@ from numba import njit
 from furniseg.core.interfaces import Augmenter
 from furniseg.core.registry import AUGMENTERS
 from furniseg.core.types import EdgeMap, Front, ProposalPool
+from furniseg.ops.boxes import add_novel
+from furniseg.ops.images import near_edge_mask, ridge_mask
 from furniseg.plugins.augment.repeat import repeat_boxes
-from furniseg.plugins.edges.ridge import ridge_mask
-from furniseg.plugins.proposer.boxes import add_novel
-from furniseg.plugins.proposer.line_pairs import near_edge_mask
 
 
 def edge_histograms(binary: np.ndarray, tol: int) -> tuple[np.ndarray, np.ndarray]:
@@ -254,7 +253,7 @@ class SplitMerge(Augmenter):
             cap = self.max_new
             if step == "split":
                 # the gap between two same-coloured IEs is a thin line, not a step: the
-                # local search inside a box also counts ridge pixels (edges/ridge.py)
+                # local search inside a box also counts ridge pixels (ops/images.py)
                 new = split_boxes(
                     base,
                     with_ridge if self.split_ridge else binary,

@@ -9,8 +9,8 @@ import numpy as np
 from furniseg.core.interfaces import EdgeDetector
 from furniseg.core.registry import EDGES
 from furniseg.core.types import EdgeMap, Front
+from furniseg.ops.images import ridge_mask
 from furniseg.plugins.edges.common import add_border, canny_multiscale, depth_to_gray
-from furniseg.plugins.edges.ridge import ridge_mask
 
 
 @EDGES.register("canny")

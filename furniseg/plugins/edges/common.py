@@ -6,7 +6,8 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
-from scipy import ndimage
+
+from furniseg.ops.depth import fill_depth
 
 
 def otsu_threshold(gray: np.ndarray) -> float:
@@ -64,19 +65,6 @@ def depth_to_gray(depth: np.ndarray) -> np.ndarray:
     lo, hi = np.percentile(valid, [1, 99])
     span = max(hi - lo, 1e-3)
     return np.clip((d - lo) / span * 255.0, 0, 255).astype(np.uint8)
-
-
-def fill_depth(depth: np.ndarray) -> np.ndarray:
-    """Replace missing readings (0 or non-finite) by the nearest valid one, so gradients
-    do not see fake steps of several metres where the sensor lost the surface."""
-    d = np.asarray(depth, dtype=np.float32)
-    missing = ~np.isfinite(d) | (d <= 0)
-    if not missing.any():
-        return d
-    if missing.all():
-        return np.zeros_like(d)
-    idx = ndimage.distance_transform_edt(missing, return_distances=False, return_indices=True)
-    return d[idx[0], idx[1]]
 
 
 def add_border(binary: np.ndarray, width: int = 1) -> np.ndarray:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from furniseg.plugins.edges.common import fill_depth
+from furniseg.ops.depth import front_plane_residual
 
 _SCALES = (1.0, 2.0, 4.0)
 _LINE_WINDOWS = (15, 41)
@@ -113,35 +113,6 @@ def rgb_features(rgb: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
     )
     feats.append(mag / (nb + 1e-3))
     return [f.astype(np.float32, copy=False) for f in feats], mag1 / norm
-
-
-def front_plane_residual(depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Depth (mm) minus the robustly fitted front plane, missing readings filled; and the
-    missing mask. The plane absorbs the viewing angle so only relief remains."""
-    d = np.asarray(depth, dtype=np.float32)
-    missing = ~np.isfinite(d) | (d <= 0)
-    filled = fill_depth(d) * 1000.0
-    h, w = d.shape
-    valid = np.flatnonzero(~missing.ravel())
-    if valid.size < 10:
-        return np.zeros_like(filled), missing
-    rng = np.random.default_rng(0)
-    idx = valid if valid.size <= 20000 else rng.choice(valid, 20000, replace=False)
-    ys, xs = np.divmod(idx, w)
-    z = filled.ravel()[idx]
-    A = np.stack([xs, ys, np.ones_like(xs)], axis=1).astype(np.float64)
-    # start from the median plane and refit on the inliers: recessed shelves and
-    # protruding handles must not tilt the plane (plain least squares would)
-    coef = np.array([0.0, 0.0, float(np.median(z))])
-    for _ in range(4):
-        res = np.abs(z - A @ coef)
-        keep = res <= max(3.0 * float(np.median(res)), 5.0)
-        if keep.sum() < 3:
-            break
-        coef, *_ = np.linalg.lstsq(A[keep], z[keep], rcond=None)
-    yy, xx = np.mgrid[0:h, 0:w]
-    plane = coef[0] * xx + coef[1] * yy + coef[2]
-    return (filled - plane).astype(np.float32), missing
 
 
 def depth_features(depth: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:

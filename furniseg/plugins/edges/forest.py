@@ -6,7 +6,7 @@ px from every outline (as many as positives). One forest on RGB features and, wi
 on, one on depth features (``furniseg.plugins.edges.features``); their maps are OR-fused.
 As in the release, Canny can be OR-ed in for the acceptance test (``with_canny``), and the
 front's outline is always an edge. The thin gap lines between same-coloured IEs are kept
-apart as the ``ridge`` layer (``edges/ridge.py``): OR-ed into ``binary`` they would let
+apart as the ``ridge`` layer (``ops/images.py``): OR-ed into ``binary`` they would let
 texture take the line budget, so the line detector votes on them with a budget of their own.
 
 Cost control: features are whole-image filters, but the forest only runs on *candidate*
@@ -44,9 +44,9 @@ from furniseg.core.evaluation import border_mask
 from furniseg.core.interfaces import EdgeDetector
 from furniseg.core.registry import EDGES
 from furniseg.core.types import EdgeMap, Front
+from furniseg.ops.images import ridge_mask
 from furniseg.plugins.edges.common import add_border, canny_multiscale
 from furniseg.plugins.edges.features import depth_features, gather, rgb_features
-from furniseg.plugins.edges.ridge import ridge_mask
 
 
 def candidates(score: np.ndarray, thr: float, max_fraction: float) -> np.ndarray:

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from furniseg.core.types import EdgeMap
-from furniseg.plugins.weighting.features import box_sums, integral
+from furniseg.ops.boxes import box_sums, integral
 
 BAND = 2  # px either side of a side in which its edge may lie
 END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
@@ -336,7 +336,7 @@ def depth_recess(depth: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     back and side wall, at its contents -- has a side whose outside is the same cavity,
     far behind the other three. ``depth`` as given (0 = missing: filled from the nearest
     reading)."""
-    from furniseg.plugins.edges.features import front_plane_residual
+    from furniseg.ops.depth import front_plane_residual
 
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     # relief against the robustly fitted plane (mm -> m): a front seen at an angle has no

@@ -47,6 +47,7 @@ from furniseg.core.interfaces import Objectness
 from furniseg.core.pipeline import image_seed
 from furniseg.core.registry import OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
+from furniseg.ops.handles import depth_handle_cues, rgb_handle_cues
 from furniseg.plugins.objectness.binned import BinnedBoosting
 from furniseg.plugins.objectness.context import context_cues
 from furniseg.plugins.objectness.cues import (
@@ -56,7 +57,6 @@ from furniseg.plugins.objectness.cues import (
     geometry,
     map_cues,
 )
-from furniseg.plugins.weighting.handles import depth_handle_cues, rgb_handle_cues
 
 
 def features(

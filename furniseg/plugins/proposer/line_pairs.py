@@ -12,22 +12,13 @@ from __future__ import annotations
 
 from typing import Literal
 
-import cv2
 import numpy as np
 
 from furniseg.core.interfaces import Proposer
 from furniseg.core.registry import PROPOSERS
 from furniseg.core.types import EdgeMap, Front, Lines, ProposalPool
-from furniseg.plugins.proposer.boxes import cluster_unique
-
-
-def near_edge_mask(binary: np.ndarray, rdt: int) -> np.ndarray:
-    """Pixels within chessboard distance ``rdt`` of an edge pixel (a (2rdt+1)^2 dilation
-    is exactly the chessboard distance transform thresholded at rdt)."""
-    if rdt <= 0:
-        return binary.astype(bool)
-    k = np.ones((2 * rdt + 1, 2 * rdt + 1), np.uint8)
-    return cv2.dilate(binary.astype(np.uint8), k) > 0
+from furniseg.ops.boxes import cluster_unique
+from furniseg.ops.images import near_edge_mask
 
 
 def _pairs(pos: np.ndarray, min_spacing: float, min_size: float) -> tuple[np.ndarray, np.ndarray]:

@@ -20,9 +20,9 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
 from furniseg.core.types import N_LABELS, Front
+from furniseg.ops.handles import rgb_handle_cues
 from furniseg.plugins.weighting.codebook import learn_codebook, simplex_fit
 from furniseg.plugins.weighting.features import appearance_cues
-from furniseg.plugins.weighting.handles import rgb_handle_cues
 from furniseg.plugins.weighting.patches import gradient_channels, gradient_patches
 
 

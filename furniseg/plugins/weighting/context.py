@@ -31,7 +31,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from furniseg.plugins.weighting.features import box_sums, integral
+from furniseg.ops.boxes import box_sums, integral
 
 CONTEXT_FEATURES = (
     "own_h",

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from furniseg.ops.boxes import box_sums, integral
+
 RGB_FEATURES = ("rel_w", "rel_h", "log_aspect", "diag_angle")
 DEPTH_FEATURES = ("rel_depth", "depth_ratio", "depth_per_w", "depth_per_h", "depth_std", "recessed")
 
@@ -46,18 +48,6 @@ def front_plane_depth(depth: np.ndarray, band: float = 0.06) -> float:
     whole = float(np.median(depth[valid]))
     border = depth[mask & valid]
     return min(whole, float(np.median(border))) if border.size >= 20 else whole
-
-
-def integral(img: np.ndarray) -> np.ndarray:
-    """(H + 1, W + 1) float64 integral image: ``ii[r, c]`` sums ``img[:r, :c]``."""
-    ii = np.zeros((img.shape[0] + 1, img.shape[1] + 1), dtype=np.float64)
-    np.cumsum(np.cumsum(img, axis=0, dtype=np.float64), axis=1, out=ii[1:, 1:])
-    return ii
-
-
-def box_sums(ii: np.ndarray, r0: np.ndarray, r1: np.ndarray, c0: np.ndarray, c1: np.ndarray):
-    """Sums over rows [r0, r1) and columns [c0, c1) of the image behind ``integral`` ``ii``."""
-    return ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]
 
 
 def depth_shape_features(
@@ -115,7 +105,7 @@ def shape_features(
     if depth is not None:
         parts = [feats, depth_shape_features(boxes, depth)]
         if handles:
-            from furniseg.plugins.weighting.handles import depth_handle_cues
+            from furniseg.ops.handles import depth_handle_cues
 
             parts.append(depth_handle_cues(depth, boxes, recess=grips))
         feats = np.concatenate(parts, axis=1)

@@ -16,9 +16,9 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 from furniseg.core.types import N_LABELS, Front
+from furniseg.ops.handles import HANDLE_FEATURES
 from furniseg.plugins.weighting.context import CONTEXT_FEATURES
 from furniseg.plugins.weighting.features import shape_features
-from furniseg.plugins.weighting.handles import HANDLE_FEATURES
 
 EPS = 1e-4
 

@@ -6,9 +6,9 @@ import numpy as np
 
 from furniseg.core.registry import AUGMENTERS
 from furniseg.core.types import EdgeMap, ProposalPool
+from furniseg.ops.boxes import max_iou
 from furniseg.plugins.augment.repeat import repeat_boxes
 from furniseg.plugins.augment.split_merge import edge_histograms
-from furniseg.plugins.proposer.boxes import max_iou
 
 
 def _outline(b: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> None:

@@ -1,4 +1,4 @@
-"""Split along a thin gap line that a step-edge map does not show (edges/ridge.py)."""
+"""Split along a thin gap line that a step-edge map does not show (ops/images.py)."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 
 from furniseg.core.evaluation import proposal_hits
 from furniseg.core.types import EdgeMap, Front, ProposalPool
+from furniseg.ops.images import ridge_mask
 from furniseg.plugins.augment.split_merge import SplitMerge
-from furniseg.plugins.edges.ridge import ridge_mask
 
 
 def _two_doors() -> Front:

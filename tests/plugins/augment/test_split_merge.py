@@ -7,8 +7,8 @@ import numpy as np
 from furniseg.core.geometry import box_iou
 from furniseg.core.registry import AUGMENTERS
 from furniseg.core.types import EdgeMap, ProposalPool
+from furniseg.ops.boxes import max_iou
 from furniseg.plugins.augment.split_merge import histogram_peaks
-from furniseg.plugins.proposer.boxes import max_iou
 
 
 def _edges(h, w, boxes):

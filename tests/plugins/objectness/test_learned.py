@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from furniseg.core.config import compose
+from furniseg.app.config import compose
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATASETS, OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
+from furniseg.ops.handles import HANDLE_FEATURES, SPREAD_FEATURES
 from furniseg.plugins.objectness.context import N_CONTEXT, N_REPEAT, context_cues
 from furniseg.plugins.objectness.cues import (
     N_PER_MAP,
@@ -26,7 +27,6 @@ from furniseg.plugins.objectness.cues import (
     map_cues,
 )
 from furniseg.plugins.objectness.learned import features, jittered, mirrored
-from furniseg.plugins.weighting.handles import HANDLE_FEATURES, SPREAD_FEATURES
 
 
 def chest(seed: int, depth: bool = True) -> tuple[Front, np.ndarray, np.ndarray]:

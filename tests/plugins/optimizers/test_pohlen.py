@@ -183,7 +183,7 @@ def test_labels_use_the_depth_free_factor_when_the_weighting_gives_one():
 
 
 def test_yaml_keys_are_parameters_and_the_pipeline_builds_it():
-    from furniseg.core.config import compose
+    from furniseg.app.config import compose
     from furniseg.core.pipeline import Pipeline
 
     cfg = yaml.safe_load((CONF / "optimizer" / "pohlen.yaml").read_text())

@@ -8,8 +8,9 @@ import pytest
 from furniseg.core.geometry import box_iou
 from furniseg.core.registry import EDGES, LINES, PROPOSERS
 from furniseg.core.types import EdgeMap, Lines
-from furniseg.plugins.proposer.boxes import cluster_unique, max_iou
-from furniseg.plugins.proposer.line_pairs import crossing_fraction, near_edge_mask
+from furniseg.ops.boxes import cluster_unique, max_iou
+from furniseg.ops.images import near_edge_mask
+from furniseg.plugins.proposer.line_pairs import crossing_fraction
 from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
 W, H = 500, 350

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from furniseg.plugins.weighting.handles import (
+from furniseg.ops.handles import (
     HANDLE_FEATURES,
     SPREAD_FEATURES,
     depth_handle_cues,

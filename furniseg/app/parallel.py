@@ -45,7 +45,7 @@ from typing import Any
 from joblib import cpu_count
 
 #: the cores each job of a sweep may use, set by the sweep's launching process
-#: (:class:`furniseg.core.sweep.SweepCallback`) for a launcher that runs jobs side by side
+#: (:class:`furniseg.app.sweep.SweepCallback`) for a launcher that runs jobs side by side
 JOB_CORES_ENV = "FURNISEG_JOB_CORES"
 #: the number of jobs in the sweep being launched, set by ``python -m furniseg -m`` before
 #: Hydra starts, so that the cores are shared among the jobs there are, not the launcher's cap

@@ -80,3 +80,15 @@ def add_novel(pool: np.ndarray, new: np.ndarray, thr: float) -> np.ndarray:
     if len(fresh) == 0:
         return fresh
     return fresh[cluster_unique(fresh, thr)]
+
+
+def integral(img: np.ndarray) -> np.ndarray:
+    """(H + 1, W + 1) float64 integral image: ``ii[r, c]`` sums ``img[:r, :c]``."""
+    ii = np.zeros((img.shape[0] + 1, img.shape[1] + 1), dtype=np.float64)
+    np.cumsum(np.cumsum(img, axis=0, dtype=np.float64), axis=1, out=ii[1:, 1:])
+    return ii
+
+
+def box_sums(ii: np.ndarray, r0: np.ndarray, r1: np.ndarray, c0: np.ndarray, c1: np.ndarray):
+    """Sums over rows [r0, r1) and columns [c0, c1) of the image behind ``integral`` ``ii``."""
+    return ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0]

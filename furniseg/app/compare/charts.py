@@ -8,9 +8,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from furniseg.compare.query import RunRow
-from furniseg.compare.tables import PAPER_CONFUSION, normalise
-from furniseg.core import visualize as vis
+from furniseg.app import visualize as vis
+from furniseg.app.compare.query import RunRow
+from furniseg.app.compare.tables import PAPER_CONFUSION, normalise
 from furniseg.core.types import LABELS
 
 

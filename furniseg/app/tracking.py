@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from furniseg import __version__
-from furniseg.core.versions import version_tags
+from furniseg.app.versions import version_tags
 
 PARENT_ENV = "FURNISEG_PARENT_RUN_ID"
 PARENT_FILE = "mlflow_parent_run_id"
@@ -44,6 +44,9 @@ _LOCK_WORDS = (
 T = TypeVar("T")
 log = logging.getLogger("furniseg.tracking")
 retries_done = 0  # transient store errors retried in this process (read by the race test)
+
+#: the tag of a sweep's parent run (its children carry ``mlflow.parentRunId``)
+SWEEP_TAG = "furniseg.sweep"
 
 
 def quiet_mlflow() -> None:

@@ -29,11 +29,9 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from furniseg.core.errors import WORKER_OF_ENV, stop_on_sigterm, stop_once_on_sigint
-from furniseg.core.parallel import JOB_CORES_ENV, SWEEP_JOBS_ENV, cores_per_job, usable_cores
-from furniseg.core.tracking import PARENT_ENV, PARENT_FILE, Run, retrying
-
-SWEEP_TAG = "furniseg.sweep"
+from furniseg.app.parallel import JOB_CORES_ENV, SWEEP_JOBS_ENV, cores_per_job, usable_cores
+from furniseg.app.signals import WORKER_OF_ENV, stop_on_sigterm, stop_once_on_sigint
+from furniseg.app.tracking import PARENT_ENV, PARENT_FILE, SWEEP_TAG, Run, retrying
 
 
 def runs_jobs_in_children(config: DictConfig) -> bool:
@@ -47,7 +45,7 @@ def runs_jobs_in_children(config: DictConfig) -> bool:
 def share_cores(config: DictConfig) -> None:
     """Give each job its share of the cores (:data:`JOB_CORES_ENV`, which the jobs inherit),
     for a launcher that runs jobs side by side on this machine: a job's ``n_jobs=-1`` is then
-    its share, not every core (core/parallel.py). Left unset for the basic launcher and for
+    its share, not every core (app/parallel.py). Left unset for the basic launcher and for
     Slurm, where a job may use every core it sees."""
     launcher = OmegaConf.to_container(config.hydra.launcher, resolve=True)
     jobs = os.environ.get(SWEEP_JOBS_ENV, "")
@@ -124,7 +122,7 @@ class SweepCallback(Callback):
         self._ended = True
         self._finish()
         if self.compare and self.run is not None and self.run.status == "FINISHED":
-            from furniseg.compare import compare
+            from furniseg.app.compare import compare
 
             try:
                 print(compare(parent=self.run.id, tracking_uri=self.uri).markdown)

@@ -17,15 +17,16 @@ from typing import Any
 
 import numpy as np
 
+from furniseg.app import visualize as vis
+from furniseg.app.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
+from furniseg.app.results import coco_results, element_records
+from furniseg.app.signals import interrupt_in, terminated
+from furniseg.app.summary import summary_table
+from furniseg.app.tracking import Run, flatten, hydra_overrides, sweep_parent_id
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
-from furniseg.core import visualize as vis
-from furniseg.core.errors import ConfigError, interrupt_in, terminated
-from furniseg.core.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
+from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
-from furniseg.core.results import coco_results, element_records
-from furniseg.core.summary import summary_table
-from furniseg.core.tracking import Run, flatten, hydra_overrides, sweep_parent_id
 from furniseg.core.types import Prediction, Sample
 
 
@@ -161,7 +162,7 @@ def run_fold(
     the fold's first images get pictures, the first of those with a trace keep it. Each
     image's line is also appended to :func:`fold_part` as it is made, so that a run
     stopped mid-fold keeps the fold's finished images (:func:`merge_parts`)."""
-    from furniseg.core.progress import progress
+    from furniseg.app.progress import progress
 
     n_pictures, n_traces = pictures
     pipe = Pipeline(cfg)
@@ -317,7 +318,7 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         run.log_params(flatten(cfg))
         (out / "config.json").write_text(json.dumps(cfg, indent=2))
         # n_jobs=-1: every core this run may use, its share of them in a sweep whose
-        # launcher runs jobs side by side (core/parallel.py); the stages see the number
+        # launcher runs jobs side by side (app/parallel.py); the stages see the number
         n_jobs = resolve_n_jobs(int(cfg.get("n_jobs", 1)))
         run.set_tags({"furniseg.n_jobs": str(n_jobs)})
         result = _run_folds(dict(cfg, n_jobs=n_jobs), run, rec)
@@ -391,7 +392,7 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
             "oracle (true rectangles)",
         )
     if cfg["protocol"].get("name") == "full" and last_pipe is not None:
-        from furniseg.core.model import save_model
+        from furniseg.app.model import save_model
 
         model_dir = Path(cfg["protocol"].get("out") or (Path.cwd() / "runs" / "models" / run.id))
         save_model(last_pipe, model_dir)
@@ -412,7 +413,7 @@ def _fold_results(cfg: dict[str, Any], rec: Recorder) -> Iterator[FoldResult]:
         for fold, (train, test) in enumerate(splits(cfg)):
             yield run_fold(cfg, fold, train, test, rec.out, rec.pictures, keep_pipe=keep)
         return
-    from furniseg.core.progress import progress
+    from furniseg.app.progress import progress
 
     data, folds = cv_split(cfg)
     lane_cfg = dict(cfg, n_jobs=max(1, resolve_n_jobs(int(cfg.get("n_jobs", 1))) // lanes))

@@ -6,10 +6,9 @@ import shlex
 from dataclasses import dataclass, field
 from typing import Any
 
+from furniseg.app.tracking import SWEEP_TAG, retrying
+from furniseg.app.versions import MACHINE_PREFIX, TAG_PREFIX
 from furniseg.core.errors import InputError
-from furniseg.core.sweep import SWEEP_TAG
-from furniseg.core.tracking import retrying
-from furniseg.core.versions import MACHINE_PREFIX, TAG_PREFIX
 
 REQUIRED = ("structure/precision", "structure/recall", "structure/f1")
 

@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from furniseg import __version__
+from furniseg.app.versions import differences, library_versions, machine
 from furniseg.core.errors import ConfigError, InputError
-from furniseg.core.versions import differences, library_versions, machine
 
 FORMAT = "furniseg-model"
 FORMAT_VERSION = 1
@@ -348,7 +348,7 @@ def load_run(run_id: str, uri: str | None = None) -> Any:
     """A fitted pipeline saved by the MLflow run ``run_id`` (protocol=full): from the
     folder in its ``furniseg.model_dir`` tag if that still exists, else from the run's
     ``model`` artifact (downloaded to a temporary folder, removed after loading)."""
-    from furniseg.core.tracking import quiet_mlflow
+    from furniseg.app.tracking import quiet_mlflow
 
     uri = uri or default_tracking_uri()
     if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///") :]).is_file():

@@ -7,8 +7,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from furniseg.compare.query import RunRow
-from furniseg.core.summary import PAPER
+from furniseg.app.compare.query import RunRow
+from furniseg.app.summary import PAPER
 from furniseg.core.types import LABELS
 
 # Table 3 of the paper, rows = true class, columns = predicted, in %. The RGB-D matrix is

@@ -13,15 +13,15 @@ import traceback
 from collections.abc import Callable
 from typing import Any, NoReturn
 
-from furniseg.core.errors import (
-    FurnisegError,
+from furniseg.app.parallel import worker_death
+from furniseg.app.signals import (
     in_sweep_worker,
     interrupt_in,
     stop_on_sigterm,
     stop_once_on_sigint,
     terminated,
 )
-from furniseg.core.parallel import worker_death
+from furniseg.core.errors import FurnisegError
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
