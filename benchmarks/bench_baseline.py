@@ -33,7 +33,7 @@ from furniseg.core import evaluation as ev
 from furniseg.core.energy import EnergyContext
 from furniseg.core.geometry import front_to_image
 from furniseg.core.pipeline import Pipeline, image_seed
-from furniseg.core.registry import DATASETS, OPTIMIZERS
+from furniseg.core.registry import DATA, OPTIMIZER
 
 ROWS = (("rjmcmc", "rjMCMC (2017)"), ("pohlen", "baseline [26]"))
 ABLATIONS = (
@@ -66,7 +66,7 @@ def sweep(cached: dict, cfgs: dict, n_seeds: int) -> None:  # noqa: ANN001
         cells = []
         for opt, _ in ROWS:
             node = {k: v for k, v in dict(cfgs[opt]["optimizer"]).items()}
-            optimizer = OPTIMIZERS.build({**node, **over})
+            optimizer = OPTIMIZER.build({**node, **over})
             f1, comb, secs = [], [], []
             for r in range(n_seeds):
                 c = ev.Counts()
@@ -124,7 +124,7 @@ def main() -> None:
     args = ap.parse_args()
 
     t0 = time.perf_counter()
-    data = DATASETS.build({"name": "synthetic", "n": args.n}).load()
+    data = DATA.build({"name": "synthetic", "n": args.n}).load()
     print(f"{len(data)} synthetic images loaded in {time.perf_counter() - t0:.1f} s")
     extra = [f"+energy={args.energy}", f"depth={args.depth}"]
     if args.weighting:
@@ -133,7 +133,7 @@ def main() -> None:
         "pohlen": [] if args.confidence is None else [f"optimizer.confidence={args.confidence}"]
     }
     cfgs = {opt: compose([*extra, f"optimizer={opt}", *over.get(opt, ())]) for opt, _ in ROWS}
-    shape_only = OPTIMIZERS.build({**dict(cfgs["pohlen"]["optimizer"]), "confidence": 0.0})
+    shape_only = OPTIMIZER.build({**dict(cfgs["pohlen"]["optimizer"]), "confidence": 0.0})
 
     counts = {opt: ev.Counts() for opt, _ in ROWS + ABLATIONS}
     bounds_s: list[float] = []

@@ -51,7 +51,7 @@ def synthetic(n: int, f: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def from_pools(path: str, n: int) -> tuple[np.ndarray, np.ndarray]:
     from furniseg.app.config import compose
     from furniseg.core.pipeline import Pipeline
-    from furniseg.core.registry import DATASETS
+    from furniseg.core.registry import DATA
     from furniseg.plugins.objectness.learned import features, iou_to_truth
 
     with open(path, "rb") as fh:
@@ -59,7 +59,7 @@ def from_pools(path: str, n: int) -> tuple[np.ndarray, np.ndarray]:
     cfg = compose(["+energy=full", "depth=on"])
     pipe = Pipeline(cfg)
     xs, ys = [], []
-    for s in DATASETS.build(cfg["data"] | {"n": max(items) + 1}).load():
+    for s in DATA.build(cfg["data"] | {"n": max(items) + 1}).load():
         if int(s.id) not in items:
             continue
         f = pipe.front(s)

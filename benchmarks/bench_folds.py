@@ -76,7 +76,7 @@ def main() -> None:
     from furniseg.core import registry as R
 
     cfg = R.to_plain(compose(["+energy=full", "depth=on", *args.set]))
-    R.DATASETS.build(cfg["data"], where="data").load()
+    R.DATA.build(cfg["data"], where="data").load()
     rows = []
     print(
         f"{'parallel_folds':>14} {'wall s':>8} {'CPU s':>8} {'wall/CPU':>9} {'F1':>6}  same metrics"

@@ -42,7 +42,7 @@ from furniseg.app.config import compose  # noqa: E402
 from furniseg.app.experiment import cv_folds  # noqa: E402
 from furniseg.core.geometry import box_area, box_intersection  # noqa: E402
 from furniseg.core.pipeline import Pipeline, build_components  # noqa: E402
-from furniseg.core.registry import DATASETS, MOVES, OBJECTNESS  # noqa: E402
+from furniseg.core.registry import DATA, MOVES, OBJECTNESS  # noqa: E402
 from furniseg.core.types import EdgeMap  # noqa: E402
 
 
@@ -211,7 +211,7 @@ def main() -> None:
     args.cache = args.cache or f"/tmp/furniseg_bench_pools_n{args.n}_{args.depth}.pkl"
     items = {int(it["id"]): it for it in build_cache(args)}
     cfg = compose(["+energy=full", f"depth={args.depth}"])
-    data = DATASETS.build(cfg["data"] | {"n": args.n}).load()
+    data = DATA.build(cfg["data"] | {"n": args.n}).load()
     pipe = Pipeline(cfg)
     fronts = {int(s.id): pipe.front(s) for s in data if int(s.id) in items}
     args.edge_cache = args.edge_cache or f"{args.cache}.edges{args.folds}.pkl"

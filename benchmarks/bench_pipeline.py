@@ -41,7 +41,7 @@ from furniseg.core import evaluation as ev
 from furniseg.core.energy import EnergyContext, State, entry_weights, total_energy
 from furniseg.core.geometry import box_area, box_intersection, box_iou
 from furniseg.core.pipeline import Pipeline, build_components, image_seed
-from furniseg.core.registry import DATASETS, ENERGY_TERMS, MOVES, OPTIMIZERS
+from furniseg.core.registry import DATA, ENERGY, MOVES, OPTIMIZER
 from furniseg.core.types import N_LABELS
 
 
@@ -58,7 +58,7 @@ def build_cache(args: argparse.Namespace) -> list[dict[str, Any]]:
         return items["items"] if isinstance(items, dict) else items
     cfg = compose(["+energy=full", f"depth={args.depth}", *args.pool_set])
     t0 = time.perf_counter()
-    data = DATASETS.build(cfg["data"] | {"n": args.n}).load()
+    data = DATA.build(cfg["data"] | {"n": args.n}).load()
     print(f"{len(data)} images loaded in {time.perf_counter() - t0:.1f} s", flush=True)
     items = []
     for fold, (tr, te) in enumerate(cv_folds(len(data), args.folds, int(cfg.get("seed", 0)))):
@@ -99,8 +99,8 @@ def run_selection(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: 
     """Selection per image; with ``argmax`` (a dict filled in place) also the metrics of the
     same selected rectangles relabelled by the weighting's argmax label -- what the joint
     label inference (label terms, exchange moves) gains or loses over p(l | r) alone."""
-    terms = build_components(energy["terms"], ENERGY_TERMS, "energy.terms", use_depth=True)
-    opt = OPTIMIZERS.build(opt_cfg, where="optimizer")
+    terms = build_components(energy["terms"], ENERGY, "energy.terms", use_depth=True)
+    opt = OPTIMIZER.build(opt_cfg, where="optimizer")
     acc, acc_argmax = ev.Counts(), ev.Counts()
     secs, k_pred, k_true = [], [], []
     for seed in range(seeds):
@@ -192,8 +192,8 @@ def error_report(items: list[dict[str, Any]], energy: dict[str, Any], opt_cfg: d
     """Where selection loses: per image, is the achievable oracle's state lower in energy
     than the chain's answer (a search failure) or not (the energy prefers the error); and
     the kinds of false positives and misses."""
-    terms = build_components(energy["terms"], ENERGY_TERMS, "energy.terms", use_depth=True)
-    opt = OPTIMIZERS.build(opt_cfg, where="optimizer")
+    terms = build_components(energy["terms"], ENERGY, "energy.terms", use_depth=True)
+    opt = OPTIMIZER.build(opt_cfg, where="optimizer")
     fp_all: dict[str, int] = {}
     fn_all: dict[str, int] = {}
     wrong = search_fail = 0

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from furniseg.app.config import compose  # noqa: E402
 from furniseg.app.experiment import predict_many  # noqa: E402
 from furniseg.core.pipeline import Pipeline  # noqa: E402
-from furniseg.core.registry import DATASETS  # noqa: E402
+from furniseg.core.registry import DATA  # noqa: E402
 
 
 def via_joblib(pipe: Pipeline, samples: list, n_jobs: int) -> list:  # noqa: ANN001
@@ -43,7 +43,7 @@ def main() -> None:
     ap.add_argument("--depth", default="on", choices=["on", "off"])
     args = ap.parse_args()
     cfg = compose(["+energy=full", f"depth={args.depth}"])
-    data = DATASETS.build(cfg["data"] | {"n": args.train + args.test}).load()
+    data = DATA.build(cfg["data"] | {"n": args.train + args.test}).load()
     t0 = time.perf_counter()
     pipe = Pipeline(cfg).fit(data[: args.train])
     print(f"fitted on {args.train} images in {time.perf_counter() - t0:.0f} s; pickled "

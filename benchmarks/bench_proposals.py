@@ -40,7 +40,7 @@ from furniseg.app.experiment import cv_folds
 from furniseg.core import evaluation as ev
 from furniseg.core.evaluation import proposal_hit_mask, proposal_hits
 from furniseg.core.geometry import rectify
-from furniseg.core.registry import AUGMENTERS, DATASETS, EDGES, LINES, PROPOSERS
+from furniseg.core.registry import AUGMENT, DATA, EDGES, LINES, PROPOSER
 from furniseg.core.types import EdgeMap, Front, Lines
 from furniseg.plugins.lines.hough import HoughLines
 
@@ -205,8 +205,8 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
         stages.append(
             (
                 LINES.build(cfg["lines"]),
-                PROPOSERS.build(cfg["proposer"]),
-                AUGMENTERS.build(cfg["augment"]),
+                PROPOSER.build(cfg["proposer"]),
+                AUGMENT.build(cfg["augment"]),
             )
         )
     keys = ("gt", "hit0", "hit1", "p_hit0", "p_hit1")
@@ -239,7 +239,7 @@ def run(args: argparse.Namespace, use_depth: bool, edges_name: str, samples: lis
                     tot["p_hit0"] += proposal_hits(p0.boxes, g.gt_boxes)
                     tot["p_hit1"] += proposal_hits(aug.augment(g, em_p, p0).boxes, g.gt_boxes)
                 if args.images and fold == 0 and i == test[0] and v == 0:
-                    from furniseg.plugins.proposer.pictures import save_proposal_picture
+                    from proposal_pictures import save_proposal_picture
 
                     save_proposal_picture(
                         f,
@@ -297,9 +297,9 @@ def main() -> None:
     ap.add_argument("--misses", action="store_true", help="why the pool misses true boxes")
     args = ap.parse_args()
     if args.root:
-        samples = DATASETS.build({"name": "coco", "root": args.root}).load()[: args.n]
+        samples = DATA.build({"name": "coco", "root": args.root}).load()[: args.n]
     else:
-        samples = DATASETS.build({"name": "synthetic", "n": args.n}).load()
+        samples = DATA.build({"name": "synthetic", "n": args.n}).load()
     print(f"{len(samples)} images, {args.folds}-fold, overrides: {' '.join(args.set) or '-'}")
     head = (
         "| variant | edges | depth | recall initial | recall | aug gain | pool mean (max) | edges/f1 "

@@ -27,7 +27,7 @@ from furniseg.app.config import compose  # noqa: E402
 from furniseg.core import sampler  # noqa: E402
 from furniseg.core.energy import EnergyContext, grid_pool, random_pool  # noqa: E402
 from furniseg.core.pipeline import build_components  # noqa: E402
-from furniseg.core.registry import ENERGY_TERMS, MOVES  # noqa: E402
+from furniseg.core.registry import ENERGY, MOVES  # noqa: E402
 
 # the configured full energy (conf/energy/full.yaml), so the figures are the default's
 FULL = compose(["+energy=full"])["energy"]["terms"]
@@ -48,7 +48,7 @@ def timed(fn, *args, **kwargs):  # noqa: ANN001, ANN201
 
 
 def throughput(n: int, side: int) -> None:
-    terms = build_components(FULL, ENERGY_TERMS, "energy.terms")
+    terms = build_components(FULL, ENERGY, "energy.terms")
     moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
     pool = random_pool(n, seed=0)
     EnergyContext.from_pool(pool).neighbours(0.3)  # warm-up: load the compiled helpers
@@ -94,7 +94,7 @@ def throughput(n: int, side: int) -> None:
 
 
 def schedules(n_seeds: int) -> None:
-    terms = build_components(FULL, ENERGY_TERMS, "energy.terms")
+    terms = build_components(FULL, ENERGY, "energy.terms")
     moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
     pools = [("grid+lines", grid_pool(4, seed=s)[0]) for s in range(n_seeds)]
     pools += [("random300", random_pool(300, seed=s)) for s in range(n_seeds)]

@@ -25,7 +25,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from furniseg.core.geometry import rectify  # noqa: E402
-from furniseg.core.registry import DATASETS, WEIGHTING  # noqa: E402
+from furniseg.core.registry import DATA, WEIGHTING  # noqa: E402
 from furniseg.core.types import LABELS, Front  # noqa: E402
 
 cv2.setNumThreads(1)
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    samples = DATASETS.build({"name": "synthetic"}).load()
+    samples = DATA.build({"name": "synthetic"}).load()
     fronts = {d: [rectify(s, 500, use_depth=d) for s in samples] for d in (True, False)}
     n_ie = np.bincount(np.concatenate([f.gt_labels for f in fronts[False]]), minlength=3)
     print(

@@ -70,7 +70,7 @@ def dataset_root(run: Path, root: str) -> Path:
     if data.get("name") != "synthetic":
         raise SystemExit(f"{run}: cannot tell where data={data.get('name')} lives; use --root")
     from furniseg.data.params import GeneratorParams
-    from furniseg.plugins.datasets.synthetic import SyntheticDataset
+    from furniseg.plugins.data.synthetic import SyntheticDataset
 
     kw = {k: v for k, v in data.items() if k != "name"}
     params: GeneratorParams = SyntheticDataset(**kw).params()

@@ -33,7 +33,7 @@ from furniseg.core.types import Prediction, Sample
 def load_samples(node: Mapping[str, Any] | None, where: str) -> list[Sample]:
     if not node:
         raise ConfigError(f"{where}: no dataset configured (e.g. {where}=coco {where}.root=DIR)")
-    return R.DATASETS.build(node, where=where).load()
+    return R.DATA.build(node, where=where).load()
 
 
 def cv_folds(n: int, k: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:

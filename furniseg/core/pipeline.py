@@ -33,11 +33,11 @@ from furniseg.core.types import (
 STAGES: tuple[tuple[str, R.Registry], ...] = (
     ("edges", R.EDGES),
     ("lines", R.LINES),
-    ("proposer", R.PROPOSERS),
-    ("augment", R.AUGMENTERS),
+    ("proposer", R.PROPOSER),
+    ("augment", R.AUGMENT),
     ("weighting", R.WEIGHTING),
     ("objectness", R.OBJECTNESS),
-    ("optimizer", R.OPTIMIZERS),
+    ("optimizer", R.OPTIMIZER),
 )
 
 
@@ -97,7 +97,7 @@ class Pipeline:
                 f"energy: expected a preset with only 'terms', got keys {sorted(energy)}"
             )
         self.terms = build_components(
-            energy.get("terms"), R.ENERGY_TERMS, "energy.terms", use_depth=self.use_depth
+            energy.get("terms"), R.ENERGY, "energy.terms", use_depth=self.use_depth
         )
         if not self.terms:
             raise ConfigError("energy.terms: the preset has no energy terms")

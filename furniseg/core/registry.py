@@ -11,10 +11,11 @@ Plugin contract (all kinds), in the manner of scikit-learn estimators:
   ``set_state(dict)`` (see ``furniseg.app.model``); the default pickles sklearn parts.
 
 Kinds and what a plugin of each kind provides (see ``furniseg.core.interfaces``):
-``dataset`` (``load() -> list[Sample]``), ``edges`` (``fit``, ``detect``), ``lines``
+``data`` (``load() -> list[Sample]``), ``edges`` (``fit``, ``detect``), ``lines``
 (``detect``), ``proposer`` (``propose``), ``augment`` (``augment``), ``weighting``
-(``fit``, ``weigh``), ``energy_term`` (``total``, ``delta``), ``move`` (``propose``),
-``optimizer`` (``select``).
+(``fit``, ``weigh``), ``objectness`` (``fit``, ``score``), ``energy`` (a term: ``total``,
+``delta``), ``moves`` (``propose``), ``optimizer`` (``select``). Each kind's name is its
+registry's, its folder's under ``furniseg/plugins/`` and its config group's.
 
 Third-party plugins arrive through the ``furniseg.plugins`` entry-point group: each entry
 point names a module, imported on the first lookup, whose import registers its plugins.
@@ -170,29 +171,29 @@ def to_plain(cfg: Any) -> Any:
     return cfg
 
 
-DATASETS = Registry("dataset")
+DATA = Registry("data")
 EDGES = Registry("edges")
 LINES = Registry("lines")
-PROPOSERS = Registry("proposer")
-AUGMENTERS = Registry("augment")
+PROPOSER = Registry("proposer")
+AUGMENT = Registry("augment")
 WEIGHTING = Registry("weighting")
 OBJECTNESS = Registry("objectness")
-ENERGY_TERMS = Registry("energy_term")
-MOVES = Registry("move")
-OPTIMIZERS = Registry("optimizer")
+ENERGY = Registry("energy")
+MOVES = Registry("moves")
+OPTIMIZER = Registry("optimizer")
 
 REGISTRIES: dict[str, Registry] = {
     r.kind: r
     for r in (
-        DATASETS,
+        DATA,
         EDGES,
         LINES,
-        PROPOSERS,
-        AUGMENTERS,
+        PROPOSER,
+        AUGMENT,
         WEIGHTING,
         OBJECTNESS,
-        ENERGY_TERMS,
+        ENERGY,
         MOVES,
-        OPTIMIZERS,
+        OPTIMIZER,
     )
 }

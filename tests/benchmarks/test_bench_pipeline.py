@@ -15,7 +15,7 @@ from bench_pipeline import error_kinds, merge_split_change  # noqa: E402
 from furniseg.app.config import compose  # noqa: E402
 from furniseg.core.energy import EnergyContext, State, total_energy  # noqa: E402
 from furniseg.core.pipeline import build_components  # noqa: E402
-from furniseg.core.registry import ENERGY_TERMS  # noqa: E402
+from furniseg.core.registry import ENERGY  # noqa: E402
 from furniseg.core.types import N_LABELS, WeightedPool  # noqa: E402
 
 # a stack of two drawers, a door beside it, a shelf below
@@ -76,7 +76,7 @@ def test_merge_split_change_is_the_energy_difference_term_by_term():
     probs[4, 1] = 0.3  # the merge, a poor drawer
     pool = WeightedPool(boxes=boxes, probs=probs, front_size=(160, 200))
     terms = build_components(
-        compose(["+energy=full"])["energy"]["terms"], ENERGY_TERMS, "energy.terms", use_depth=True
+        compose(["+energy=full"])["energy"]["terms"], ENERGY, "energy.terms", use_depth=True
     )
     ctx = EnergyContext.from_pool(pool)
     entries = np.array([4 * N_LABELS + 1, 2 * N_LABELS + 0])

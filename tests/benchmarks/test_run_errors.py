@@ -95,7 +95,7 @@ def test_synthetic_runs_find_their_cache_folder(
     monkeypatch.chdir(tmp_path)
     path = dataset_root(run, "")
     assert path.parent == tmp_path / "runs" / "datasets" and path.name.startswith("synthetic-")
-    from furniseg.plugins.datasets.synthetic import SyntheticDataset
+    from furniseg.plugins.data.synthetic import SyntheticDataset
 
     assert path.name == f"synthetic-{SyntheticDataset(n=8, seed=3).params().cache_key()}"
     with pytest.raises(SystemExit, match="no annotations.json"):

@@ -16,13 +16,13 @@ from furniseg.core.pipeline import Pipeline
 PLUGIN_GROUPS = {
     "edges": R.EDGES,
     "lines": R.LINES,
-    "proposer": R.PROPOSERS,
-    "augment": R.AUGMENTERS,
+    "proposer": R.PROPOSER,
+    "augment": R.AUGMENT,
     "weighting": R.WEIGHTING,
     "objectness": R.OBJECTNESS,
-    "optimizer": R.OPTIMIZERS,
-    "data": R.DATASETS,
-    "test_data": R.DATASETS,
+    "optimizer": R.OPTIMIZER,
+    "data": R.DATA,
+    "test_data": R.DATA,
 }
 CONF = resources.files("furniseg.conf")
 

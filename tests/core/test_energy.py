@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from furniseg.core.energy import EnergyContext, SplitMix64, State, random_pool
-from furniseg.core.registry import ENERGY_TERMS, MOVES
+from furniseg.core.registry import ENERGY, MOVES
 
 TERM_VARIANTS = [
     ("cover", {}),
@@ -25,7 +25,7 @@ TERM_VARIANTS = [
 
 
 def build_term(name: str, params: dict):
-    return ENERGY_TERMS.build({"name": name, **params})
+    return ENERGY.build({"name": name, **params})
 
 
 def random_state(ctx: EnergyContext, rng: np.random.Generator, k: int) -> State:

@@ -27,7 +27,7 @@ def make_sample(i: int) -> Sample:
     )
 
 
-@R.DATASETS.register("oracle_test_memory")
+@R.DATA.register("oracle_test_memory")
 class MemoryData(Dataset):
     def __init__(self, n: int = 4) -> None:
         self.n = n
@@ -48,7 +48,7 @@ class NoLines(LineDetector):
         return Lines(np.array([0.0, front.height]), np.array([0.0, front.width]))
 
 
-@R.PROPOSERS.register("oracle_test_truth")
+@R.PROPOSER.register("oracle_test_truth")
 class TruthPlusJunk(Proposer):
     def propose(self, front, edges, lines):
         junk = np.array([[0, 0, front.width, front.height], [5, 5, 50, 50]], float)
@@ -66,7 +66,7 @@ class TruthLabels(WeightingModel):
         return WeightedPool(boxes, probs, (front.height, front.width))
 
 
-@R.OPTIMIZERS.register("oracle_test_select")
+@R.OPTIMIZER.register("oracle_test_select")
 class SelectCertain(Optimizer):
     def select(self, pool, terms, moves, seed):
         rect = np.flatnonzero(pool.probs.max(axis=1) > 0.99)
@@ -78,7 +78,7 @@ class SelectCertain(Optimizer):
         )
 
 
-@R.ENERGY_TERMS.register("oracle_test_term")
+@R.ENERGY.register("oracle_test_term")
 class ZeroTerm:
     def __init__(self) -> None:
         pass
@@ -112,7 +112,7 @@ def oracle_cfg():
     }
 
 
-@R.AUGMENTERS.register("oracle_test_none")
+@R.AUGMENT.register("oracle_test_none")
 class KeepPool:
     def augment(self, front, edges, pool):
         return pool
@@ -174,7 +174,7 @@ def test_failed_run_is_marked_failed_and_keeps_outputs(tmp_path, monkeypatch):
 
     from furniseg.app.experiment import run_experiment
 
-    @R.OPTIMIZERS.register("oracle_test_broken")
+    @R.OPTIMIZER.register("oracle_test_broken")
     class Broken(SelectCertain):
         calls = 0
 

@@ -11,7 +11,7 @@ import pytest
 
 from furniseg.app.config import compose
 from furniseg.core.pipeline import Pipeline
-from furniseg.core.registry import DATASETS
+from furniseg.core.registry import DATA
 
 
 @pytest.mark.slow
@@ -19,7 +19,7 @@ def test_training_with_two_jobs_gives_the_same_models(small_dataset: Path) -> No
     overrides = ["+energy=full", "depth=on", "data=coco", f"data.root={small_dataset}"]
     # small ensembles: the test is about sameness, not accuracy
     small = ["edges.n_estimators=4", "objectness.iterations=20", "objectness.fit_images=5"]
-    samples = DATASETS.build(compose(overrides)["data"]).load()
+    samples = DATA.build(compose(overrides)["data"]).load()
     train, test = samples[:6], samples[6:]
     pipes = {}
     for n in (1, 2):

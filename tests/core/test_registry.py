@@ -55,17 +55,17 @@ def test_typo_and_wrong_type_name_the_key():
         reg.build({"alpha": 1.0})
 
 
-def test_every_kind_has_a_registry():
+def test_every_kind_has_a_registry_named_as_its_folder():
     assert set(REGISTRIES) == {
-        "dataset",
+        "data",
         "edges",
         "lines",
         "proposer",
         "augment",
         "weighting",
         "objectness",
-        "energy_term",
-        "move",
+        "energy",
+        "moves",
         "optimizer",
     }
 
@@ -101,3 +101,15 @@ def test_third_party_plugin_through_entry_point(tmp_path):
     )
     assert out.stdout.split() == ["furniseg_toy.edges", "0.5"]
     assert "toy_edges" not in EDGES.names()  # not installed in this process
+
+
+def test_a_kinds_registry_folder_and_config_group_share_its_name():
+    from pathlib import Path
+
+    import furniseg
+
+    root = Path(furniseg.__file__).parent
+    folders = {p.name for p in (root / "plugins").iterdir() if (p / "__init__.py").is_file()}
+    assert folders == set(REGISTRIES)
+    groups = {p.name for p in (root / "conf").iterdir() if p.is_dir()}
+    assert set(REGISTRIES) <= groups  # energy's group holds presets of the energy's terms

@@ -11,7 +11,7 @@ from scipy.stats import chisquare
 
 from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, SplitMix64, State, total_energy
-from furniseg.core.registry import ENERGY_TERMS, MOVES
+from furniseg.core.registry import ENERGY, MOVES
 from furniseg.core.types import WeightedPool
 from furniseg.plugins.moves.birth import Birth
 
@@ -32,7 +32,7 @@ def full_terms() -> list:
         ("layout_variance", {"tol": 50.0, "scale": "tol"}),
         ("state_size", {}),
     ]
-    return [ENERGY_TERMS.build({"name": n, **p}) for n, p in specs]
+    return [ENERGY.build({"name": n, **p}) for n, p in specs]
 
 
 def all_states(ctx: EnergyContext) -> list[tuple[int, ...]]:

@@ -7,7 +7,7 @@ import pytest
 
 from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, State, grid_pool, random_pool, total_energy
-from furniseg.core.registry import ENERGY_TERMS, MOVES
+from furniseg.core.registry import ENERGY, MOVES
 
 
 def build(specs: list[tuple[str, dict, float]], registry) -> list:
@@ -37,7 +37,7 @@ MOVES_BD = [("birth", {}, 0.5), ("death", {}, 0.5), ("exchange", {"p_relabel": 0
 ])  # fmt: skip
 def test_fast_path_runs_the_reference_chain(terms, moves, n, seed):
     ctx = EnergyContext.from_pool(random_pool(n, seed=seed), max_elements=20)
-    t, m = build(terms, ENERGY_TERMS), build(moves, MOVES)
+    t, m = build(terms, ENERGY), build(moves, MOVES)
     temps = sampler.Schedule(2.0, 0.01, 0.7, 400).temperatures()
     fast = sampler.run_fast(ctx, t, m, temps, 400, seed, [0])
     ref = sampler.run_reference(ctx, t, m, temps, 400, seed, [0])
@@ -54,7 +54,7 @@ def test_fast_path_runs_the_reference_chain(terms, moves, n, seed):
 def test_fast_path_finds_the_grid_and_is_seeded():
     pool, truth = grid_pool(0, seed=4)
     ctx = EnergyContext.from_pool(pool)
-    t, m = build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES)
+    t, m = build(FULL, ENERGY), build(MOVES_DEFAULT, MOVES)
     temps = sampler.Schedule(1.0, 0.001, 0.9, 1000).temperatures()
     a = sampler.run_fast(ctx, t, m, temps, 1000, 11, [0])
     b = sampler.run_fast(ctx, t, m, temps, 1000, 11, [0])
@@ -69,7 +69,7 @@ def test_unknown_subclass_runs_on_the_reference():
         def total(self, ctx, state):
             return 2 * super().total(ctx, state)
 
-    assert sampler.fast_supported(build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES))
+    assert sampler.fast_supported(build(FULL, ENERGY), build(MOVES_DEFAULT, MOVES))
     assert not sampler.fast_supported([MyCover()], build(MOVES_DEFAULT, MOVES))
 
 
@@ -78,7 +78,7 @@ def test_frozen_stop_ends_the_chain_and_is_off_when_configured_off():
     temperatures; the skipped temperatures keep the frozen state. Reference = compiled."""
     pool, truth = grid_pool(0, seed=4)
     ctx = EnergyContext.from_pool(pool)
-    t, m = build(FULL, ENERGY_TERMS), build(MOVES_DEFAULT, MOVES)
+    t, m = build(FULL, ENERGY), build(MOVES_DEFAULT, MOVES)
     temps = sampler.Schedule(1.0, 0.001, 0.9, 300).temperatures()
     full = sampler.run_fast(ctx, t, m, temps, 300, 3, [0])
     off = sampler.run_fast(ctx, t, m, temps, 300, 3, [0], patience=0)

@@ -101,7 +101,7 @@ class TinyProjection(LineDetector):
         return np.asarray(keep, dtype=np.float64)
 
 
-@_register(R.PROPOSERS, "tiny_cells")
+@_register(R.PROPOSER, "tiny_cells")
 class TinyCells(Proposer):
     """Boxes spanning one or two consecutive line gaps in each direction."""
 
@@ -123,7 +123,7 @@ class TinyCells(Proposer):
         return ProposalPool(arr, n_initial=len(arr))
 
 
-@_register(R.AUGMENTERS, "tiny_keep")
+@_register(R.AUGMENT, "tiny_keep")
 class TinyKeep(Augmenter):
     def augment(self, front: Front, edges: EdgeMap, pool: ProposalPool) -> ProposalPool:
         return pool
@@ -181,7 +181,7 @@ class TinyLogReg(WeightingModel):
         return WeightedPool(boxes, probs, (front.height, front.width))
 
 
-@_register(R.ENERGY_TERMS, "tiny_size")
+@_register(R.ENERGY, "tiny_size")
 class TinySize(Plugin):
     def __init__(self, per_element: float = 0.1) -> None:
         self.per_element = per_element
@@ -196,7 +196,7 @@ class TinyNoop(Plugin):
         pass
 
 
-@_register(R.OPTIMIZERS, "tiny_greedy")
+@_register(R.OPTIMIZER, "tiny_greedy")
 class TinyGreedy(Optimizer):
     """Most probable entries first, skipping any that overlap a chosen one."""
 

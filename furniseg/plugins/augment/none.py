@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from furniseg.core.interfaces import Augmenter
-from furniseg.core.registry import AUGMENTERS
+from furniseg.core.registry import AUGMENT
 from furniseg.core.types import EdgeMap, Front, ProposalPool
 
 
-@AUGMENTERS.register("none")
+@AUGMENT.register("none")
 class NoAugmentation(Augmenter):
     """Returns the proposer's pool unchanged."""
 

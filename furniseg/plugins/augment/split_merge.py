@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from furniseg.core.interfaces import Augmenter
-from furniseg.core.registry import AUGMENTERS
+from furniseg.core.registry import AUGMENT
 from furniseg.core.types import EdgeMap, Front, ProposalPool
 from furniseg.ops.boxes import add_novel
 from furniseg.ops.images import near_edge_mask, ridge_mask
@@ -177,7 +177,7 @@ def merge_boxes(
     return np.concatenate(out) if out else np.zeros((0, 4))
 
 
-@AUGMENTERS.register("split_merge")
+@AUGMENT.register("split_merge")
 class SplitMerge(Augmenter):
     """Split at edge-histogram peaks and merge similar neighbours (paper §3.1.1)."""
 

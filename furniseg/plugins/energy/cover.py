@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State, pair_change, pair_sum
-from furniseg.core.registry import ENERGY_TERMS
+from furniseg.core.registry import ENERGY
 from furniseg.core.types import N_LABELS
 
 
-@ENERGY_TERMS.register("cover")
+@ENERGY.register("cover")
 class Cover(EnergyTerm):
     """E_c = 1 - (sum_k |r_k| - overlap_factor * sum_{k<j} |r_k ∩ r_j|) / Ω   (Eq. 6).
 

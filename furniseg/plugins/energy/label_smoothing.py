@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, State
 from furniseg.core.modularity import label_disagreement, leaf_clusters
-from furniseg.core.registry import ENERGY_TERMS
+from furniseg.core.registry import ENERGY
 
 
-@ENERGY_TERMS.register("label_smoothing")
+@ENERGY.register("label_smoothing")
 class LabelSmoothing(EnergyTerm):
     """E_ls = (1/M) sum_{n in Γ} 1/C(C_n, 2) sum_{leaf siblings c1, c2 of n} [l(c1) != l(c2)]
     (Eq. 9), with Γ the modularity tree of ``furniseg.core.modularity`` built with ``tol``

@@ -6,10 +6,10 @@ from typing import Literal
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, State
 from furniseg.core.modularity import layout_spread, leaf_clusters
-from furniseg.core.registry import ENERGY_TERMS
+from furniseg.core.registry import ENERGY
 
 
-@ENERGY_TERMS.register("layout_variance")
+@ENERGY.register("layout_variance")
 class LayoutVariance(EnergyTerm):
     """E_lv = (1/M) sum_{n in Γ} sum_{c in child(n)} (h(c) - h_m)^2 + (w(c) - w_m)^2 (Eq. 10).
 

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State, pair_change, pair_sum
-from furniseg.core.registry import ENERGY_TERMS
+from furniseg.core.registry import ENERGY
 
 
-@ENERGY_TERMS.register("overlap")
+@ENERGY.register("overlap")
 class Overlap(EnergyTerm):
     """E_o = 1 / (λ_o C(K,2)) sum_{k<j} |r_j ∩ r_k| / min(|r_j|, |r_k|)
     + hard_penalty * #{pairs overlapping more than hard_threshold of the smaller area}  (Eq. 7).

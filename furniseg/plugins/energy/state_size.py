@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
-from furniseg.core.registry import ENERGY_TERMS
+from furniseg.core.registry import ENERGY
 
 
-@ENERGY_TERMS.register("state_size")
+@ENERGY.register("state_size")
 class StateSize(EnergyTerm):
     """E_s = -K / D + single_penalty * [K = 1]   (Eq. 11).
 

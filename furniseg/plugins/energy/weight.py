@@ -5,10 +5,10 @@ from __future__ import annotations
 from typing import Literal
 
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
-from furniseg.core.registry import ENERGY_TERMS
+from furniseg.core.registry import ENERGY
 
 
-@ENERGY_TERMS.register("weight")
+@ENERGY.register("weight")
 class Weight(EnergyTerm):
     """E_w = (1/K) sum_k (1 - p(l_k | r_k, I))   (Eq. 8, ``form: mean``): the mean
     "unlikeliness" of the chosen entries.

@@ -15,7 +15,7 @@ from typing import Literal
 import numpy as np
 
 from furniseg.core.interfaces import Proposer
-from furniseg.core.registry import PROPOSERS
+from furniseg.core.registry import PROPOSER
 from furniseg.core.types import EdgeMap, Front, Lines, ProposalPool
 from furniseg.ops.boxes import cluster_unique
 from furniseg.ops.images import near_edge_mask
@@ -112,7 +112,7 @@ def crossing_fraction(
     return np.maximum(across_h, across_v.T)
 
 
-@PROPOSERS.register("line_pairs")
+@PROPOSER.register("line_pairs")
 class LinePairs(Proposer):
     """Every line quadruple whose border is near edges (see module doc).
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from furniseg.core.registry import AUGMENTERS
+from furniseg.core.registry import AUGMENT
 from furniseg.core.types import EdgeMap, ProposalPool
 from furniseg.ops.boxes import max_iou
 from furniseg.plugins.augment.repeat import repeat_boxes
@@ -31,12 +31,12 @@ def test_twin_of_found_drawer_is_proposed():
     b, drawers = _stack(h, w)
     pool = ProposalPool(boxes=np.array([[0, 0, w, h], drawers[0]], float), n_initial=2)
     pool.origin = np.array(["front", "lines"])
-    aug = AUGMENTERS.build({"name": "split_merge", "split": False, "merge": False})
+    aug = AUGMENT.build({"name": "split_merge", "split": False, "merge": False})
     out = aug.augment(None, EdgeMap(b.astype(np.float32), b), pool)
     assert max_iou(drawers[1:2], out.boxes)[0] > 0.95  # one step down
     assert max_iou(drawers[2:3], out.boxes)[0] > 0.95  # two steps down
     assert set(out.origin[2:]) == {"repeat"}
-    off = AUGMENTERS.build({"name": "split_merge", "split": False, "merge": False, "repeat": False})
+    off = AUGMENT.build({"name": "split_merge", "split": False, "merge": False, "repeat": False})
     assert len(off.augment(None, EdgeMap(b.astype(np.float32), b), pool)) == 2
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from furniseg.core.geometry import box_iou
-from furniseg.core.registry import AUGMENTERS
+from furniseg.core.registry import AUGMENT
 from furniseg.core.types import EdgeMap, ProposalPool
 from furniseg.ops.boxes import max_iou
 from furniseg.plugins.augment.split_merge import histogram_peaks
@@ -29,11 +29,11 @@ def test_split_of_two_drawer_stack_yields_both_drawers():
     drawers = [(100, 50, 300, 150), (100, 150, 300, 250)]
     edges = _edges(h, w, [(0, 0, w, h), *drawers])
     pool = _pool([[0, 0, w, h], [100, 50, 300, 250]])  # only the stack was proposed
-    out = AUGMENTERS.build({"name": "split_merge"}).augment(None, edges, pool)
+    out = AUGMENT.build({"name": "split_merge"}).augment(None, edges, pool)
     assert max_iou(np.array(drawers, float), out.boxes).min() > 0.95
     assert out.n_initial == 2 and set(out.origin[2:]) <= {"split", "merge"}
     assert "split" in set(out.origin)
-    off = AUGMENTERS.build({"name": "split_merge", "split": False}).augment(None, edges, pool)
+    off = AUGMENT.build({"name": "split_merge", "split": False}).augment(None, edges, pool)
     assert max_iou(np.array(drawers, float), off.boxes).max() < 0.65
 
 
@@ -41,7 +41,7 @@ def test_no_split_where_the_histogram_has_no_edge():
     h, w = 300, 400
     edges = _edges(h, w, [(0, 0, w, h), (100, 50, 300, 250)])
     pool = _pool([[0, 0, w, h], [100, 50, 300, 250]])
-    out = AUGMENTERS.build({"name": "split_merge", "merge": False}).augment(None, edges, pool)
+    out = AUGMENT.build({"name": "split_merge", "merge": False}).augment(None, edges, pool)
     assert len(out) == 2
 
 
@@ -50,13 +50,13 @@ def test_merge_of_side_by_side_doors_yields_the_pair():
     doors = np.array([[50, 20, 150, 280], [152, 22, 252, 279]], float)  # nearly equal heights
     pool = _pool(np.concatenate([[[0, 0, w, h]], doors]))
     edges = _edges(h, w, [(0, 0, w, h)])
-    out = AUGMENTERS.build({"name": "split_merge", "split": False}).augment(None, edges, pool)
+    out = AUGMENT.build({"name": "split_merge", "split": False}).augment(None, edges, pool)
     pair = np.array([[50, 20, 252, 280]], float)
     assert max_iou(pair, out.boxes)[0] > 0.99
     assert out.origin[-1] == "merge"
     # doors of clearly different heights are not merged
     short = np.array([[50, 20, 150, 280], [152, 150, 252, 280]], float)
-    out2 = AUGMENTERS.build({"name": "split_merge", "split": False}).augment(
+    out2 = AUGMENT.build({"name": "split_merge", "split": False}).augment(
         None, edges, _pool(np.concatenate([[[0, 0, w, h]], short]))
     )
     assert len(out2) == 3
@@ -67,7 +67,7 @@ def test_added_boxes_respect_the_iou_rule():
     drawers = [(100, 50, 300, 150), (100, 150, 300, 250)]
     edges = _edges(h, w, [(0, 0, w, h), *drawers])
     pool = _pool([[0, 0, w, h], [100, 50, 300, 250], [100, 50, 300, 148]])
-    out = AUGMENTERS.build({"name": "split_merge"}).augment(None, edges, pool)
+    out = AUGMENT.build({"name": "split_merge"}).augment(None, edges, pool)
     added = out.boxes[out.n_initial :]
     assert len(added) >= 1
     iou = box_iou(added, out.boxes[: out.n_initial])

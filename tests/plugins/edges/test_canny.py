@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from edge_quality import edge_f1
+from fronts import grid_layout, toy_front
 
 from furniseg.core.registry import EDGES
-from furniseg.plugins.edges.quality import edge_f1
-from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
 
 def test_canny_finds_the_grid_and_low_contrast_too():

@@ -6,12 +6,12 @@ import pickle
 
 import numpy as np
 import pytest
+from edge_quality import edge_f1
+from fronts import grid_layout, toy_front
 
 from furniseg.core.registry import EDGES
 from furniseg.core.types import Front
 from furniseg.plugins.edges.features import gather
-from furniseg.plugins.edges.quality import edge_f1
-from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
 SMALL = {"name": "forest", "n_estimators": 8, "max_depth": 12, "samples_per_image": 600}
 

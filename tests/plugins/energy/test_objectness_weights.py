@@ -8,7 +8,7 @@ import pytest
 from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, State, best_entry, random_pool, total_energy
 from furniseg.core.errors import ConfigError
-from furniseg.core.registry import ENERGY_TERMS, MOVES
+from furniseg.core.registry import ENERGY, MOVES
 
 
 def test_context_weights_are_probs_times_objectness():
@@ -28,7 +28,7 @@ def test_weight_term_prefers_the_objectlike_rectangle():
     pool.probs = np.array([[0.9, 0.05, 0.05], [0.9, 0.05, 0.05]])
     pool.objectness = np.array([1.0, 0.2])
     ctx = EnergyContext.from_pool(pool)
-    w = ENERGY_TERMS.build({"name": "weight"})
+    w = ENERGY.build({"name": "weight"})
     assert w.total(ctx, State(ctx, [0])) < w.total(ctx, State(ctx, [3]))
 
 
@@ -36,16 +36,16 @@ def test_summed_weight_term_adds_an_element_only_above_the_offset():
     pool = random_pool(3, seed=0)
     pool.probs = np.array([[0.9, 0.05, 0.05], [0.3, 0.4, 0.3], [0.2, 0.2, 0.6]])
     ctx = EnergyContext.from_pool(pool)
-    w = ENERGY_TERMS.build({"name": "weight", "form": "sum", "offset": 0.5})
+    w = ENERGY.build({"name": "weight", "form": "sum", "offset": 0.5})
     one = w.total(ctx, State(ctx, [0]))
     assert one == pytest.approx(0.5 - 0.9)
     assert w.total(ctx, State(ctx, [0, 4])) > one  # rectangle 1 as drawer: 0.4 < offset
     assert w.total(ctx, State(ctx, [0, 8])) < one  # rectangle 2 as shelf: 0.6 > offset
-    mean = ENERGY_TERMS.build({"name": "weight"})
+    mean = ENERGY.build({"name": "weight"})
     # the paper's mean form cannot say no: a 0.4-weight element lowers a poor state's mean
     assert mean.total(ctx, State(ctx, [6])) > mean.total(ctx, State(ctx, [6, 4]))
     with pytest.raises(ConfigError, match=r"form: expected one of 'mean', 'sum', got 'median'"):
-        ENERGY_TERMS.build({"name": "weight", "form": "median"})
+        ENERGY.build({"name": "weight", "form": "median"})
 
 
 @pytest.mark.parametrize("form", ["mean", "sum"])
@@ -56,7 +56,7 @@ def test_fast_and_reference_chains_agree_with_objectness(form):
     terms = []
     for name, params in (("cover", {}), ("overlap", {}), ("weight", {"form": form}),
                          ("state_size", {})):  # fmt: skip
-        terms.append(ENERGY_TERMS.build({"name": name, **params}))
+        terms.append(ENERGY.build({"name": name, **params}))
     moves = []
     for name, params, wt in (("exchange", {"p_relabel": 0.25}, 0.78), ("birth", {}, 0.2),
                              ("death", {}, 0.02)):  # fmt: skip

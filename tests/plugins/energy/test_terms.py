@@ -10,7 +10,7 @@ import yaml
 
 from furniseg.core.energy import EnergyContext, State
 from furniseg.core.modularity import leaf_clusters
-from furniseg.core.registry import ENERGY_TERMS, init_parameters
+from furniseg.core.registry import ENERGY, init_parameters
 from furniseg.core.types import WeightedPool
 
 CONF = Path(__file__).resolve().parents[3] / "furniseg" / "conf" / "energy"
@@ -31,7 +31,7 @@ def ctx() -> EnergyContext:
 
 
 def term(name: str, **params):
-    return ENERGY_TERMS.build({"name": name, **params})
+    return ENERGY.build({"name": name, **params})
 
 
 def e(ctx, t, *entries) -> float:
@@ -117,5 +117,5 @@ def test_preset_keys_are_parameters(preset):
     for key, params in cfg["terms"].items():
         params = dict(params)
         params.pop("weight", None)
-        cls = ENERGY_TERMS.get(params.pop("name", key))
+        cls = ENERGY.get(params.pop("name", key))
         assert set(params) <= set(init_parameters(cls)), (preset, key)

@@ -11,7 +11,7 @@ import pytest
 from furniseg.app.config import compose
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
-from furniseg.core.registry import DATASETS, OBJECTNESS
+from furniseg.core.registry import DATA, OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
 from furniseg.ops.handles import HANDLE_FEATURES, SPREAD_FEATURES
 from furniseg.plugins.objectness.context import N_CONTEXT, N_REPEAT, context_cues
@@ -234,7 +234,7 @@ def test_pipeline_fits_on_real_pools_and_weights_carry_the_score(small_dataset: 
     overrides = ["+energy=full", "data=coco", f"data.root={small_dataset}", "edges=canny",
                  "weighting=shape_only", "augment=none"]  # fmt: skip
     cfg = compose([*overrides, "objectness.fit_images=3", "objectness.iterations=20"])
-    samples = DATASETS.build(cfg["data"]).load()
+    samples = DATA.build(cfg["data"]).load()
     pipe = Pipeline(cfg).fit(samples[:4])
     assert pipe.plugins["objectness"].second_ is not None
     front = pipe.front(samples[5])
@@ -577,7 +577,7 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
 
     cfg = compose(["+energy=full", "depth=on", "data=coco", f"data.root={small_dataset}",
                    "edges.n_estimators=4", "objectness=none", "n_jobs=1"])  # fmt: skip
-    samples = DATASETS.build(cfg["data"]).load()
+    samples = DATA.build(cfg["data"]).load()
     pipe = Pipeline(cfg).fit(samples[:6])
     fronts = [pipe.front(s) for s in samples[:6]]
     propose = _Propose(pipe, fronts)
@@ -654,7 +654,7 @@ def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
     base = ["+energy=full", "depth=on", "data=coco", f"data.root={small_dataset}",
             "edges.n_estimators=4", "objectness.fit_images=6", "objectness.iterations=20",
             "n_jobs=1"]  # fmt: skip
-    everything = DATASETS.build(compose(base)["data"]).load()
+    everything = DATA.build(compose(base)["data"]).load()
     samples = everything[:6]
     merged = Pipeline(compose([*base, "edges.merge_held_out=true"])).fit(samples)
     grown = Pipeline(compose([*base, "edges.merge_held_out=false"])).fit(samples)

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fronts import grid_layout, toy_front
 
 from furniseg.core.geometry import box_iou
-from furniseg.core.registry import EDGES, LINES, PROPOSERS
+from furniseg.core.registry import EDGES, LINES, PROPOSER
 from furniseg.core.types import EdgeMap, Lines
 from furniseg.ops.boxes import cluster_unique, max_iou
 from furniseg.ops.images import near_edge_mask
 from furniseg.plugins.proposer.line_pairs import crossing_fraction
-from furniseg.plugins.proposer.toy import grid_layout, toy_front
 
 W, H = 500, 350
 
@@ -19,7 +19,7 @@ W, H = 500, 350
 def _pool(front):
     edges = EDGES.build({"name": "canny"}).detect(front)
     lines = LINES.build({"name": "hough"}).detect(front, edges)
-    return PROPOSERS.build({"name": "line_pairs"}).propose(front, edges, lines)
+    return PROPOSER.build({"name": "line_pairs"}).propose(front, edges, lines)
 
 
 @pytest.mark.parametrize(
@@ -56,14 +56,14 @@ def test_border_crossing_blank_region_is_rejected():
         horizontal=np.array([0.0, 40.0, 99.5, 200.0]),
         vertical=np.array([0, 50, 149.5, 249.5, 300.0]),
     )
-    strict = PROPOSERS.build(
+    strict = PROPOSER.build(
         {"name": "line_pairs", "rdt": 2, "min_size": 0.05, "min_border_fraction": 1.0}
     ).propose(None, edges, lines)
     good, bad = np.array([[50, 40, 149.5, 99.5]]), np.array([[149.5, 40, 249.5, 99.5]])
     assert max_iou(good, strict.boxes)[0] > 0.99
     assert max_iou(bad, strict.boxes)[0] < 0.65
     # a loose border fraction lets a side with a 2/3 gap in... only when asked to
-    loose = PROPOSERS.build(
+    loose = PROPOSER.build(
         {"name": "line_pairs", "rdt": 2, "min_size": 0.05, "min_border_fraction": 0.3}
     ).propose(None, edges, lines)
     assert max_iou(bad, loose.boxes)[0] > 0.99
@@ -76,7 +76,7 @@ def test_min_size_and_spacing_rules():
     lines = Lines(
         horizontal=np.array([0.0, 3.0, 100.0, 200.0]), vertical=np.array([0.0, 10.0, 300.0])
     )
-    pool = PROPOSERS.build({"name": "line_pairs", "min_size": 0.1}).propose(None, edges, lines)
+    pool = PROPOSER.build({"name": "line_pairs", "min_size": 0.1}).propose(None, edges, lines)
     heights = pool.boxes[:, 3] - pool.boxes[:, 1]
     widths = pool.boxes[:, 2] - pool.boxes[:, 0]
     assert heights.min() >= 30 and widths.min() >= 30  # 0.1 x 300 px
@@ -115,8 +115,8 @@ def test_cross_rank_keeps_elements_before_unions_under_the_cap():
     )
     drawers = np.array([[50, 20, 149.5, 99.5], [50, 99.5, 149.5, 179.5]])
     cfg = {"name": "line_pairs", "rdt": 2, "min_size": 0.05, "max_proposals": 3}
-    plain = PROPOSERS.build(cfg | {"cross_max": 0.0}).propose(None, edges, lines)
-    ranked = PROPOSERS.build(cfg | {"cross_max": 0.9}).propose(None, edges, lines)
+    plain = PROPOSER.build(cfg | {"cross_max": 0.0}).propose(None, edges, lines)
+    ranked = PROPOSER.build(cfg | {"cross_max": 0.9}).propose(None, edges, lines)
     assert len(plain) == len(ranked) == 3
     # larger-first ties let the union (the column) take a place; the cut rank does not
     assert max_iou(drawers, plain.boxes).min() < 0.65

@@ -10,9 +10,9 @@ import yaml
 
 from furniseg.core.energy import EnergyContext
 from furniseg.core.pipeline import build_components
-from furniseg.core.registry import ENERGY_TERMS, OPTIMIZERS
+from furniseg.core.registry import ENERGY, OPTIMIZER
 from furniseg.core.types import N_LABELS, WeightedPool
-from furniseg.plugins.optimizers.pohlen_bounds import confident_set
+from furniseg.plugins.optimizer.pohlen_bounds import confident_set
 
 CONF = Path(__file__).resolve().parents[3] / "furniseg" / "conf"
 FRONT = (200, 300)  # (h, w): a 2 x 3 grid of 100 x 100 cells
@@ -42,7 +42,7 @@ def fragment_pool(fragment_objectness: float | None) -> WeightedPool:
 
 
 def build(**params) -> object:
-    return OPTIMIZERS.build({"name": "pohlen", "alpha": 0.8, "steps_per_temp": 200, **params})
+    return OPTIMIZER.build({"name": "pohlen", "alpha": 0.8, "steps_per_temp": 200, **params})
 
 
 def test_confident_set_thresholds_the_best_entry_weight_and_is_never_empty():
@@ -79,7 +79,7 @@ def test_without_an_objectness_stage_the_default_keeps_every_rectangle():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_select_finds_the_cells_when_fragments_are_not_confident(seed):
     node = yaml.safe_load((CONF / "energy" / "full.yaml").read_text())["terms"]
-    terms = build_components(node, ENERGY_TERMS, "energy.terms")
+    terms = build_components(node, ENERGY, "energy.terms")
     sel = build().select(fragment_pool(0.05), terms, [], seed=seed)
     assert sel.info["k_bounds"] == (6, 6) and sel.info["confident_size"] == 6
     assert sorted((sel.entries // N_LABELS).tolist()) == list(range(12, 18))
@@ -90,7 +90,7 @@ def test_shape_only_bounds_select_the_fragments():
     """The failure the confident set removes, in miniature: counted by shape alone, the
     halves outnumber the cells, and the most modular answer is made of fragments."""
     node = yaml.safe_load((CONF / "energy" / "full.yaml").read_text())["terms"]
-    terms = build_components(node, ENERGY_TERMS, "energy.terms")
+    terms = build_components(node, ENERGY, "energy.terms")
     sel = build(confidence=0.0).select(fragment_pool(0.05), terms, [], seed=0)
     assert sel.info["k_bounds"][1] == 12 and sel.info["chosen_k"] >= 11
     assert (sel.entries // N_LABELS < 12).all()

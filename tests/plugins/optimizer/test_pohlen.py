@@ -10,11 +10,11 @@ import yaml
 
 from furniseg.core.energy import EnergyContext, grid_pool
 from furniseg.core.pipeline import build_components
-from furniseg.core.registry import ENERGY_TERMS, OPTIMIZERS, init_parameters
+from furniseg.core.registry import ENERGY, OPTIMIZER, init_parameters
 from furniseg.core.types import N_LABELS, WeightedPool
-from furniseg.plugins.optimizers import pohlen_chain
-from furniseg.plugins.optimizers.pohlen import ChainAnswer, fixed_labels, most_modular
-from furniseg.plugins.optimizers.pohlen_bounds import (
+from furniseg.plugins.optimizer import pohlen_chain
+from furniseg.plugins.optimizer.pohlen import ChainAnswer, fixed_labels, most_modular
+from furniseg.plugins.optimizer.pohlen_bounds import (
     cover_number,
     modular_flags,
     packing_number,
@@ -27,7 +27,7 @@ FRONT = (200, 300)  # (h, w): a 2 x 3 grid of 100 x 100 cells
 
 def terms_of(preset: str) -> list:
     node = yaml.safe_load((CONF / "energy" / f"{preset}.yaml").read_text())["terms"]
-    return build_components(node, ENERGY_TERMS, "energy.terms")
+    return build_components(node, ENERGY, "energy.terms")
 
 
 def cells() -> list[list[float]]:
@@ -114,7 +114,7 @@ def test_pruning_keeps_what_it_should():
 
 
 def build(**params) -> object:
-    return OPTIMIZERS.build({"name": "pohlen", "alpha": 0.8, "steps_per_temp": 200, **params})
+    return OPTIMIZER.build({"name": "pohlen", "alpha": 0.8, "steps_per_temp": 200, **params})
 
 
 @pytest.mark.parametrize("k", [1, 3, 5, 9])
@@ -187,7 +187,7 @@ def test_yaml_keys_are_parameters_and_the_pipeline_builds_it():
     from furniseg.core.pipeline import Pipeline
 
     cfg = yaml.safe_load((CONF / "optimizer" / "pohlen.yaml").read_text())
-    cls = OPTIMIZERS.get(cfg.pop("name"))
+    cls = OPTIMIZER.get(cfg.pop("name"))
     assert set(cfg) <= set(init_parameters(cls))
     pipe = Pipeline(compose(["+energy=full", "optimizer=pohlen"]))
     assert type(pipe.optimizer) is cls and pipe.optimizer.fixed_k is None
@@ -209,5 +209,5 @@ def test_frozen_stop_is_shared_with_rjmcmc_and_reference_equals_compiled():
     assert ref.best_entries == fast.best_entries and np.allclose(ref.trace, fast.trace)
     assert fast.proposals == fast.temps_run * 100
     assert build(patience=4).schedule() == sampler.Schedule(1.0, 0.001, 0.8, 200, 4)
-    rj = OPTIMIZERS.build({"name": "rjmcmc", "alpha": 0.8, "steps_per_temp": 200, "patience": 4})
+    rj = OPTIMIZER.build({"name": "rjmcmc", "alpha": 0.8, "steps_per_temp": 200, "patience": 4})
     assert rj.schedule() == build(patience=4).schedule()

@@ -10,11 +10,11 @@ import numpy as np
 from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, State, best_entry
 from furniseg.core.interfaces import Optimizer
-from furniseg.core.registry import OPTIMIZERS
+from furniseg.core.registry import OPTIMIZER
 from furniseg.core.types import Selection, WeightedPool
 
 
-@OPTIMIZERS.register("rjmcmc")
+@OPTIMIZER.register("rjmcmc")
 class RJMCMC(sampler.Annealing, Optimizer):
     """Anneal one reversible-jump chain over (rectangle, label) entries of the pool.
 

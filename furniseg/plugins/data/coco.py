@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from furniseg.core.errors import ConfigError
 from furniseg.core.interfaces import Dataset
-from furniseg.core.registry import DATASETS
+from furniseg.core.registry import DATA
 from furniseg.core.types import Sample
 from furniseg.data.coco import load_dataset
 
 
-@DATASETS.register("coco")
+@DATA.register("coco")
 class CocoDataset(Dataset):
     """A folder with annotations.json, rgb/ and optional depth/ (validated on load)."""
 

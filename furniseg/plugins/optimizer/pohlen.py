@@ -20,15 +20,15 @@ from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, State, total_energy
 from furniseg.core.interfaces import Optimizer
 from furniseg.core.modularity import layout_spread, leaf_clusters
-from furniseg.core.registry import OPTIMIZERS
+from furniseg.core.registry import OPTIMIZER
 from furniseg.core.types import N_LABELS, Selection, WeightedPool
-from furniseg.plugins.optimizers.pohlen_bounds import (
+from furniseg.plugins.optimizer.pohlen_bounds import (
     confident_set,
     cover_number,
     packing_number,
     prune,
 )
-from furniseg.plugins.optimizers.pohlen_chain import run_chain
+from furniseg.plugins.optimizer.pohlen_chain import run_chain
 
 NO_DEPTH_FACTOR = "no_depth"  # a weighting may put its depth-free p(l | r, I) here
 
@@ -94,7 +94,7 @@ def most_modular(answers: Sequence[ChainAnswer]) -> int:
     return int(min(range(len(answers)), key=keys.__getitem__))
 
 
-@OPTIMIZERS.register("pohlen")
+@OPTIMIZER.register("pohlen")
 class Pohlen(sampler.Annealing, Optimizer):
     """Fixed-dimension simulated annealing between shape bounds, most modular answer.
 

@@ -12,7 +12,7 @@ import yaml
 
 import furniseg.data.cache as cache
 from furniseg.core.errors import ConfigError
-from furniseg.core.registry import DATASETS
+from furniseg.core.registry import DATA
 from furniseg.data.params import GeneratorParams
 from furniseg.datagen import main as datagen_main
 
@@ -30,22 +30,22 @@ def _same(a, b):
 
 def test_datagen_then_coco_equals_synthetic(tmp_path, capsys):
     assert datagen_main([f"out={tmp_path / 'dg'}", "n=3", "seed=1"]) == 0
-    coco = DATASETS.build({"name": "coco", "root": str(tmp_path / "dg")}).load()
-    synth = DATASETS.build(
+    coco = DATA.build({"name": "coco", "root": str(tmp_path / "dg")}).load()
+    synth = DATA.build(
         {"name": "synthetic", "n": 3, "seed": 1, "cache_dir": str(tmp_path / "c")}
     ).load()
     _same(coco, synth)
 
 
 def test_cache_is_keyed_by_every_parameter_and_reused(tmp_path):
-    ds = DATASETS.build({"name": "synthetic", "n": 2, "seed": 0, "cache_dir": str(tmp_path)})
+    ds = DATA.build({"name": "synthetic", "n": 2, "seed": 0, "cache_dir": str(tmp_path)})
     first = ds.load()
     (folder,) = tmp_path.iterdir()
     assert folder.name == f"synthetic-{GeneratorParams(n=2, seed=0).cache_key()}"
     stamp = (folder / "annotations.json").stat().st_mtime_ns
     _same(first, ds.load())
     assert (folder / "annotations.json").stat().st_mtime_ns == stamp  # not regenerated
-    DATASETS.build(
+    DATA.build(
         {"name": "synthetic", "n": 2, "seed": 0, "p_jpeg": 0.0, "cache_dir": str(tmp_path)}
     ).load()
     assert len(list(tmp_path.iterdir())) == 2  # a changed knob makes a new set
@@ -61,7 +61,7 @@ def test_interrupted_generation_leaves_nothing(tmp_path, monkeypatch):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cache, "generate", interrupted)
-    ds = DATASETS.build({"name": "synthetic", "n": 3, "seed": 0, "cache_dir": str(tmp_path)})
+    ds = DATA.build({"name": "synthetic", "n": 3, "seed": 0, "cache_dir": str(tmp_path)})
     with pytest.raises(KeyboardInterrupt):
         ds.load()
     assert list(tmp_path.iterdir()) == []
@@ -79,20 +79,20 @@ def test_datagen_never_wipes_a_folder_that_is_not_a_dataset(tmp_path, capsys):
 
 def test_coco_requires_root():
     with pytest.raises(ConfigError, match="root: required"):
-        DATASETS.build({"name": "coco"}).load()
+        DATA.build({"name": "coco"}).load()
 
 
 @pytest.mark.parametrize("group", ["data", "test_data"])
 @pytest.mark.parametrize("option", ["synthetic", "coco"])
 def test_yaml_keys_are_plugin_parameters(group, option):
     cfg = yaml.safe_load((CONF / group / f"{option}.yaml").read_text())
-    plugin = DATASETS.build(cfg)  # raises ConfigError on an unknown key or a wrong type
+    plugin = DATA.build(cfg)  # raises ConfigError on an unknown key or a wrong type
     assert plugin.plugin_name == option
 
 
 def test_synthetic_defaults_are_the_generator_defaults():
     cfg = yaml.safe_load((CONF / "data" / "synthetic.yaml").read_text())
-    assert DATASETS.build(cfg).params() == GeneratorParams()
+    assert DATA.build(cfg).params() == GeneratorParams()
 
 
 def test_bad_datagen_arguments_exit_2_with_one_line(tmp_path, capsys):

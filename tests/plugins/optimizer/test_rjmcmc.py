@@ -10,7 +10,7 @@ import yaml
 
 from furniseg.core.energy import grid_pool
 from furniseg.core.pipeline import build_components
-from furniseg.core.registry import ENERGY_TERMS, MOVES, OPTIMIZERS, init_parameters
+from furniseg.core.registry import ENERGY, MOVES, OPTIMIZER, init_parameters
 
 CONF = Path(__file__).resolve().parents[3] / "furniseg" / "conf"
 
@@ -20,7 +20,7 @@ def load(group: str, option: str) -> dict:
 
 
 def terms_of(preset: str) -> list:
-    return build_components(load("energy", preset)["terms"], ENERGY_TERMS, "energy.terms")
+    return build_components(load("energy", preset)["terms"], ENERGY, "energy.terms")
 
 
 def default_moves() -> list:
@@ -29,7 +29,7 @@ def default_moves() -> list:
 
 def test_finds_the_hidden_grid_with_the_full_energy():
     pool, truth = grid_pool(0, seed=2)
-    opt = OPTIMIZERS.build(load("optimizer", "rjmcmc"))  # the default schedule
+    opt = OPTIMIZER.build(load("optimizer", "rjmcmc"))  # the default schedule
     sel = opt.select(pool, terms_of("full"), default_moves(), seed=0)
     assert sorted(sel.entries.tolist()) == truth.tolist()
     assert sel.info["backend"] == "fast"
@@ -51,8 +51,8 @@ def test_finds_the_hidden_grid_with_the_full_energy():
 def test_reference_and_fast_backends_select_the_same():
     pool, _ = grid_pool(2, seed=5)
     cfg = {**load("optimizer", "rjmcmc"), "alpha": 0.7, "steps_per_temp": 300}
-    fast = OPTIMIZERS.build({**cfg, "backend": "fast"})
-    ref = OPTIMIZERS.build({**cfg, "backend": "reference"})
+    fast = OPTIMIZER.build({**cfg, "backend": "fast"})
+    ref = OPTIMIZER.build({**cfg, "backend": "reference"})
     a = fast.select(pool, terms_of("full"), default_moves(), seed=1)
     b = ref.select(pool, terms_of("full"), default_moves(), seed=1)
     assert sorted(a.entries.tolist()) == sorted(b.entries.tolist())
@@ -62,7 +62,7 @@ def test_reference_and_fast_backends_select_the_same():
 
 def test_seeded_and_reproducible():
     pool, _ = grid_pool(3, seed=1)
-    opt = OPTIMIZERS.build(
+    opt = OPTIMIZER.build(
         {"name": "rjmcmc", "alpha": 0.7, "steps_per_temp": 200, "backend": "reference"}
     )
     a = opt.select(pool, terms_of("cover_overlap"), default_moves(), seed=3)
@@ -73,12 +73,12 @@ def test_seeded_and_reproducible():
 @pytest.mark.parametrize("option", ["rjmcmc", "rjmcmc_release"])
 def test_yaml_keys_are_parameters(option):
     cfg = load("optimizer", option)
-    cls = OPTIMIZERS.get(cfg.pop("name"))
+    cls = OPTIMIZER.get(cfg.pop("name"))
     assert set(cfg) <= set(init_parameters(cls))
 
 
 def test_release_schedule_is_the_release_one():
-    opt = OPTIMIZERS.build(load("optimizer", "rjmcmc_release"))
+    opt = OPTIMIZER.build(load("optimizer", "rjmcmc_release"))
     assert opt.schedule().n_proposals == pytest.approx(1.84e6, rel=0.01)
 
 
@@ -108,7 +108,7 @@ def test_empty_and_single_rectangle_pools(n):
         boxes=np.array([[0.0, 0.0, 50.0, 40.0]])[:n], probs=np.array([[0.2, 0.7, 0.1]])[:n],
         front_size=(40, 50),
     )  # fmt: skip
-    opt = OPTIMIZERS.build({"name": "rjmcmc", "alpha": 0.5, "steps_per_temp": 50})
+    opt = OPTIMIZER.build({"name": "rjmcmc", "alpha": 0.5, "steps_per_temp": 50})
     sel = opt.select(pool, terms_of("full"), default_moves(), seed=0)
     assert sel.entries.tolist() == ([] if n == 0 else [1])  # the one rectangle, best label
     assert "proposals_per_s" in sel.info and "acceptance_by_move" in sel.info

@@ -5,14 +5,14 @@ from __future__ import annotations
 from dataclasses import asdict
 
 from furniseg.core.interfaces import Dataset
-from furniseg.core.registry import DATASETS
+from furniseg.core.registry import DATA
 from furniseg.core.types import Sample
 from furniseg.data.cache import cached_set
 from furniseg.data.coco import load_dataset
 from furniseg.data.params import GeneratorParams
 
 
-@DATASETS.register("synthetic")
+@DATA.register("synthetic")
 class SyntheticDataset(Dataset):
     """Generated on first use into ``<cwd>/runs/datasets/synthetic-<key>/`` (key = hash of
     every generator parameter and the generator version), then read back by the same
