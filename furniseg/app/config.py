@@ -3,6 +3,7 @@ before any job starts, and for tests and tools that need a config)."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from importlib import resources
@@ -25,7 +26,7 @@ def group_options(group: str) -> list[str]:
 
 
 @contextmanager
-def _hydra_session() -> Iterator[Any]:
+def _hydra_session(overrides: Sequence[str] = ()) -> Iterator[Any]:
     """Hydra initialised on the shipped config tree for the body (any earlier global
     instance cleared first, and this one after); whatever the body raises other than a
     ConfigError becomes one, with its first line (Hydra and OmegaConf raise many types for
@@ -43,7 +44,7 @@ def _hydra_session() -> Iterator[Any]:
             except ConfigError:
                 raise
             except Exception as exc:
-                raise ConfigError(_first_line(exc)) from exc
+                raise ConfigError(_explain(exc, overrides)) from exc
     finally:
         GlobalHydra.instance().clear()
 
@@ -53,7 +54,7 @@ def compose(overrides: Sequence[str] = ()) -> dict[str, Any]:
     from hydra import compose as hcompose
     from omegaconf import OmegaConf
 
-    with _hydra_session():
+    with _hydra_session(overrides):
         cfg = hcompose("config", overrides=list(overrides))
         return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
 
@@ -61,6 +62,46 @@ def compose(overrides: Sequence[str] = ()) -> dict[str, Any]:
 def _first_line(exc: BaseException) -> str:
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
     return lines[0] if lines else type(exc).__name__
+
+
+def _explain(exc: BaseException, overrides: Sequence[str]) -> str:
+    """One line for Hydra's error about ``overrides`` that names the key or the option and
+    lists what is allowed (Hydra's first line, "Could not override 'data.nn'.", names neither
+    the reason nor the keys there are)."""
+    text = str(exc)
+    missing = re.search(r"Could not find '([^']+)/([^'/]+)'", text)
+    if missing:
+        group, option = missing.groups()
+        options = group_options(group)
+        if options:
+            return f"{group}={option}: no config {group}/{option}; {group} is one of: " + ", ".join(
+                options
+            )
+    cause = str(exc.__cause__ or "")
+    key = re.search(r"full_key: (\S+)", cause)
+    if key and "not in struct" in cause:
+        full = key.group(1)
+        parent = full.rpartition(".")[0]
+        others = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") != full]
+        allowed = _keys_at(parent, others)
+        if allowed is not None:
+            return f"{full}: no such key; allowed: {', '.join(allowed)}"
+    first = _first_line(exc)
+    return f"{first} ({_first_line(exc.__cause__)})" if exc.__cause__ else first
+
+
+def _keys_at(path: str, overrides: Sequence[str]) -> list[str] | None:
+    """The keys of the config node at ``path`` ("" for the top), composed with
+    ``overrides`` (inside a Hydra session); None when it does not compose."""
+    from hydra import compose as hcompose
+    from omegaconf import DictConfig, OmegaConf
+
+    try:
+        cfg = hcompose("config", overrides=list(overrides))
+        node = OmegaConf.select(cfg, path) if path else cfg
+    except Exception:
+        return None
+    return sorted(str(k) for k in node.keys()) if isinstance(node, DictConfig) else None
 
 
 def require_energy(cfg: dict[str, Any]) -> None:
@@ -76,7 +117,11 @@ def validate(cfg: dict[str, Any]) -> None:
     from furniseg.core.pipeline import Pipeline
 
     require_energy(cfg)
+    _check_sections(cfg)
     Pipeline(cfg)
+    for where in ("data", "test_data"):
+        if cfg.get(where):
+            _check_dataset(cfg[where], where)
     proto = cfg.get("protocol", {})
     if proto.get("name") == "cv":
         folds = proto.get("folds")
@@ -104,7 +149,7 @@ def expand_sweep(overrides: Sequence[str], multirun: bool = False) -> list[list[
     from hydra.types import RunMode
     from omegaconf import OmegaConf
 
-    with _hydra_session() as gh:
+    with _hydra_session(overrides) as gh:
         parser = OverridesParser.create(config_loader=gh.config_loader())
         parsed = parser.parse_overrides(list(overrides))
         fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
@@ -116,3 +161,44 @@ def expand_sweep(overrides: Sequence[str], multirun: bool = False) -> list[list[
         lines = [f"{k}={v}" for k, v in params.items()] + list(overrides)
         batches = BasicSweeper.split_arguments(parser.parse_overrides(lines), None)
         return [list(job) for batch in batches for job in batch]
+
+
+_DEFAULTS: dict[str, Any] = {}
+
+
+def _check_sections(cfg: dict[str, Any]) -> None:
+    """A section (a mapping in the shipped config: ``front``, ``protocol``, ...) given a
+    plain value, or a value given a mapping, is a config error that names the key; within a
+    config group's option (``edges``, ``data``, ...) the plugin checks its own parameters."""
+    if not _DEFAULTS:
+        _DEFAULTS.update(compose(["+energy=full"]))
+    for key, default in _DEFAULTS.items():
+        if key in cfg:
+            _check_shape(default, cfg[key], key, deep=not group_options(key))
+
+
+def _check_shape(default: Any, value: Any, where: str, deep: bool) -> None:
+    if isinstance(default, dict) and not isinstance(value, dict):
+        keys = ", ".join(sorted(default))
+        raise ConfigError(
+            f"{where}={value!r}: {where} is a section, not a value; set its keys as "
+            f"{where}.KEY=VALUE (keys: {keys})"
+        )
+    if not isinstance(default, dict) and isinstance(value, dict) and default is not None:
+        raise ConfigError(f"{where}: expected a value like {default!r}, got a section {value!r}")
+    if deep and isinstance(default, dict):
+        for k, d in default.items():
+            if k in value:
+                _check_shape(d, value[k], f"{where}.{k}", deep)
+
+
+def _check_dataset(node: dict[str, Any], where: str) -> None:
+    """The dataset plugin built and its parameters checked, nothing loaded: its errors name
+    the key in full (``data.n``), before any run is started."""
+    from furniseg.core.registry import DATA
+
+    ds = DATA.build(node, where=where)
+    try:
+        ds.check()
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.{exc}") from exc

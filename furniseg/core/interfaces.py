@@ -39,6 +39,10 @@ class Dataset(Plugin):
     def load(self) -> list[Sample]:
         raise NotImplementedError
 
+    def check(self) -> None:
+        """Optional: raise ConfigError (naming the parameter) for a value ``load`` would
+        refuse, without reading or generating anything; run before any run starts."""
+
 
 class EdgeDetector(Plugin):
     def detect(self, front: Front) -> EdgeMap:

@@ -108,17 +108,31 @@ def _run(*args, cwd=None):
             r"energy\.terms\.cover\.weight: expected a number",
         ),
         (("+energy=full", "seed=${nope}"), r"Interpolation key 'nope' not found"),
+        # the key and what is allowed, not Hydra's "Could not override 'data.nn'."
+        (("+energy=full", "data.nn=12"), r"^error: data\.nn: no such key; allowed: .*\bn\b.*seed"),
+        (("+energy=full", "edges=nosuch"), r"edges=nosuch: .*edges is one of: canny, forest$"),
+        (
+            ("+energy=full", "edges=canny", "edges.lowthreshold=3"),
+            r"edges\.lowthreshold: no such key; allowed: .*low_ratio",
+        ),
+        (("+energy=full", "seedd=1"), r"seedd: no such key; allowed: .*\bseed\b"),
+        # a section given a plain value, a value given a section
+        (("+energy=full", "front=auto"), r"front='auto': front is a section.*long_side"),
+        (("+energy=full", "+seed.x=1"), r"seed: expected a value like 0, got a section"),
+        # a dataset's own check, named in full, before any run exists
+        (("+energy=full", "data.n=-3"), r"^error: data\.n: must be >= 1 \(got -3\)$"),
     ],
 )
 def test_bad_config_exits_2_with_one_line(tmp_path, args, pattern):
     import re
 
-    out = _run(*args, f"hydra.run.dir={tmp_path}")
+    out = _run(*args, f"hydra.run.dir={tmp_path / 'hydra'}", cwd=tmp_path)
     assert out.returncode == 2, (out.returncode, out.stderr)
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, out.stderr
     assert re.search(pattern, lines[0]), lines[0]
     assert "Traceback" not in out.stderr
+    assert not (tmp_path / "runs").exists()  # checked before any MLflow run is made
 
 
 def test_expand_sweep_gives_every_job_of_a_sweep():

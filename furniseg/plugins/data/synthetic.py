@@ -52,5 +52,8 @@ class SyntheticDataset(Dataset):
         keys = set(asdict(GeneratorParams()))
         return GeneratorParams(**{k: v for k, v in vars(self).items() if k in keys})
 
+    def check(self) -> None:
+        self.params()  # GeneratorParams checks every value
+
     def load(self) -> list[Sample]:
         return load_dataset(cached_set(self.params(), self.cache_dir))
