@@ -2,8 +2,9 @@
 
 An IE is detected when a prediction matches it one-to-one with IoU > 0.65. The matching is
 an optimal assignment that first maximises the number of matches, then their total IoU
-(not greedy). Label accuracy is measured over detected IEs only, by true class; the
-combined score is ``structure/recall x mean label accuracy`` (reproduces the paper's
+(not greedy). Label accuracy is measured over detected IEs only, by true class (a class
+with true IEs of which none was detected scores 0 and counts in the mean); the combined
+score is ``structure/recall x mean label accuracy`` (reproduces the paper's
 RGB-D row: 0.799 x mean(0.993, 0.962, 0.988) = 0.78).
 """
 
@@ -64,6 +65,8 @@ class Counts:
     oracle_confusion: np.ndarray = field(
         default_factory=lambda: np.zeros((N_LABELS, N_LABELS), dtype=np.int64)
     )
+    # true elements by class, found or not: a class that is there and never found counts
+    gt_per_class: np.ndarray = field(default_factory=lambda: np.zeros(N_LABELS, dtype=np.int64))
     prop_initial_hits: int = 0
     prop_hits: int = 0
     pool_sizes: list[int] = field(default_factory=list)
@@ -86,6 +89,7 @@ class Counts:
         ):
             setattr(self, name, getattr(self, name) + getattr(other, name))
         self.confusion = self.confusion + other.confusion
+        self.gt_per_class = self.gt_per_class + other.gt_per_class
         self.oracle_confusion = self.oracle_confusion + other.oracle_confusion
         self.pool_sizes = self.pool_sizes + other.pool_sizes
         return self
@@ -101,6 +105,9 @@ def evaluate_image(
     """Structure and label counts of one image (boxes in one common frame)."""
     pi, gi = match(pred_boxes, gt_boxes, thr)
     c = Counts(n_pred=len(pred_boxes), n_gt=len(gt_boxes), tp=len(pi))
+    c.gt_per_class = np.bincount(
+        np.asarray(gt_labels, dtype=np.int64).ravel(), minlength=N_LABELS
+    ).astype(np.int64)[:N_LABELS]
     np.add.at(
         c.confusion,
         (np.asarray(gt_labels, dtype=np.int64)[gi], np.asarray(pred_labels, dtype=np.int64)[pi]),
@@ -159,8 +166,9 @@ def _ratio(num: int, den: int, empty: float) -> float:
 
 
 def metrics(c: Counts) -> dict[str, float]:
-    """The SPEC's metric keys from summed counts. Undefined values are left out (a class
-    with no detected IE has no label accuracy), never logged as NaN."""
+    """The metric keys (docs/reference.md) from summed counts. A class with true elements
+    has a label accuracy, 0 when none of them was found, and counts in the mean; a class
+    with no true element has none (left out, never logged as NaN)."""
     out: dict[str, float] = {}
     precision = _ratio(c.tp, c.n_pred, 1.0 if c.n_gt == 0 else 0.0)
     recall = _ratio(c.tp, c.n_gt, 1.0 if c.n_pred == 0 else 0.0)
@@ -172,8 +180,8 @@ def metrics(c: Counts) -> dict[str, float]:
     accs = []
     for i, name in enumerate(LABELS):
         n = int(c.confusion[i].sum())
-        if n:
-            acc = float(c.confusion[i, i] / n)
+        if n or c.gt_per_class[i]:
+            acc = float(c.confusion[i, i] / n) if n else 0.0
             out[f"label/acc_{name}"] = acc
             accs.append(acc)
         n = int(c.oracle_confusion[i].sum())

@@ -56,7 +56,8 @@ def counts_from_json(d: dict[str, Any]) -> ev.Counts:
     for f in dataclasses.fields(c):
         if f.name in d:
             v = d[f.name]
-            setattr(c, f.name, np.asarray(v, dtype=np.int64) if "confusion" in f.name else v)
+            array = "confusion" in f.name or f.name == "gt_per_class"
+            setattr(c, f.name, np.asarray(v, dtype=np.int64) if array else v)
     return c
 
 

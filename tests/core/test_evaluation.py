@@ -52,8 +52,27 @@ def test_empty_predictions():
         and m["structure/precision"] == 0.0
         and m["structure/f1"] == 0.0
     )
-    assert "label/acc_door" not in m  # undefined, not logged as NaN
+    # every class is there and none was found: each scores 0 (not left out of the mean)
+    assert m["label/acc_door"] == 0.0 and m["label/acc_mean"] == 0.0
     assert m["segmentation/combined"] == 0.0
+
+
+def test_a_class_never_found_counts_in_the_mean_and_one_absent_does_not():
+    # door and drawer found with the right labels, the shelf missed: mean of 1, 1, 0
+    m = ev.metrics(ev.evaluate_image(GT[:2], GL[:2], GT, GL))
+    assert m["label/acc_shelf"] == 0.0
+    assert m["label/acc_mean"] == pytest.approx(2 / 3)
+    assert m["segmentation/combined"] == pytest.approx(2 / 3 * 2 / 3)
+    # no shelf in the ground truth at all: it has no accuracy and the mean is of two
+    m = ev.metrics(ev.evaluate_image(GT[:2], GL[:2], GT[:2], GL[:2]))
+    assert "label/acc_shelf" not in m and m["label/acc_mean"] == 1.0
+    # summed over images, and through the JSON records predict writes
+    from furniseg.predict.outputs import counts_from_json, counts_to_json
+
+    c = ev.evaluate_image(GT[:2], GL[:2], GT, GL)
+    c += ev.evaluate_image(GT, GL, GT, GL)
+    assert list(c.gt_per_class) == [2, 2, 2]
+    assert ev.metrics(counts_from_json(counts_to_json(c))) == ev.metrics(c)
 
 
 def test_empty_ground_truth():
