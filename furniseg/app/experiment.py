@@ -267,6 +267,7 @@ class Recorder:
         self.out = out
         out.mkdir(parents=True, exist_ok=True)
         self.pred_file = (out / "predictions.jsonl").open("a")
+        self.model_dir: Path | None = None  # where protocol=full saved its model
         self.pictures = (n_pictures, n_traces)
         self.traces: list[tuple[str, list[float]]] = []
         self.per_image_s: list[float] = []
@@ -327,7 +328,7 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         run.log_metrics(result)
         (out / "metrics.json").write_text(json.dumps(result, indent=2, sort_keys=True))
         status = "FINISHED"
-        print(summary_table(result, cfg, run.id), file=stream)
+        print(summary_table(result, cfg, run.id, rec.model_dir), file=stream)
         return result
     except KeyboardInterrupt:
         status = "KILLED"
@@ -398,6 +399,7 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
         save_model(last_pipe, model_dir)
         run.log_artifacts(model_dir, "model")
         run.set_tags({"furniseg.model_dir": str(model_dir)})
+        rec.model_dir = model_dir
     return result
 
 

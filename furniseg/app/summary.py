@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 PAPER = {
@@ -26,7 +27,23 @@ def _fmt(v: float | None) -> str:
     return "  -  " if v is None else f"{100 * v:5.1f}"
 
 
-def summary_table(m: Mapping[str, float], cfg: Mapping[str, Any], run_id: str) -> str:
+def summary_table(
+    m: Mapping[str, float], cfg: Mapping[str, Any], run_id: str, model_dir: Path | None = None
+) -> str:
+    """The paper's table with this run's row; for ``protocol=full`` (nothing held out, so
+    no score) where the model went and the command that segments new images with it."""
+    if cfg.get("protocol", {}).get("name") == "full":
+        lines = [
+            "protocol=full: trained on every image of data (none held out, so no score)",
+            f"model: {model_dir}" if model_dir else "model: not saved",
+            f"MLflow run: {run_id}",
+        ]
+        if model_dir:
+            lines.append(
+                f"segment your own images: python -m furniseg.predict model={model_dir} "
+                "input=PHOTO_OR_FOLDER [front=x1,y1,x2,y2,x3,y3,x4,y4]"
+            )
+        return "\n".join(lines)
     depth = "RGB-D" if cfg.get("depth", {}).get("enabled") else "RGB"
     name = f"furniseg {cfg.get('optimizer', {}).get('name', '?')}, {depth}"
     width = max(len(name), max(len(k) for k in PAPER)) + 2

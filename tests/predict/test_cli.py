@@ -138,8 +138,12 @@ def test_round_trip_train_full_then_predict_a_new_set(tmp_path, monkeypatch):
     fast = ["optimizer.steps_per_temp=100", "optimizer.alpha=0.9", "data.n=12"]
     r = cli("+energy=full", "protocol=full", *fast, cwd=tmp_path, module="furniseg")
     assert r.returncode == 0, r.stderr[-2000:]
-    run_id = r.stdout.strip().splitlines()[-1].split()[-1]
+    lines = r.stdout.strip().splitlines()
+    (run_id,) = [ln.split()[-1] for ln in lines if ln.startswith("MLflow run: ")]
     assert len(run_id) == 32
+    # it says where the model is and how to segment new images with it
+    assert f"model: {tmp_path / 'runs' / 'models' / run_id}" in lines
+    assert lines[-1].startswith("segment your own images: python -m furniseg.predict model=")
     r = cli(f"out={tmp_path / 'newset'}", "n=4", "seed=7", cwd=tmp_path, module="furniseg.datagen")
     assert r.returncode == 0, r.stderr
     r = cli(
