@@ -50,7 +50,9 @@ SWEEP_TAG = "furniseg.sweep"
 
 
 def quiet_mlflow() -> None:
-    """Telemetry off and no interactive prompts (tests and CI)."""
+    """Telemetry off, no interactive prompts (tests and CI) and no progress bar per artifact
+    downloaded (furniseg.compare reads one per run)."""
+    os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
     os.environ.setdefault("DO_NOT_TRACK", "true")
     os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")

@@ -261,3 +261,27 @@ def test_runs_from_different_machines_are_flagged(tmp_path: Path) -> None:
     (row,) = cells(rep.markdown, "machine cpu")
     assert sorted(row[1:]) == ["AMD EPYC", "Intel(R) Xeon(R) Platinum 8375C"]
     assert not cells(rep.markdown, "opencv")
+
+
+def test_without_a_sweep_the_latest_runs_are_compared(tmp_path: Path) -> None:
+    """No sweep and no experiment named: the latest top-level runs of the experiment used
+    last, and a run left out says why (a protocol=full run has no held-out score)."""
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    old = Run(uri, "older", name="old", tags={"furniseg.overrides": "seed=9"})
+    old.log_metrics(KNOWN["full"][3])
+    old.end("FINISHED")
+    ids = []
+    for i in range(2):
+        run = Run(uri, "furniseg", name=f"run{i}", tags={"furniseg.overrides": f"seed={i}"})
+        run.log_params({"optimizer.name": "rjmcmc", "depth.enabled": "True"})
+        run.log_metrics(KNOWN["full"][3])
+        run.end("FINISHED")
+        ids.append(run.id)
+    full = Run(uri, "furniseg", name="full", tags={"furniseg.protocol": "full"})
+    full.end("FINISHED")
+    rep = compare(out=tmp_path / "out", tracking_uri=uri, overlays=0)
+    assert rep.selection.parent_id is None and rep.selection.experiment == "furniseg"
+    assert [r.run_id for r in rep.selection.rows] == ids  # oldest first
+    assert [r.label for r in rep.selection.rows] == ["seed=0", "seed=1"]
+    assert "its latest 2 run(s) (no sweep)" in rep.markdown.splitlines()[0]
+    assert f"1 run(s) left out: {full.id} (protocol=full: no held-out score)" in rep.markdown

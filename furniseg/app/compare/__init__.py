@@ -83,7 +83,11 @@ def compare(
         confusions = _confusions(cl, rows, Path(tmp))
         shown = _overlays(cl, rows, Path(tmp), folder, overlays)
     title = f"## furniseg comparison: experiment {sel.experiment!r}" + (
-        f", sweep {sel.parent_id}" if sel.parent_id else ""
+        f", sweep {sel.parent_id}"
+        if sel.parent_id
+        else f", its latest {len(rows)} run(s) (no sweep)"
+        if sel.latest
+        else ""
     )
     md = (
         "\n\n".join(
@@ -100,7 +104,8 @@ def compare(
         + "\n"
     )
     if sel.skipped:
-        md += f"\n{len(sel.skipped)} run(s) without a finished result left out: {', '.join(sel.skipped)}\n"
+        why = ", ".join(f"{i} ({sel.why.get(i, 'no score')})" for i in sel.skipped)
+        md += f"\n{len(sel.skipped)} run(s) left out: {why}\n"
     (folder / "tables.md").write_text(md)
     fig6 = charts.fig6_png(folder / "fig6_energy.png", rows)
     if confusions:

@@ -69,7 +69,9 @@ class Selection:
     experiment: str
     parent_id: str | None
     rows: list[RunRow] = field(default_factory=list)
-    skipped: list[str] = field(default_factory=list)  # ids of children without metrics
+    skipped: list[str] = field(default_factory=list)  # ids of runs without a score
+    why: dict[str, str] = field(default_factory=dict)  # run id -> why it was left out
+    latest: bool = False  # no sweep: the latest top-level runs of the experiment
 
 
 def _experiments(cl, name: str | None) -> list[Any]:
@@ -116,9 +118,38 @@ def distinguishing_labels(runs: list[Any]) -> list[str]:
     return labels
 
 
+#: how many of the latest runs are compared when there is no sweep
+LATEST = 20
+
+
+def _latest_used(cl, exps: list[Any]) -> Any | None:
+    """The experiment whose latest run started last (None without runs)."""
+    best, start = None, -1
+    for e in exps:
+        found = retrying(
+            cl.search_runs,
+            [e.experiment_id],
+            "",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
+        if found and (found[0].info.start_time or 0) > start:
+            best, start = e, found[0].info.start_time or 0
+    return best
+
+
+def _why_left_out(run: Any) -> str:
+    if run.info.status != "FINISHED":
+        return run.info.status
+    if run.data.tags.get("furniseg.protocol") == "full":
+        return "protocol=full: no held-out score"
+    return "no score"
+
+
 def select(cl, experiment: str | None = None, parent: str | None = None) -> Selection:
     """The children of ``parent``, else of the latest sweep (in ``experiment`` or in all),
-    else every top-level finished run of ``experiment``. Raises InputError on nothing."""
+    else the latest :data:`LATEST` top-level finished runs of ``experiment`` (or of the
+    experiment used last). Raises InputError on nothing to compare."""
     from mlflow.exceptions import MlflowException
 
     if parent:
@@ -140,23 +171,25 @@ def select(cl, experiment: str | None = None, parent: str | None = None) -> Sele
         exp_name = retrying(cl.get_experiment, exp_id).name
     else:
         exps = _experiments(cl, experiment)
-        if not experiment or not exps:
+        exp = exps[0] if experiment else _latest_used(cl, exps)
+        if exp is None:
             raise InputError(
-                "no sweep runs found (run `python -m furniseg -m ...` first, "
-                "or pass experiment=NAME / parent=RUN_ID)"
+                "no runs to compare (run `python -m furniseg +energy=full` or a sweep with -m "
+                "first, or pass experiment=NAME / parent=RUN_ID)"
             )
         runs = [
             r
             for r in retrying(
                 cl.search_runs,
-                [exps[0].experiment_id],
+                [exp.experiment_id],
                 "attributes.status = 'FINISHED'",
-                order_by=["attributes.start_time ASC"],
+                order_by=["attributes.start_time DESC"],
                 max_results=50000,
             )
             if "mlflow.parentRunId" not in r.data.tags and r.data.tags.get(SWEEP_TAG) != "true"
         ]
-        exp_name = exps[0].name
+        runs = runs[:LATEST][::-1]  # the latest runs, oldest first
+        exp_name = exp.name
     where = f"parent run {prun.info.run_id}" if prun is not None else f"experiment {exp_name!r}"
     good = [
         r
@@ -166,10 +199,13 @@ def select(cl, experiment: str | None = None, parent: str | None = None) -> Sele
     if not good:
         raise InputError(f"no finished runs with metrics in {where} ({len(runs)} runs in all)")
     good_ids = {r.info.run_id for r in good}
+    left = [r for r in runs if r.info.run_id not in good_ids]
     sel = Selection(
         exp_name,
         prun.info.run_id if prun is not None else None,
-        skipped=[r.info.run_id for r in runs if r.info.run_id not in good_ids],
+        skipped=[r.info.run_id for r in left],
+        why={r.info.run_id: _why_left_out(r) for r in left},
+        latest=prun is None,
     )
     for r, label in zip(good, distinguishing_labels(good), strict=True):
         sel.rows.append(
