@@ -39,3 +39,31 @@ hydra:
   callbacks:
     mlflow_sweep:
       _target_: furniseg.app.sweep.SweepCallback
+  help:                 # python -m furniseg --help
+    app_name: furniseg
+    header: |-
+      furniseg: segment the front of modular furniture (wardrobes, kitchen units, chests,
+      lockers) into its doors, drawers and open shelves, from an RGB image and a depth map
+      when there is one (Badami et al., WACV 2017: rjMCMC over line-pair rectangles).
+    footer: |-
+      Other commands (each takes --help):
+        python -m furniseg.predict model=RUN_OR_DIR input=PHOTO_OR_FOLDER   segment your own images
+        python -m furniseg.compare                                          the tables of a sweep
+        python -m furniseg.datagen out=DIR n=N                              write the built-in set
+      Hydra's own flags: --hydra-help. Manual: README.md and docs/.
+    template: |-
+      ${hydra.help.header}
+
+      Usage:
+        python -m furniseg +energy=PRESET [GROUP=OPTION ...] [KEY=VALUE ...]
+        python -m furniseg +energy=full depth=on                  the main job (4-fold cv, MLflow)
+        python -m furniseg -m +energy=cover,full depth=on,off     a sweep, one job per combination
+        python -m furniseg +experiment=energy_ablation            a named sweep
+      +energy=PRESET is required (the energy's terms and weights).
+
+      == Config groups (GROUP=OPTION) ==
+      $APP_CONFIG_GROUPS
+
+      == Config (any KEY=VALUE; a plugin's parameters under its group's name) ==
+      $CONFIG
+      ${hydra.help.footer}

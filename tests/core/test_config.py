@@ -170,3 +170,15 @@ def test_a_sweep_with_one_bad_job_starts_none(tmp_path, args, pattern):
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
     assert list(tmp_path.iterdir()) == []  # no run directory, no MLflow store: nothing ran
+
+
+def test_help_says_what_furniseg_is_and_names_the_other_commands(tmp_path):
+    out = _run("--help", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    assert text.startswith("furniseg: segment the front of modular furniture")
+    assert "+energy=PRESET is required" in text
+    assert "edges: canny, forest" in text  # the config groups and their options
+    for command in ("furniseg.predict", "furniseg.compare", "furniseg.datagen"):
+        assert f"python -m {command}" in text
+    assert not (tmp_path / "runs").exists()
