@@ -22,7 +22,7 @@ from furniseg.app.parallel import WorkerDied, ordered_map, resolve_n_jobs, worke
 from furniseg.app.results import coco_results, element_records
 from furniseg.app.signals import interrupt_in, terminated
 from furniseg.app.summary import summary_table
-from furniseg.app.tracking import Run, flatten, hydra_overrides, sweep_parent_id
+from furniseg.app.tracking import Run, flatten, hydra_overrides, run_name, sweep_parent_id
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError
@@ -301,7 +301,7 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
     run = Run(
         tr.get("uri"),
         tr.get("experiment", "furniseg"),
-        name=" ".join(overrides) or "default",
+        name=run_name(overrides, bool(cfg.get("depth", {}).get("enabled"))),
         tags={
             "furniseg.overrides": " ".join(overrides)[:5000],
             "furniseg.protocol": cfg["protocol"]["name"],

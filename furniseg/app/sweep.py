@@ -31,7 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from furniseg.app.parallel import JOB_CORES_ENV, SWEEP_JOBS_ENV, cores_per_job, usable_cores
 from furniseg.app.signals import WORKER_OF_ENV, stop_on_sigterm, stop_once_on_sigint
-from furniseg.app.tracking import PARENT_ENV, PARENT_FILE, SWEEP_TAG, Run, retrying
+from furniseg.app.tracking import PARENT_ENV, PARENT_FILE, SWEEP_TAG, Run, retrying, run_name
 
 
 def runs_jobs_in_children(config: DictConfig) -> bool:
@@ -102,7 +102,7 @@ class SweepCallback(Callback):
         self.run = Run(
             self.uri,
             tr.get("experiment", "furniseg"),
-            name="sweep: " + " ".join(overrides),
+            name="sweep " + run_name(overrides, limit=54),
             tags=tags,
         )
         sweep_dir = Path(str(config.hydra.sweep.dir))

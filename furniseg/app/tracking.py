@@ -291,3 +291,22 @@ def hydra_overrides() -> list[str]:
         return list(HydraConfig.get().overrides.task)
     except ValueError:
         return []
+
+
+def run_name(overrides: list[str], depth: bool | None = None, limit: int = 60) -> str:
+    """A short readable MLflow run name from the command line: the energy preset first,
+    then RGB-D or RGB, then the other overrides with paths cut to their last part, at most
+    ``limit`` characters ('full rgbd data.n=12 protocol.folds=2'). The whole command line
+    stays in the tag ``furniseg.overrides``."""
+    energy, rest = None, []
+    for o in overrides:
+        key, _, value = o.lstrip("+~").partition("=")
+        if key == "energy":
+            energy = value
+        elif key == "depth":
+            depth = value == "on" if value in ("on", "off") else depth
+        elif not key.startswith("hydra"):
+            rest.append(f"{key}={Path(value).name if '/' in value else value}")
+    head = [energy or "default"] + ([] if depth is None else ["rgbd" if depth else "rgb"])
+    name = " ".join(head + rest)
+    return name if len(name) <= limit else name[: limit - 1].rstrip() + "…"
