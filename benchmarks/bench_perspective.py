@@ -8,7 +8,7 @@ The built-in generator only makes fronts parallel to the image plane. This bench
 warps each with a random keystone homography (one vertical side shortened by a share of
 the height drawn from ``--keystone``, the top narrowed by up to half that share: a camera
 looking at the front from the side and from above), and writes two datasets in the
-SPEC's layout: the warped one, with its ``front_quad`` and every annotation box moved as
+dataset layout: the warped one, with its ``front_quad`` and every annotation box moved as
 an annotator would draw them (the axis-aligned bounds of the warped element), and the
 plain one (the same images, unwarped). Then it runs the real command ``python -m
 furniseg +energy=full data=coco data.root=...`` (4-fold) on each, in this order, and prints

@@ -5,7 +5,7 @@ label, element size, camera distance and furniture type.
                                     [--seams]
 
 Reads the run's ``predictions.jsonl`` (every test image of every fold, as the experiment
-runner writes it) and the test set's ``annotations.json`` (the SPEC's layout). The dataset
+runner writes it) and the test set's ``annotations.json`` (the dataset layout). The dataset
 is found from the run's ``config.json`` (``data=synthetic``: its cache folder under
 ``runs/datasets/`` of the current directory or ``data.cache_dir``; ``data=coco``:
 ``data.root``; ``protocol=transfer``: ``test_data.root``) unless ``--root`` names it.

@@ -1,4 +1,4 @@
-"""Shared command-line behaviour: exit codes and one-line errors (SPEC).
+"""Shared command-line behaviour: exit codes and one-line errors (docs/reference.md).
 
 0 success; 2 bad input or bad config (one line on stderr, no traceback unless
 HYDRA_FULL_ERROR=1); 1 an internal error; 130 interrupted by Ctrl-C (SIGINT), 143 by SIGTERM

@@ -340,7 +340,7 @@ def load_folder(folder: str | os.PathLike[str]) -> Any:
 
 
 def default_tracking_uri() -> str:
-    """``MLFLOW_TRACKING_URI`` or the SPEC's default ``sqlite:///<cwd>/runs/mlflow.db``."""
+    """``MLFLOW_TRACKING_URI`` or the default (docs/reference.md) ``sqlite:///<cwd>/runs/mlflow.db``."""
     return os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{Path.cwd() / 'runs' / 'mlflow.db'}"
 
 

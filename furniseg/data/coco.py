@@ -1,4 +1,4 @@
-"""The dataset layout of the SPEC: COCO ``annotations.json`` plus ``rgb/`` and ``depth/``.
+"""The dataset layout (docs/reference.md): COCO ``annotations.json`` plus ``rgb/`` and ``depth/``.
 
 ``write_dataset`` writes samples; ``load_dataset`` reads any folder in the layout and stops
 at the first problem with one :class:`InputError` naming the file and what is wrong.

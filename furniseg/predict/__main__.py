@@ -1,4 +1,4 @@
-"""Entry point of ``python -m furniseg.predict`` (exit codes: SPEC)."""
+"""Entry point of ``python -m furniseg.predict`` (exit codes: docs/reference.md)."""
 
 import sys
 

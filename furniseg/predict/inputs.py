@@ -1,4 +1,4 @@
-"""What to segment: one image, a folder of images, or a dataset in the SPEC layout.
+"""What to segment: one image, a folder of images, or a dataset in the dataset layout.
 
 Depth files are matched to images by stem, from ``depth=`` (a folder, or a file for a single
 image) or else the ``depth`` folder next to the images' folder (``rgb/../depth``). A dataset
@@ -121,7 +121,7 @@ def _category_labels(coco: dict[str, Any], where: str) -> dict[int, int]:
 
 
 def read_dataset(root: Path, depth_arg: Path | None = None) -> Inputs:
-    """Items of a dataset in the SPEC layout; a bad entry becomes an item with an error."""
+    """Items of a dataset in the dataset layout; a bad entry becomes an item with an error."""
     where = f"{root / 'annotations.json'}"
     try:
         coco = json.loads((root / "annotations.json").read_text())

@@ -1,4 +1,4 @@
-"""Predict outputs, written as each image finishes (SPEC: what was computed is kept).
+"""Predict outputs, written as each image finishes (docs/reference.md: what was computed is kept).
 
 ``OUT/elements/<stem>.json``  one record per image: elements (image box, label, the three
                               label probabilities, confidence where the optimizer gives it,
@@ -7,7 +7,7 @@
                               rectified front
 ``OUT/predictions_coco.json`` COCO results of every finished image (rewritten each time)
 ``OUT/images.json``           the COCO ``images``/``categories`` the results refer to
-``OUT/metrics.json``          datasets only: the SPEC's metrics over the finished images
+``OUT/metrics.json``          datasets only: the metrics of docs/reference.md over the finished images
 
 Every file is written to a temporary name and renamed, so an interrupt never leaves a
 half-written file; a record's presence means its image is done.

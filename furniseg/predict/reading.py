@@ -1,5 +1,5 @@
 """Validated reading of user images and depth maps: every problem is one InputError line
-naming the file and what is wrong (SPEC: exit codes and bad input).
+naming the file and what is wrong (docs/reference.md: exit codes and bad input).
 
 Policy (documented in the README):
 

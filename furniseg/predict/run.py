@@ -1,5 +1,5 @@
 """The predict batch: every image is read, checked, segmented and written on its own, so
-one bad file costs one line and the batch goes on (SPEC: exit codes and bad input)."""
+one bad file costs one line and the batch goes on (docs/reference.md: exit codes and bad input)."""
 
 from __future__ import annotations
 

@@ -22,7 +22,7 @@ def xywh(x0: float, y0: float, x1: float, y1: float) -> list[float]:
 
 
 def write_run(tmp: Path) -> tuple[Path, Path]:
-    """A two-image test set (SPEC layout, annotations only) and a run that merges image 1's
+    """A two-image test set (the dataset layout, annotations only) and a run that merges image 1's
     two drawers, finds its door, and misses image 2's small drawer entirely."""
     root = tmp / "data"
     root.mkdir()

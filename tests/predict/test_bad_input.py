@@ -1,4 +1,4 @@
-"""Bad input (SPEC: exit codes): one clear line per bad file naming it and the problem,
+"""Bad input (docs/reference.md: exit codes): one clear line per bad file naming it and the problem,
 the batch goes on, the end says how many failed, exit 2. Accepted oddities convert."""
 
 from __future__ import annotations

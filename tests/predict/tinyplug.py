@@ -280,7 +280,7 @@ def furniture(seed: int, h: int = 120, w: int = 160, quad: bool = True) -> Sampl
 
 
 def write_dataset(root: Path, samples: Sequence[Sample], depth: bool = True) -> Path:
-    """The SPEC layout: rgb/<stem>.png, depth/<stem>.png (16-bit mm), annotations.json."""
+    """The dataset layout: rgb/<stem>.png, depth/<stem>.png (16-bit mm), annotations.json."""
     (root / "rgb").mkdir(parents=True, exist_ok=True)
     images, anns = [], []
     for s in samples:

@@ -1,4 +1,4 @@
-# The release's energy as coded (METHOD_NOTES): the six terms, E_w the mean of 1 - p,
+# The release's energy as coded (the authors' release): the six terms, E_w the mean of 1 - p,
 # E_s = -K/10 (+0.25 when K = 1). For comparison with +energy=full (our measured changes).
 terms:
   cover: {weight: 1.0}

@@ -1,4 +1,4 @@
-"""``data=coco data.root=DIR``: any folder in the SPEC's dataset layout."""
+"""``data=coco data.root=DIR``: any folder in the dataset layout (docs/reference.md)."""
 
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ class Birth(MoveKernel):
 
     Proposal ratio (Jacobian 1): q_D(S | S*) / q_B(S* | S) = (1 / (k + 1)) / (1 / B(S))
     = 3 (N - k) / (k + 1). With the pool counted in entries (3N of them) this is the
-    METHOD_NOTES' (N_e - k) / (k + 1) restricted to entries of free rectangles; the paper's
+    release's (N_e - k) / (k + 1) restricted to entries of free rectangles; the paper's
     Eq. 15 prints (N - k) / k, which is off by one in the denominator (the reverse death
     chooses among the k + 1 elements of S*).
     """
