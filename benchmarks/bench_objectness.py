@@ -93,21 +93,21 @@ VARIANTS = {
     "+ pool context, depth steps, 1 copy": {"steps": True, "copies": 1},
     "+ pool context, handles, 1 copy": {"handles": True, "copies": 1},
     "+ pool context, handles, 60k rows": {"handles": True, "max_rows": 60000},
-    # more of the ~120,000 pool rows (session 8: the fits are a third cheaper, binned.py)
+    # more of the ~120,000 pool rows (the fits are a third cheaper, binned.py)
     "+ pool context, 60k rows": {"max_rows": 60000},
     "+ pool context, 80k rows": {"max_rows": 80000},
     "+ pool context, 1 copy, 80k rows": {"copies": 1, "max_rows": 80000},
     "+ pool context, 500 trees": {"iterations": 500},
     "+ pool context, 600 trees, lr 0.05": {"iterations": 600, "learning_rate": 0.05},
     # cues read from the learned edge map (held-out: the fold's edge stage never saw the
-    # image); the default since session 7, so "(default)" above has them
+    # image); a default, so "(default)" above has them
     "+ pool context, no edge cues": {"edge_cues": False},
     "+ pool context, edge cues": {"edge_cues": True},
     # with depth: how far behind its nearest surroundings the rest of them lie (a box cut
-    # inside an open shelf has the same cavity beyond one side); the default since session 9
+    # inside an open shelf has the same cavity beyond one side); a default
     "+ pool context, no recess": {"recess": False},
     "+ pool context, recess": {"recess": True},
-    # session 10: how large a box is (relative to the front) left out of the shape cues
+    # how large a box is (relative to the front) left out of the shape cues
     "+ pool context, scale-free shape": {"shape": "scale_free"},
     "+ pool context, no shape": {"shape": "none"},
 }

@@ -6,7 +6,7 @@ pipeline reaches the workers.
 Fits the configured pipeline (``+energy=full``) on ``--train`` built-in images, then
 predicts ``--test`` others three ways, side by side in one run: in this process; with
 joblib shipping the pipeline with every task batch (how ``predict_many`` worked before
-``app.parallel``); and with ``core.parallel.ordered_map``, whose spawned workers receive
+``app.parallel``); and with ``app.parallel.ordered_map``, whose spawned workers receive
 the pipeline once. Prints wall seconds, images per second, the speed-up over serial and
 the pickled pipeline's size, and checks that all three give the same elements.
 """

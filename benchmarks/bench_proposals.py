@@ -7,8 +7,8 @@ size, edges/f1 and seconds per image, for depth on and off (issue 4's targets).
         [--misses]
 
 Recall counts a true IE as found when some proposal has IoU > 0.65 with it; edges/f1 is the
-run's metric (pixels pooled over all test images; before session 5 this benchmark printed
-the mean of per-image F-measures without the front's outline, 0.07 higher). Times are per
+run's metric (pixels pooled over all test images; the mean of per-image F-measures without
+the front's outline is 0.07 higher). Times are per
 image on one core: CPU seconds of this process (wall-clock is printed too; the machine is
 shared, so wall time is noisy). ``--perturb`` also scores the test fronts after extra
 blur, noise and contrast loss the models never saw in training (robustness, not tuning).

@@ -15,7 +15,7 @@ re-weighed, its objectness scored afresh (the second stage reads the new boxes' 
 too), and selected with the same chain seed. Printed per fold and over all folds: boxes
 added per front, true elements with a pool box at IoU > 0.65, precision, recall, F1 and
 combined of the selection (the image frame, as the run's metrics). The unchanged pools give
-the main job's own figures. docs/objectness.md ("Session 24") has the measurement.
+the main job's own figures. docs/objectness.md has the measurement.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ last columns of a row, a SIMD tail), the HSV conversion and ``warpPerspective`` 
 MLflow run is tagged with these versions (``furniseg.lib.<name>``) and every saved model
 records them in ``model.json``: two runs are comparable to the digit only when their tags
 agree. The machine matters too: the same pinned install gave F1 87.1 / combined 79.5 on one
-machine and 85.5 / 77.7 on an AVX2-only AMD EPYC (session 23), as libraries pick their SIMD
+machine and 85.5 / 77.7 on an AVX2-only AMD EPYC (docs/results.md), as libraries pick their SIMD
 code paths (and the C library its maths) at run time. So runs are also tagged with the CPU
 model, its widest vector extension and the C library (``furniseg.machine.<name>``).
 """

@@ -1,9 +1,11 @@
-"""``python -m furniseg.compare [experiment=NAME] [parent=RUN_ID] [out=DIR] [tracking_uri=URI]``
+"""``python -m furniseg.compare [experiment=NAME] [parent=RUN_ID] [out=DIR] [tracking_uri=URI]
+[overlays=4]``
 
 Compares the children of the sweep ``parent`` (default: the latest sweep, in experiment
-NAME when given, else in any experiment), prints the tables and says where it wrote them.
-The tracking URI is ``tracking_uri=``, else ``MLFLOW_TRACKING_URI``, else
-``sqlite:///<cwd>/runs/mlflow.db``. No runs: one line on stderr, exit code 2.
+NAME when given, else in any experiment); without a sweep, the latest top-level finished
+runs of NAME (or of the experiment used last). Prints the tables and says where it wrote
+them. The tracking URI is ``tracking_uri=``, else ``MLFLOW_TRACKING_URI``, else
+``sqlite:///<cwd>/runs/mlflow.db``. Nothing to compare: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ merge_offset_tol: 0.04     # centre offset across the merge direction (release: 
 merge_max_gap: 0.08        # gap (or overlap) between the two (release: 40 px)
 max_new: 500               # cap on added rectangles (0 = none)
 split_intervals: false      # true: every span between cuts (measured: no gain here)
-split_ridge: true          # split histogram also counts thin dark/bright gap lines (edges/ridge.py)
+split_ridge: true          # split histogram also counts thin dark/bright gap lines (furniseg/ops/images.py)
 ridge_sigma: 2.0           # px: Gaussian scale of the second derivative (2.0 survives blur better than 1.0)
 ridge_k: 5.0               # ridge = |d2I| >= k x its image median, a local max across the line
 repeat: true               # propose the same-size twins of every box (augment/repeat.py)

@@ -17,7 +17,7 @@ max_candidates: 0.25       # at most this share of the front goes through a fore
 with_canny: true           # OR Canny into the map for the acceptance test (as the release)
 canny_scales: [0.75, 1.3]
 border: 1
-ridge_sigma: 2.0           # px: scale of the gap-line (ridge) layer, edges/ridge.py
+ridge_sigma: 2.0           # px: scale of the gap-line (ridge) layer, furniseg/ops/images.py
 ridge_k: 5.0               # ridge = |d2I| >= k x its median (0 = no ridge layer)
 seed: 0
 merge_held_out: true       # with objectness.edge_cues: this forest is the held-out half forests' trees (tree i from half i mod 2), not a third forest grown on all fronts (edges/forest.py)

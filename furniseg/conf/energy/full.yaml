@@ -4,11 +4,11 @@
 #   weight p(l | r, I) x objectness, so a rectangle the objectness stage doubts is not
 #   worth adding; the paper's mean is scale-free in K and cannot refuse one. With oracle
 #   objectness the sum (offset 0.6) reaches F1 0.93 (the pool's ceiling), the mean
-#   0.73-0.82. 0.6 until session 11, 0.55 until session 17; on the main job's pools of
+#   0.73-0.82. On the main job's pools of
 #   seeds 0-2 (benchmarks/bench_pipeline.py --seeds 2, the same pools for every offset)
 #   F1 is flat from 0.35 to 0.5 (85.0-85.2) and combined rises as the offset falls:
 #   0.45 gives combined 77.1 against 76.3 at 0.55 (every seed up), precision -0.3
-#   (docs/selection.md, "Session 17").
+#   (docs/selection.md).
 # * E_s (Eq. 11) divisor -100: a small cost per element (+K/100, +0.25 when K = 1) instead
 #   of the release's reward -K/10, which paid for every cut of a door into pieces.
 # +energy=paper is the release's energy, unchanged.

@@ -13,4 +13,4 @@ rank: min                  # order under the cap: weakest side, then larger (mea
 cross_max: 0.0             # > 0: rectangles cut through by an interior line (>= this near-edge
                            # share across: unions) go after all others. 0.9 with cluster_iou 0.8,
                            # min_border_fraction 0.55: recall 0.941 -> 0.951 but selection F1
-                           # -0.03 (docs/proposals.md, session 4), so off by default
+                           # -0.03 (docs/proposals.md), so off by default

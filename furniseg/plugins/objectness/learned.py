@@ -198,7 +198,7 @@ class LearnedObjectness(Objectness):
     second stage over the pool's relations (off: one stage), ``rounds`` how many context
     stages (2: a third stage re-reads the pool's relations from the second's scores),
     ``repeats`` adds each box's repeats (same-size aligned neighbours, ``context.py``) to
-    the context stages' cues (off: +0.3 F1 over three seeds, session 16); ``steps`` adds the
+    the context stages' cues (off: +0.3 F1 over three seeds); ``steps`` adds the
     signed depth steps at the sides (with depth), ``recess`` (with depth) how far behind the
     nearest of its surroundings the others and the box itself lie (``cues.depth_recess``;
     off in the constructor so that models saved before it score as before, on in the YAML),
@@ -207,7 +207,7 @@ class LearnedObjectness(Objectness):
     favour is learned), ``handles`` the handle layout inside the box, ``through`` every
     map's strongest line running through the box to both its sides (``cues._through_lines``;
     off in the constructor for models saved before it, and in the YAML: +0.2 F1 over three
-    seeds, session 17); ``mirror`` adds every training front's mirror image (``mirrored``:
+    seeds); ``mirror`` adds every training front's mirror image (``mirrored``:
     a new pool, proposed on the flipped front, grouped with its original so the stack's
     parts stay honest); ``parts`` how many parts the stack's cross-fitting splits the images
     into (each first-stage model learns from all but one part: 2 = halves; at most one part
@@ -475,7 +475,7 @@ class LearnedObjectness(Objectness):
             random_state=self.seed,
         )
         # one thread: OpenMP workers spin on a shared, busy machine (50x slower predictions
-        # measured at load 7 on 2 cores; session 14, `benchmarks/bench_boosting.py --rows
+        # measured at load 7 on 2 cores with `benchmarks/bench_boosting.py --rows
         # 40000 --features 100 --threads 2`: two threads fit 1.6x faster on a quiet machine,
         # 3.3x slower beside a 2-core job),
         # and the runner parallelises over images and the stack's halves instead
