@@ -5,6 +5,7 @@ nothing of the run machinery, ``furniseg.app``); no plugin module imports anothe
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -53,6 +54,7 @@ def _imports(path: Path, known: set[str]) -> set[str]:
     return {m for m in out if m in known}
 
 
+@functools.cache
 def _graph() -> dict[str, set[str]]:
     mods = _modules()
     known = set(mods)
@@ -112,30 +114,22 @@ def test_no_import_cycle() -> None:
     assert _cycles(_graph()) == []
 
 
+def _imports_where(bad) -> list[tuple[str, str]]:
+    """Every (importer, imported) pair of furniseg modules for which ``bad`` holds."""
+    return sorted((a, b) for a, bs in _graph().items() for b in bs if bad(a, b))
+
+
 def test_no_import_runs_up_a_floor() -> None:
-    graph = _graph()
-    up = sorted((a, b) for a, bs in graph.items() for b in bs if _floor(b) > _floor(a))
-    assert up == []
+    assert _imports_where(lambda a, b: _floor(b) > _floor(a)) == []
 
 
 def test_no_plugin_imports_another_kinds_module() -> None:
-    graph = _graph()
-    cross = sorted(
-        (a, b)
-        for a, bs in graph.items()
-        for b in bs
-        if _kind(a) and _kind(b) and _kind(a) != _kind(b)
-    )
-    assert cross == []
+    assert _imports_where(lambda a, b: _kind(a) and _kind(b) and _kind(a) != _kind(b)) == []
 
 
 def test_the_generator_and_the_method_import_no_plugin() -> None:
-    graph = _graph()
-    bad = sorted(
-        (a, b)
-        for a, bs in graph.items()
-        for b in bs
-        if _floor(a) <= 2 and not a.startswith("furniseg.plugins") and _kind(b)
+    bad = _imports_where(
+        lambda a, b: _floor(a) <= 2 and not a.startswith("furniseg.plugins") and _kind(b)
     )
     assert bad == []
 

@@ -44,6 +44,8 @@ from typing import Any
 
 from joblib import cpu_count
 
+from furniseg.app.signals import chain
+
 #: the cores each job of a sweep may use, set by the sweep's launching process
 #: (:class:`furniseg.app.sweep.SweepCallback`) for a launcher that runs jobs side by side
 JOB_CORES_ENV = "FURNISEG_JOB_CORES"
@@ -52,8 +54,6 @@ JOB_CORES_ENV = "FURNISEG_JOB_CORES"
 SWEEP_JOBS_ENV = "FURNISEG_SWEEP_JOBS"
 
 _STDLIB_START_METHODS = ("fork", "spawn", "forkserver")
-
-_HELD: Any = None
 
 
 class WorkerDied(RuntimeError):
@@ -64,9 +64,7 @@ class WorkerDied(RuntimeError):
 def worker_death(exc: BaseException) -> str | None:
     """One line for an error that is a worker process's death (:class:`WorkerDied`, or the
     broken pool of joblib's or the standard library's executor, the training's), else None."""
-    seen: set[int] = set()
-    x: BaseException | None = exc
-    while x is not None and id(x) not in seen:
+    for x in chain(exc):
         if isinstance(x, WorkerDied):
             return str(x)
         if isinstance(x, BrokenProcessPool):
@@ -74,8 +72,6 @@ def worker_death(exc: BaseException) -> str | None:
             codes = text.rsplit("The exit codes of the workers are", 1)
             how = f" (exit codes {codes[1].strip()})" if len(codes) == 2 else ""
             return f"a worker process died{how}; the run cannot go on without it"
-        seen.add(id(x))
-        x = x.__cause__ or x.__context__
     return None
 
 
@@ -96,7 +92,13 @@ def resolve_n_jobs(n_jobs: int) -> int:
         return n
     share = os.environ.get(JOB_CORES_ENV)
     cores = int(share) if share and share.isdigit() and int(share) > 0 else usable_cores()
-    return max(1, cores + 1 + n)
+    return _counted(n, cores)
+
+
+def _counted(n: int, cores: int) -> int:
+    """A non-zero ``n`` as joblib counts workers over ``cores``: positive as given, -1 every
+    core, -2 all but one, at least 1."""
+    return n if n > 0 else max(1, cores + 1 + n)
 
 
 def cores_per_job(launcher: Mapping[str, Any], sweep_jobs: int | None, cores: int) -> int | None:
@@ -114,8 +116,7 @@ def cores_per_job(launcher: Mapping[str, Any], sweep_jobs: int | None, cores: in
         return None
     at_once: int
     if "joblib" in target:
-        n = int(launcher.get("n_jobs") or -1)
-        at_once = n if n > 0 else max(1, cores + 1 + n)
+        at_once = _counted(int(launcher.get("n_jobs") or -1), cores)
     elif "submitit" in target:
         if "local" not in target:
             return None
@@ -229,31 +230,30 @@ class _Workers:
         return [k for k in range(len(self.procs)) if k not in self.job]
 
     def give(self, k: int, i: int, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
+        self.job[k] = i
         try:
             self.conns[k].send((i, fn, args))
         except (BrokenPipeError, ConnectionResetError, EOFError):
-            self.job[k] = i
-            raise self.died(k, i) from None
-        self.job[k] = i
+            raise self.died(k) from None
 
-    def died(self, k: int, i: int | None = None) -> WorkerDied:
+    def died(self, k: int) -> WorkerDied:
         proc = self.procs[k]
         proc.join(timeout=2.0)  # its pipe closes as it exits, a moment before it is reaped
         how = _how_it_ended(proc.exitcode)
-        had = self.job.get(k, i)
+        had = self.job.get(k)
         job = f"{self.what} {had + 1} of {self.total}" if had is not None else "no job yet"
         return WorkerDied(
             f"a worker process died (pid {proc.pid}, {how}) with {job} in hand; "
             f"{self.finished} of {self.total} finished before it"
         )
 
-    def results(self, timeout: float | None = None) -> Iterator[tuple[int, int, Any]]:
-        """(worker, job, result) for each worker that has finished its job, waiting up to
-        ``timeout`` for one; a job's error is raised here (its traceback as its cause), a
-        worker's death as :class:`WorkerDied`."""
+    def results(self) -> Iterator[tuple[int, Any]]:
+        """(job, result) for each worker that has finished its job, waiting for one; a job's
+        error is raised here (its traceback as its cause), a worker's death as
+        :class:`WorkerDied`."""
         busy = list(self.job)
         sentinels = {self.procs[k].sentinel: k for k in range(len(self.procs))}
-        ready = set(wait([self.conns[k] for k in busy] + list(sentinels), timeout))
+        ready = set(wait([self.conns[k] for k in busy] + list(sentinels)))
         for k in busy:
             if self.conns[k] in ready:
                 try:
@@ -267,7 +267,7 @@ class _Workers:
                     if msg[3]:
                         exc.__cause__ = RemoteTraceback(msg[3])
                     raise exc
-                yield k, i, msg[2]
+                yield i, msg[2]
         for sentinel, k in sentinels.items():
             if sentinel in ready:
                 raise self.died(k)
@@ -351,7 +351,7 @@ def _mapped(
     try:
         give_out()
         while yielded < len(jobs):
-            for _, i, result in workers.results():
+            for i, result in workers.results():
                 done[i] = result
             give_out()  # before the results go out: every worker keeps a job in hand
             while yielded in done:

@@ -15,18 +15,20 @@ from pathlib import Path
 from types import FrameType
 
 
+def chain(exc: BaseException | None) -> Iterator[BaseException]:
+    """``exc``, then the error it was raised from or while handling, and so on (each once)."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        yield exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+
+
 def interrupt_in(exc: BaseException) -> bool:
     """True when ``exc`` is, or was raised while handling, a KeyboardInterrupt. A Ctrl-C that
     lands inside compiled (numba) code surfaces as a SystemError ("... returned a result with
     an exception set") chained to the KeyboardInterrupt, not as the interrupt itself."""
-    seen: set[int] = set()
-    x: BaseException | None = exc
-    while x is not None and id(x) not in seen:
-        if isinstance(x, KeyboardInterrupt):
-            return True
-        seen.add(id(x))
-        x = x.__cause__ or x.__context__
-    return False
+    return any(isinstance(x, KeyboardInterrupt) for x in chain(exc))
 
 
 class Terminated(KeyboardInterrupt):
@@ -191,13 +193,4 @@ def in_sweep_worker() -> bool:
 def terminated(exc: BaseException | None = None) -> bool:
     """True when this process has received a SIGTERM (or ``exc``'s chain holds one). An error
     that surfaces after it -- a worker the same signal killed, say -- is part of the stop."""
-    if _TERMINATED:
-        return True
-    seen: set[int] = set()
-    x: BaseException | None = exc
-    while x is not None and id(x) not in seen:
-        if isinstance(x, Terminated):
-            return True
-        seen.add(id(x))
-        x = x.__cause__ or x.__context__
-    return False
+    return _TERMINATED or any(isinstance(x, Terminated) for x in chain(exc))
