@@ -1,6 +1,6 @@
 """Sampler throughput and the choice of the default annealing schedule.
 
-    python benchmarks/bench_sampler.py [--n 1000] [--side 5000] [--seeds 4]
+    python benchmarks/bench_sampler.py [--n 1000] [--side 5000] [--seeds 4] [--only PART]
 
 1. Throughput on a fixed pool of ``--n`` random weighted rectangles (500x350 front, flat
    Dirichlet weights) with the full energy: the compiled kernel, the readable reference
@@ -127,9 +127,12 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--side", type=int, default=5000)
     ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--only", choices=["throughput", "schedules"], help="run one part")
     args = ap.parse_args()
-    throughput(args.n, args.side)
-    schedules(args.seeds)
+    if args.only != "schedules":
+        throughput(args.n, args.side)
+    if args.only != "throughput":
+        schedules(args.seeds)
 
 
 if __name__ == "__main__":

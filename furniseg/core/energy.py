@@ -259,8 +259,9 @@ class EnergyTerm:
     Subclasses implement ``total`` and, for speed, ``init_cache``/``delta_cached``/
     ``next_cache``: the cache is a small tuple of running sums stored under ``self.cache_key`` in
     ``state.cache``. The default delta is the difference of totals (always exact, slow).
-    ``fast_spec`` returns ``(code, params)`` for the compiled sampler, or None if the term
-    has no compiled twin (the optimizer then falls back to the reference path).
+    ``fast_spec`` returns ``(CompiledTerm, params)``, the term's compiled twin and the
+    parameters it reads (``furniseg.core.kernel``); a term without one does not define it
+    and runs on the reference path.
     """
 
     weight: float = 1.0
@@ -296,7 +297,7 @@ class EnergyTerm:
         state.cache[self.cache_key] = self.next_cache(ctx, state, move)
         self._cache(ctx, state)
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]] | None:
+    def fast_spec(self, ctx: EnergyContext) -> tuple[Any, tuple[float, ...]] | None:
         return None
 
 
@@ -311,7 +312,8 @@ class MoveKernel:
     def propose(self, rng: SplitMix64, ctx: EnergyContext, state: State) -> Move | None:
         raise NotImplementedError
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]] | None:
+    def fast_spec(self) -> tuple[Any, tuple[float, ...]] | None:
+        """``(CompiledMove, params)``: the kernel's compiled twin (``furniseg.core.kernel``)."""
         return None
 
 

@@ -78,7 +78,7 @@ def layout_spread(clusters: list[list[int]], widths: np.ndarray, heights: np.nda
     return total / len(clusters)
 
 
-# --- compiled twin (used by furniseg.core.sampler's fast kernel) -------------------------
+# --- compiled twin (the tree terms' compiled twins, furniseg.core.kernel) ----------------
 # A state of k <= 64 elements keeps, per slot, a 64-bit mask of the slots it is linked to.
 # The clusters are found by a breadth-first walk over the masks, O(k + links); both tree
 # terms then read the same cluster list.

@@ -9,8 +9,8 @@ mixture weights (p_D / p_B for a birth, p_B / p_D for a death, 1 for an exchange
 
 Two paths run the same chain: :func:`run_reference` (readable Python over the term and
 move objects; ``recompute=True`` prices each proposal by two full ``total`` evaluations,
-the baseline of the benchmark) and :func:`run_fast` (one compiled kernel,
-``furniseg.core.sampler_kernel._chain``) for the built-in terms and moves.
+the baseline of the benchmark) and :func:`run_fast` (one compiled kernel
+that ``furniseg.core.kernel`` composes from the terms' and moves' compiled pieces).
 Both draw from :class:`~furniseg.core.energy.SplitMix64` in the same order: mixture pick,
 the kernel's draws, then always one uniform for the acceptance test -- so the same seed
 gives the same chain.
@@ -25,9 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from furniseg.core import kernel
 from furniseg.core.energy import EnergyContext, EnergyTerm, MoveKernel, SplitMix64, State
 from furniseg.core.errors import ConfigError
-from furniseg.core.sampler_kernel import _chain
+from furniseg.core.kernel import CompiledTerm
 
 __all__ = [
     "Annealing",
@@ -256,28 +257,35 @@ def run_reference(
 
 def fast_supported(terms: list[EnergyTerm], moves: list[MoveKernel]) -> bool:
     """True when every term and move class defines its own compiled twin (a subclass that
-    only inherits ``fast_spec`` may have changed the maths, so it runs on the reference)."""
+    only inherits ``fast_spec`` may have changed the maths, so it runs on the reference)
+    and the moves that read neighbour lists agree on their IoU."""
     if not all("fast_spec" in type(x).__dict__ for x in [*terms, *moves]):
         return False
-    ious = {m.fast_spec()[1][2] for m in moves if m.fast_spec()[0] == 2}
-    return len(ious) <= 1
+    return len(_neighbour_ious(moves)) <= 1
+
+
+def _neighbour_ious(moves: list[MoveKernel]) -> set[float]:
+    specs = [m.fast_spec() for m in moves]
+    return {float(par[piece.neighbours]) for piece, par in specs if piece.neighbours >= 0}
 
 
 def pack_terms(
     ctx: EnergyContext, terms: list[EnergyTerm]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Term codes, weights, parameters and modularity link matrices for the compiled kernel
-    (shared by :func:`run_fast` and the fixed-K chain of the baseline)."""
+) -> tuple[list[CompiledTerm], np.ndarray, np.ndarray, np.ndarray]:
+    """The terms' compiled pieces, weights, parameters and modularity link matrices for the
+    compiled kernel (``furniseg.core.kernel``)."""
     n_t = len(terms)
-    codes = np.zeros(n_t, dtype=np.int64)
+    pieces: list[CompiledTerm] = []
     weights = np.array([float(t.weight) for t in terms])
     params = np.zeros((n_t, 4))
     tols: list[float] = []
     for i, t in enumerate(terms):
-        code, par = t.fast_spec(ctx)
-        codes[i] = code
+        piece, par = t.fast_spec(ctx)
+        pieces.append(piece)
         par = list(par)
-        if code in (4, 5):  # modularity tree: first parameter tol -> index of its link matrix
+        if len(par) > params.shape[1]:
+            raise ConfigError(f"energy term {i}: a compiled piece reads at most 4 parameters")
+        if piece.tree:  # modularity tree: first parameter tol -> index of its link matrix
             if par[0] not in tols:
                 tols.append(par[0])
             par[0] = float(tols.index(par[0]))
@@ -287,12 +295,12 @@ def pack_terms(
         if tols
         else np.zeros((1, 1, 1), dtype=np.uint8)
     )
-    return codes, weights, params, sims
+    return pieces, weights, params, sims
 
 
 def kernel_tables(ctx: EnergyContext, sims: np.ndarray) -> tuple:
     """The per-image tables of the compiled kernel, in the order of its functions'
-    arguments (``sampler_kernel.init_caches``)."""
+    arguments (``kernel.TABLES`` and the link matrices)."""
     return (ctx.ratio, ctx.inter, ctx.areas, ctx.widths, ctx.heights, ctx.probs.reshape(-1),
             float(ctx.omega), sims)  # fmt: skip
 
@@ -307,37 +315,44 @@ def run_fast(
     start: list[int],
     late_fraction: float = 0.1,
     patience: int = 0,
+    max_k: int | None = None,
+    labels_of: np.ndarray | None = None,
 ) -> ChainResult:
-    """The same chain as :func:`run_reference`, in one compiled kernel."""
+    """The same chain as :func:`run_reference`, in one compiled kernel composed from the
+    terms' and moves' compiled pieces. ``max_k``: at most this many elements (default
+    ``ctx.max_elements``); ``labels_of``: a fixed label per rectangle, for moves that do
+    not sample labels."""
     if not fast_supported(terms, moves):
-        raise ConfigError("optimizer.backend=fast: a term or move has no compiled twin")
+        raise ConfigError(
+            "optimizer.backend=fast: a term or move has no compiled twin, or the moves' "
+            "neighbour IoUs differ"
+        )
     cum, log_mix, names = mixture(moves)
-    codes, weights, params, sims = pack_terms(ctx, terms)
-    m_codes = np.array([m.fast_spec()[0] for m in moves], dtype=np.int64)
-    m_par = np.zeros((len(moves), 3))
-    for i, m in enumerate(moves):
-        par = m.fast_spec()[1]
+    pieces, weights, params, sims = pack_terms(ctx, terms)
+    specs = [m.fast_spec() for m in moves]
+    chain = kernel.compose(pieces, [piece for piece, _ in specs]).chain
+    m_par = np.zeros((len(moves), 4))
+    for i, (_, par) in enumerate(specs):
         m_par[i, : len(par)] = par
-    ious = {p[2] for p in m_par[m_codes == 2]} or {1.0}
-    if len(ious) > 1:
-        raise ConfigError("optimizer.backend=fast: exchange kernels must share local_iou")
-    nb_ptr, nb_idx = ctx.neighbours(ious.pop())
+    nb_ptr, nb_idx = ctx.neighbours((_neighbour_ious(moves) or {1.0}).pop())
+    max_k = ctx.max_elements if max_k is None else int(max_k)
+    fixed = np.zeros(0, dtype=np.int64) if labels_of is None else labels_of
     n_temps = len(temperatures)
     late_from = int(math.floor(n_temps * (1.0 - late_fraction)))
     trace = np.zeros(n_temps)
-    best = np.zeros(ctx.max_elements, dtype=np.int64)
-    final = np.zeros(ctx.max_elements, dtype=np.int64)
+    best = np.zeros(max_k, dtype=np.int64)
+    final = np.zeros(max_k, dtype=np.int64)
     late = np.zeros(ctx.n_entries, dtype=np.int64)
     proposed = np.zeros(len(moves), dtype=np.int64)
     accepted = np.zeros(len(moves), dtype=np.int64)
     out_k = np.zeros(3, dtype=np.int64)
     t0 = time.perf_counter()
-    best_e = _chain(
-        *kernel_tables(ctx, sims), codes, weights, params, m_codes, cum, log_mix, m_par,
-        nb_ptr, nb_idx, np.asarray(temperatures, dtype=np.float64), int(steps_per_temp),
-        np.uint64(int(seed) & ((1 << 64) - 1)), np.asarray(start, dtype=np.int64),
-        ctx.max_elements, late_from, int(patience), trace, best, final, late, proposed,
-        accepted, out_k,
+    best_e = chain(
+        *kernel_tables(ctx, sims), weights, params, cum, log_mix, m_par, nb_ptr, nb_idx,
+        np.asarray(fixed, dtype=np.int64), np.asarray(temperatures, dtype=np.float64),
+        int(steps_per_temp), np.uint64(int(seed) & ((1 << 64) - 1)),
+        np.asarray(start, dtype=np.int64), max_k, late_from, int(patience), trace, best,
+        final, late, proposed, accepted, out_k,
     )  # fmt: skip
     seconds = time.perf_counter() - t0
     late_counts = {int(e): int(c) for e in np.flatnonzero(late) for c in [late[e]]}

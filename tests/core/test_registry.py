@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 import textwrap
@@ -70,37 +71,76 @@ def test_every_kind_has_a_registry_named_as_its_folder():
     }
 
 
-def test_third_party_plugin_through_entry_point(tmp_path):
-    """Install the toy plugin package from tests/ into a folder and use it from a config."""
+@pytest.fixture(scope="module")
+def toy_site(tmp_path_factory):
+    """The toy plugin package from tests/ installed into a folder of its own."""
     src = Path(__file__).parents[1] / "toy_plugin"
-    target = tmp_path / "site"
+    target = tmp_path_factory.mktemp("toy") / "site"
     subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "install",
-            "-q",
-            "--no-deps",
-            "--no-build-isolation",
-            "--target",
-            str(target),
-            str(src),
-        ],
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+         "--target", str(target), str(src)],
         check=True,
         capture_output=True,
+    )  # fmt: skip
+    return target
+
+
+def _run_with(site: Path, code: str, **env: str) -> str:
+    env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin", **env}
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, env=env
     )
-    code = textwrap.dedent("""
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+def test_third_party_plugin_through_entry_point(toy_site):
+    """Use an edge detector of the installed toy package from a config."""
+    out = _run_with(toy_site, """
         from furniseg.core.registry import EDGES
         det = EDGES.build({"name": "toy_edges", "level": 0.5})
         print(type(det).__module__, det.level)
-    """)
-    env = {"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"}
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
-    )
-    assert out.stdout.split() == ["furniseg_toy.edges", "0.5"]
+    """)  # fmt: skip
+    assert out.split() == ["furniseg_toy.edges", "0.5"]
     assert "toy_edges" not in EDGES.names()  # not installed in this process
+
+
+def test_a_third_party_term_and_move_run_compiled_in_the_chain(toy_site, tmp_path):
+    """The toy package's energy term and move, named in the config beside the built-in
+    ones, run in the compiled chain through their compiled twins, draw for draw the
+    chain of the reference path."""
+    out = _run_with(toy_site, """
+        import json, sys
+        import numpy as np
+        from furniseg.app.config import compose
+        from furniseg.core import sampler
+        from furniseg.core.energy import EnergyContext, random_pool
+        from furniseg.core.pipeline import build_components
+        from furniseg.core.registry import ENERGY, MOVES
+        terms = dict(compose(["+energy=full"])["energy"]["terms"])
+        terms["toy_squareness"] = {"weight": 0.5}
+        moves = {"exchange": {"weight": 0.6}, "birth": {"weight": 0.2},
+                 "death": {"weight": 0.1}, "toy_relabel": {"weight": 0.1}}
+        t = build_components(terms, ENERGY, "energy.terms")
+        m = build_components(moves, MOVES, "moves.kernels")
+        ctx = EnergyContext.from_pool(random_pool(80, seed=3), max_elements=20)
+        temps = sampler.Schedule(2.0, 0.01, 0.7, 300).temperatures()
+        fast = sampler.run_fast(ctx, t, m, temps, 300, 5, [0])
+        ref = sampler.run_reference(ctx, t, m, temps, 300, 5, [0])
+        kernels = [n for n in sys.modules if n.startswith("furniseg_kernel_")]
+        src = sys.modules[kernels[0]].__file__
+        print(json.dumps({
+            "backend": fast.backend, "same": fast.proposed == ref.proposed
+            and fast.accepted == ref.accepted and fast.final_entries == ref.final_entries
+            and bool(np.allclose(fast.trace, ref.trace, atol=1e-9)),
+            "accepted": fast.accepted, "kernel": open(src).read()}))
+    """, FURNISEG_KERNEL_DIR=str(tmp_path))  # fmt: skip
+    got = json.loads(out)
+    assert got["backend"] == "fast" and got["same"]
+    assert got["accepted"]["toy_relabel"] > 0
+    assert "from furniseg_toy.chain import squareness_change" in got["kernel"]
+    assert "from furniseg_toy.chain import relabel_propose" in got["kernel"]
+    assert list(tmp_path.glob("furniseg_kernel_*.py"))  # written to the kernel folder
 
 
 def test_a_kinds_registry_folder_and_config_group_share_its_name():

@@ -7,6 +7,7 @@ import pytest
 
 from furniseg.core import sampler
 from furniseg.core.energy import EnergyContext, State, grid_pool, random_pool, total_energy
+from furniseg.core.errors import ConfigError
 from furniseg.core.registry import ENERGY, MOVES
 
 
@@ -96,3 +97,37 @@ def test_frozen_stop_ends_the_chain_and_is_off_when_configured_off():
     # the same prefix: the stopped chain is the full chain cut short
     assert np.array_equal(stop.trace[: stop.temps_run], full.trace[: stop.temps_run])
     assert stop.info()["temperatures_run"] == stop.temps_run
+
+
+def test_a_compiled_piece_must_be_a_top_level_njit_function():
+    from numba import njit
+
+    from furniseg.core import kernel
+    from furniseg.plugins.moves.birth import COMPILED as BIRTH
+
+    def plain(par, a0, a1, a2, k, omega):
+        return 0.0
+
+    @njit
+    def nested(par, a0, a1, a2, k, omega):
+        return 0.0
+
+    for fn, why in [(plain, "numba @njit"), (nested, "top of an importable module")]:
+        with pytest.raises(ConfigError, match=why):
+            kernel.source([kernel.CompiledTerm(value=fn)], [BIRTH])
+
+
+def test_the_chain_is_composed_of_the_configured_pieces_only(tmp_path, monkeypatch):
+    from furniseg.core import kernel
+
+    monkeypatch.setenv("FURNISEG_KERNEL_DIR", str(tmp_path))
+    t = build([("cover", {}, 1.0), ("weight", {}, 1.0)], ENERGY)
+    m = build([("birth", {}, 0.5), ("death", {}, 0.5)], MOVES)
+    ctx = EnergyContext.from_pool(random_pool(30, seed=1))
+    pieces, *_ = sampler.pack_terms(ctx, t)
+    text = kernel.source(pieces, [x.fast_spec()[0] for x in m])
+    assert "cover_change" in text and "weight_change" in text
+    assert "overlap" not in text and "exchange" not in text and "clusters(adj" not in text
+    a = kernel.compose(pieces, [x.fast_spec()[0] for x in m])
+    assert kernel.compose(pieces, [x.fast_spec()[0] for x in m]) is a
+    assert [p.name for p in tmp_path.glob("*.py")] == [f"{a.__name__}.py"]

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State, pair_change, pair_sum
+from furniseg.core.kernel import CompiledTerm
 from furniseg.core.registry import ENERGY
+from furniseg.core.sampler_kernel import pair_delta, row_sum
 from furniseg.core.types import N_LABELS
 
 
@@ -45,5 +49,37 @@ class Cover(EnergyTerm):
     def value(self, ctx: EnergyContext, cache: tuple[float, float]) -> float:
         return 1.0 - (cache[0] - self.overlap_factor * cache[1]) / ctx.omega
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (0, (float(self.overlap_factor),))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[CompiledTerm, tuple[float, ...]]:
+        return (COMPILED, (float(self.overlap_factor),))
+
+
+# --- the compiled twin (``furniseg.core.kernel``): sums (area, intersections) ---------------
+
+
+@njit(cache=True)
+def cover_init(ratio, inter, areas, widths, heights, probs, omega, par, rects, labs, k, cs, t):  # noqa: ANN001, ANN201
+    for i in range(k):
+        cs[t, 0] += areas[rects[i]]
+        if par[0] != 0.0:
+            cs[t, 1] += row_sum(inter, rects[i], rects, i, -1, 0.0)[0]
+
+
+@njit(cache=True)
+def cover_change(ratio, inter, areas, widths, heights, probs, omega, par, rects, labs, k,  # noqa: ANN001, ANN201
+                 kind, slot, new_r, new_l, cs, t):  # fmt: skip
+    a0, a1 = cs[t, 0], cs[t, 1]
+    if kind != 0:
+        a0 -= areas[rects[slot]]
+    if kind != 1:
+        a0 += areas[new_r]
+    if par[0] != 0.0:
+        a1 += pair_delta(inter, kind, slot, new_r, rects, k, 0.0)[0]
+    cs[t, 3], cs[t, 4], cs[t, 5] = a0, a1, cs[t, 2]
+
+
+@njit(cache=True)
+def cover_value(par, a0, a1, a2, k, omega):  # noqa: ANN001, ANN201
+    return 1.0 - (a0 - par[0] * a1) / omega
+
+
+COMPILED = CompiledTerm(value=cover_value, init=cover_init, change=cover_change)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, EnergyTerm, State
-from furniseg.core.modularity import label_disagreement, leaf_clusters
+from furniseg.core.kernel import CompiledTerm
+from furniseg.core.modularity import label_disagreement, label_disagreement_fast, leaf_clusters
 from furniseg.core.registry import ENERGY
 
 
@@ -21,5 +24,14 @@ class LabelSmoothing(EnergyTerm):
         clusters = leaf_clusters(ctx.widths[rects], ctx.heights[rects], self.tol)
         return label_disagreement(clusters, state.labels())
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (4, (float(self.tol),))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[CompiledTerm, tuple[float, ...]]:
+        return (COMPILED, (float(self.tol),))
+
+
+@njit(cache=True)
+def label_smoothing_value(par, members, starts, m, rects, labs, widths, heights):  # noqa: ANN001, ANN201
+    """The compiled twin (``furniseg.core.kernel``), over the state's leaf clusters."""
+    return label_disagreement_fast(members, starts, m, labs)
+
+
+COMPILED = CompiledTerm(value=label_smoothing_value, tree=True)

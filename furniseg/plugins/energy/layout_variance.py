@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from typing import Literal
 
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, EnergyTerm, State
-from furniseg.core.modularity import layout_spread, leaf_clusters
+from furniseg.core.kernel import CompiledTerm
+from furniseg.core.modularity import layout_spread, layout_spread_fast, leaf_clusters
 from furniseg.core.registry import ENERGY
 
 
@@ -37,5 +40,14 @@ class LayoutVariance(EnergyTerm):
         uw, uh = self.units(ctx)
         return layout_spread(clusters, w / uw, h / uh)
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (5, (float(self.tol), *self.units(ctx)))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[CompiledTerm, tuple[float, ...]]:
+        return (COMPILED, (float(self.tol), *self.units(ctx)))
+
+
+@njit(cache=True)
+def layout_variance_value(par, members, starts, m, rects, labs, widths, heights):  # noqa: ANN001, ANN201
+    """The compiled twin (``furniseg.core.kernel``): par = (tol, width unit, height unit)."""
+    return layout_spread_fast(members, starts, m, rects, widths, heights, par[1], par[2])
+
+
+COMPILED = CompiledTerm(value=layout_variance_value, tree=True)

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State, pair_change, pair_sum
+from furniseg.core.kernel import CompiledTerm
 from furniseg.core.registry import ENERGY
+from furniseg.core.sampler_kernel import pair_delta, row_sum
 
 
 @ENERGY.register("overlap")
@@ -48,5 +52,34 @@ class Overlap(EnergyTerm):
         pairs = k * (k - 1) / 2
         return (soft / (self.lambda_o * pairs) if pairs > 0 else 0.0) + self.hard_penalty * bad
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (1, (float(self.lambda_o), float(self.hard_threshold), float(self.hard_penalty)))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[CompiledTerm, tuple[float, ...]]:
+        par = (float(self.lambda_o), float(self.hard_threshold), float(self.hard_penalty))
+        return (COMPILED, par)
+
+
+# --- the compiled twin (``furniseg.core.kernel``): sums (-, soft ratios, hard pairs) --------
+
+
+@njit(cache=True)
+def overlap_init(ratio, inter, areas, widths, heights, probs, omega, par, rects, labs, k, cs, t):  # noqa: ANN001, ANN201
+    for i in range(k):
+        a, b = row_sum(ratio, rects[i], rects, i, -1, par[1])
+        cs[t, 1] += a
+        cs[t, 2] += b
+
+
+@njit(cache=True)
+def overlap_change(ratio, inter, areas, widths, heights, probs, omega, par, rects, labs, k,  # noqa: ANN001, ANN201
+                   kind, slot, new_r, new_l, cs, t):  # fmt: skip
+    da, db = pair_delta(ratio, kind, slot, new_r, rects, k, par[1])
+    cs[t, 3], cs[t, 4], cs[t, 5] = cs[t, 0], cs[t, 1] + da, cs[t, 2] + db
+
+
+@njit(cache=True)
+def overlap_value(par, a0, a1, a2, k, omega):  # noqa: ANN001, ANN201
+    pairs = k * (k - 1) / 2
+    soft = a1 / (par[0] * pairs) if pairs > 0 else 0.0
+    return soft + par[2] * a2
+
+
+COMPILED = CompiledTerm(value=overlap_value, init=overlap_init, change=overlap_change)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
+from furniseg.core.kernel import CompiledTerm
 from furniseg.core.registry import ENERGY
 
 
@@ -37,5 +40,14 @@ class StateSize(EnergyTerm):
         k = int(cache)
         return -k / self._d(ctx) + (self.single_penalty if k == 1 else 0.0)
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (3, (self._d(ctx), float(self.single_penalty)))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[CompiledTerm, tuple[float, ...]]:
+        return (COMPILED, (self._d(ctx), float(self.single_penalty)))
+
+
+@njit(cache=True)
+def state_size_value(par, a0, a1, a2, k, omega):  # noqa: ANN001, ANN201
+    """The compiled twin (``furniseg.core.kernel``): a function of k alone."""
+    return -k / par[0] + (par[1] if k == 1 else 0.0)
+
+
+COMPILED = CompiledTerm(value=state_size_value)

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from typing import Literal
 
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, EnergyTerm, Move, State
+from furniseg.core.kernel import CompiledTerm
 from furniseg.core.registry import ENERGY
 
 
@@ -47,5 +50,35 @@ class Weight(EnergyTerm):
             return s - (1.0 - self.offset) * k
         return s / k if k > 0 else 0.0
 
-    def fast_spec(self, ctx: EnergyContext) -> tuple[int, tuple[float, ...]]:
-        return (2, (1.0 if self.form == "sum" else 0.0, float(self.offset)))
+    def fast_spec(self, ctx: EnergyContext) -> tuple[CompiledTerm, tuple[float, ...]]:
+        return (COMPILED, (1.0 if self.form == "sum" else 0.0, float(self.offset)))
+
+
+# --- the compiled twin (``furniseg.core.kernel``): sums (-, sum of 1 - w) --------------------
+
+
+@njit(cache=True)
+def weight_init(ratio, inter, areas, widths, heights, probs, omega, par, rects, labs, k, cs, t):  # noqa: ANN001, ANN201
+    for i in range(k):
+        cs[t, 1] += 1.0 - probs[rects[i] * 3 + labs[i]]
+
+
+@njit(cache=True)
+def weight_change(ratio, inter, areas, widths, heights, probs, omega, par, rects, labs, k,  # noqa: ANN001, ANN201
+                  kind, slot, new_r, new_l, cs, t):  # fmt: skip
+    a1 = cs[t, 1]
+    if kind != 0:
+        a1 -= 1.0 - probs[rects[slot] * 3 + labs[slot]]
+    if kind != 1:
+        a1 += 1.0 - probs[new_r * 3 + new_l]
+    cs[t, 3], cs[t, 4], cs[t, 5] = cs[t, 0], a1, cs[t, 2]
+
+
+@njit(cache=True)
+def weight_value(par, a0, a1, a2, k, omega):  # noqa: ANN001, ANN201
+    if par[0] > 0.5:  # summed form: sum_k (offset - w_k) = a1 - (1 - offset) k
+        return a1 - (1.0 - par[1]) * k
+    return a1 / k if k > 0 else 0.0
+
+
+COMPILED = CompiledTerm(value=weight_value, init=weight_init, change=weight_change)

@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, Move, MoveKernel, SplitMix64, State, draw_free_rect
+from furniseg.core.kernel import CompiledMove
 from furniseg.core.registry import MOVES
+from furniseg.core.sampler_kernel import draw_free, randint
 from furniseg.core.types import N_LABELS
 
 
@@ -35,5 +40,18 @@ class Birth(MoveKernel):
         log_q = math.log(N_LABELS * (ctx.n_rects - k)) - math.log(k + 1)
         return Move("birth", add=r * N_LABELS + label, log_q=log_q, reverse=self.reverse)
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
-        return (0, ())
+    def fast_spec(self) -> tuple[CompiledMove, tuple[float, ...]]:
+        return (COMPILED, ())
+
+
+@njit(cache=True)
+def birth_propose(st, n, k, max_k, rects, labs, slot_of, nb_ptr, nb_idx, labels_of, par):  # noqa: ANN001, ANN201
+    """The compiled twin of :meth:`Birth.propose` (``furniseg.core.kernel``)."""
+    if k >= min(n, max_k):
+        return False, 0, -1, -1, -1, 0.0
+    new_r = draw_free(st, n, slot_of)
+    new_l = randint(st, 3)
+    return True, 0, -1, new_r, new_l, np.log(3 * (n - k)) - np.log(k + 1)
+
+
+COMPILED = CompiledMove(propose=birth_propose)

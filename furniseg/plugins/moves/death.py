@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, Move, MoveKernel, SplitMix64, State
+from furniseg.core.kernel import CompiledMove
 from furniseg.core.registry import MOVES
+from furniseg.core.sampler_kernel import randint
 from furniseg.core.types import N_LABELS
 
 
@@ -31,5 +36,17 @@ class Death(MoveKernel):
         log_q = math.log(k) - math.log(N_LABELS * (ctx.n_rects - k + 1))
         return Move("death", slot=slot, log_q=log_q, reverse=self.reverse)
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
-        return (1, ())
+    def fast_spec(self) -> tuple[CompiledMove, tuple[float, ...]]:
+        return (COMPILED, ())
+
+
+@njit(cache=True)
+def death_propose(st, n, k, max_k, rects, labs, slot_of, nb_ptr, nb_idx, labels_of, par):  # noqa: ANN001, ANN201
+    """The compiled twin of :meth:`Death.propose` (``furniseg.core.kernel``)."""
+    if k <= 1:
+        return False, 1, -1, -1, -1, 0.0
+    slot = randint(st, k)
+    return True, 1, slot, -1, -1, np.log(k) - np.log(3 * (n - k + 1))
+
+
+COMPILED = CompiledMove(propose=death_propose)

@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from furniseg.core.energy import EnergyContext, Move, MoveKernel, SplitMix64, State, draw_free_rect
+from furniseg.core.kernel import CompiledMove
 from furniseg.core.registry import MOVES
+from furniseg.core.sampler_kernel import draw_free, rand, randint
 from furniseg.core.types import N_LABELS
 
 
@@ -65,5 +70,33 @@ class Exchange(MoveKernel):
         label = rng.integers(N_LABELS)
         return Move("exchange", slot=slot, add=r * N_LABELS + label, reverse=self.reverse)
 
-    def fast_spec(self) -> tuple[int, tuple[float, ...]]:
-        return (2, (float(self.p_relabel), float(self.p_local), float(self.local_iou)))
+    def fast_spec(self) -> tuple[CompiledMove, tuple[float, ...]]:
+        return (COMPILED, (float(self.p_relabel), float(self.p_local), float(self.local_iou)))
+
+
+@njit(cache=True)
+def exchange_propose(st, n, k, max_k, rects, labs, slot_of, nb_ptr, nb_idx, labels_of, par):  # noqa: ANN001, ANN201
+    """The compiled twin of :meth:`Exchange.propose` (``furniseg.core.kernel``);
+    par = (p_relabel, p_local, local_iou)."""
+    slot = randint(st, k)
+    uu = rand(st)
+    if uu < par[0]:
+        return True, 2, slot, rects[slot], (labs[slot] + 1 + randint(st, 2)) % 3, 0.0
+    if uu < par[0] + par[1]:
+        q = rects[slot]
+        n_q = nb_ptr[q + 1] - nb_ptr[q]
+        if n_q == 0:
+            return False, 2, slot, -1, -1, 0.0
+        new_r = nb_idx[nb_ptr[q] + randint(st, n_q)]
+        if slot_of[new_r] >= 0:
+            return False, 2, slot, -1, -1, 0.0
+        new_l = randint(st, 3)
+        return True, 2, slot, new_r, new_l, np.log(n_q) - np.log(nb_ptr[new_r + 1] - nb_ptr[new_r])
+    if k >= n:
+        return False, 2, slot, -1, -1, 0.0
+    new_r = draw_free(st, n, slot_of)
+    new_l = randint(st, 3)
+    return True, 2, slot, new_r, new_l, 0.0
+
+
+COMPILED = CompiledMove(propose=exchange_propose, neighbours=2)

@@ -9,16 +9,14 @@ Two paths run the same chain, draw for draw (one uniform for the mixture pick, a
 ``furniseg.core.sampler.step`` does, then the slot, the rectangle, the acceptance
 uniform): :func:`run_reference` over the term objects with
 ``furniseg.core.sampler.run_reference`` and a :class:`FixedLabelExchange` kernel, and
-:func:`run_fast`, one compiled loop built from the rjMCMC kernel's public pieces
-(``sampler_kernel.init_caches`` / ``price_move`` / ``accept_move``).
-The compiled path is used only when the sampler exposes those pieces and every term has a
-compiled twin; otherwise the reference path runs (``info["backend"]`` says which).
+:func:`run_fast`, the sampler's compiled chain (``furniseg.core.kernel``) with the
+kernel's compiled twin as its only move.
+The compiled path is used when every term has a compiled twin; otherwise the reference
+path runs (``info["backend"]`` says which).
 """
 
 from __future__ import annotations
 
-import math
-import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -35,22 +33,10 @@ from furniseg.core.energy import (
     draw_free_rect,
 )
 from furniseg.core.errors import ConfigError
+from furniseg.core.kernel import CompiledMove
+from furniseg.core.sampler_kernel import draw_free as draw_free_fast
+from furniseg.core.sampler_kernel import randint
 from furniseg.core.types import N_LABELS
-
-try:  # the compiled sampler's building blocks (same maths as the terms' next_cache/value)
-    from furniseg.core.sampler_kernel import (
-        accept_move,
-        frozen_stop,
-        init_caches,
-        new_work,
-        price_move,
-        rand,
-        randint,
-    )
-
-    HAVE_FAST = True
-except ImportError:  # pragma: no cover - the sampler changed; the reference path still runs
-    HAVE_FAST = False
 
 
 class FixedLabelExchange(MoveKernel):
@@ -72,6 +58,9 @@ class FixedLabelExchange(MoveKernel):
         r = draw_free(rng, ctx, state)
         return Move("exchange", slot=slot, add=r * N_LABELS + int(self.labels[r]))
 
+    def fast_spec(self) -> tuple[CompiledMove, tuple[float, ...]]:
+        return (COMPILED, ())
+
 
 def draw_free(rng: SplitMix64, ctx: EnergyContext, state: State) -> int:
     """A rectangle not in the state, uniformly: rejection while at most half the pool is
@@ -85,7 +74,7 @@ def draw_free(rng: SplitMix64, ctx: EnergyContext, state: State) -> int:
 
 
 def fast_ok(terms: Sequence[EnergyTerm]) -> bool:
-    return HAVE_FAST and all("fast_spec" in type(t).__dict__ for t in terms)
+    return sampler.fast_supported(list(terms), [FixedLabelExchange(np.zeros(0, np.int64))])
 
 
 def run_reference(
@@ -118,32 +107,14 @@ def run_fast(
     start: Sequence[int],
     patience: int = 0,
 ) -> sampler.ChainResult:
-    """The same chain as :func:`run_reference`, compiled."""
-    codes, weights, params, sims = sampler.pack_terms(ctx, terms)
-    k = len(start)
-    trace = np.zeros(len(temperatures))
-    best = np.zeros(k, dtype=np.int64)
-    final = np.zeros(k, dtype=np.int64)
-    counts = np.zeros(3, dtype=np.int64)
-    t0 = time.perf_counter()
-    best_e = _fixed_k_chain(
-        *sampler.kernel_tables(ctx, sims), codes, weights, params,
-        np.asarray(labels, dtype=np.int64), np.asarray(temperatures, dtype=np.float64),
-        int(steps_per_temp), np.uint64(int(seed) & ((1 << 64) - 1)),
-        np.asarray(start, dtype=np.int64), int(patience), trace, best, final, counts,
-    )  # fmt: skip
+    """The same chain as :func:`run_reference`, compiled: the sampler's composed chain with
+    the compiled twin of :class:`FixedLabelExchange` as its only move."""
     labels = np.asarray(labels, dtype=np.int64)
-    return sampler.ChainResult(
-        best_entries=(best * N_LABELS + labels[best]).tolist(),
-        best_energy=float(best_e),
-        final_entries=(final * N_LABELS + labels[final]).tolist(),
-        trace=trace,
-        proposed={"exchange": int(counts[0])},
-        accepted={"exchange": int(counts[1])},
-        seconds=time.perf_counter() - t0,
-        backend="fast",
-        temps_run=int(counts[2]),
-    )
+    entries = [int(r) * N_LABELS + int(labels[r]) for r in start]
+    return sampler.run_fast(
+        ctx, list(terms), [FixedLabelExchange(labels)], temperatures, steps_per_temp, seed,
+        entries, late_fraction=0.0, patience=patience, max_k=len(entries), labels_of=labels,
+    )  # fmt: skip
 
 
 def run_chain(
@@ -165,79 +136,29 @@ def run_chain(
     return run(ctx, terms, labels, temperatures, steps_per_temp, seed, start, patience)
 
 
-# --- the compiled loop: the rjMCMC kernel's exchange with fixed labels --------------------
+# --- the compiled twin of FixedLabelExchange (``furniseg.core.kernel``) --------------------
 
 
 @njit(cache=True)
-def _fixed_k_chain(ratio, inter, areas, widths, heights, probs, omega, sims, codes, tw, tp,  # noqa: ANN001, ANN202
-                   fixed, temps, steps, seed, start, patience, trace, best, final, counts):  # fmt: skip
-    """counts = (proposed, accepted, temperatures run); ``patience`` as ``sampler.Schedule``."""
-    n = areas.shape[0]
-    st = np.zeros(1, dtype=np.uint64)
-    st[0] = seed
-    k = start.shape[0]
-    rects, labs, cand, slot_of, cs, adj, n_adj, members, starts, n_m, use_g = new_work(
-        n, codes.shape[0], sims.shape[0], k + 2
-    )
-    for i in range(k):
-        rects[i] = start[i]
-        labs[i] = fixed[start[i]]
-        slot_of[rects[i]] = i
-    energy, early_ok = init_caches(ratio, inter, areas, widths, heights, probs, omega, sims,
-                                   codes, tw, tp, rects, labs, k, cs, adj, members, starts,
-                                   n_m, use_g)  # fmt: skip
-    best_e = energy
-    for i in range(k):
-        best[i] = rects[i]
-    n_temps = temps.shape[0]
-    still = 0
-    ti = 0
-    while ti < n_temps:
-        temp = temps[ti]
-        best_before = best_e
-        for _ in range(steps):
-            rand(st)  # the mixture pick of sampler.step (one kernel): keeps the draw order
-            counts[0] += 1
-            slot = randint(st, k)
-            if k >= n:
-                continue
-            if 2 * k <= n:
-                while True:
-                    new_r = randint(st, n)
-                    if slot_of[new_r] < 0:
-                        break
-            else:
-                m = randint(st, n - k)
-                new_r = -1
-                for r in range(n):
-                    if slot_of[r] < 0:
-                        if m == 0:
-                            new_r = r
-                            break
-                        m -= 1
-            new_l = fixed[new_r]
-            u = rand(st)
-            d_e = price_move(ratio, inter, areas, widths, heights, probs, omega, sims, codes,
-                             tw, tp, rects, labs, k, 2, slot, new_r, new_l, cand, cs, adj,
-                             n_adj, members, starts, n_m, use_g, early_ok, 0.0, temp,
-                             u)  # fmt: skip
-            log_a = -d_e / temp
-            if not (log_a >= 0.0 or u < math.exp(log_a)):
-                continue
-            counts[1] += 1
-            accept_move(omega, codes, tp, rects, labs, slot_of, cs, adj, n_adj, use_g, k, 2,
-                        slot, new_r, new_l)  # fmt: skip
-            energy += d_e
-            if energy < best_e:
-                best_e = energy
-                for i in range(k):
-                    best[i] = rects[i]
-        still, last = frozen_stop(still, best_e < best_before, patience, ti, n_temps)
-        if last == n_temps:
-            counts[2] = ti + 1
-        for tj in range(ti, last):
-            trace[tj] = energy
-        ti = last
-    for i in range(k):
-        final[i] = rects[i]
-    return best_e
+def fixed_label_exchange_propose(
+    st, n, k, max_k, rects, labs, slot_of, nb_ptr, nb_idx, labels_of, par
+):  # noqa: ANN001, ANN201, E501
+    """As :meth:`FixedLabelExchange.propose` and :func:`draw_free`, draw for draw."""
+    slot = randint(st, k)
+    if k >= n:
+        return False, 2, slot, -1, -1, 0.0
+    if 2 * k <= n:
+        new_r = draw_free_fast(st, n, slot_of)
+    else:
+        m = randint(st, n - k)
+        new_r = -1
+        for r in range(n):
+            if slot_of[r] < 0:
+                if m == 0:
+                    new_r = r
+                    break
+                m -= 1
+    return True, 2, slot, new_r, labels_of[new_r], 0.0
+
+
+COMPILED = CompiledMove(propose=fixed_label_exchange_propose)

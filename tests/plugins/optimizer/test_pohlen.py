@@ -150,7 +150,6 @@ def test_seeded_and_reproducible():
     assert np.array_equal(a.entries, b.entries) and np.array_equal(a.info["trace"], b.info["trace"])
 
 
-@pytest.mark.skipif(not pohlen_chain.HAVE_FAST, reason="compiled sampler pieces not available")
 def test_compiled_chain_is_the_reference_chain_draw_for_draw():
     pool, _ = grid_pool(3, seed=3)
     ctx = EnergyContext.from_pool(pool)
