@@ -39,7 +39,7 @@ from furniseg.app.versions import differences, library_versions, machine
 from furniseg.core.errors import ConfigError, InputError
 
 FORMAT = "furniseg-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the objectness stage without its removed options (docs/objectness.md)
 MODEL_FILE = "model.json"
 MAX_MODEL_BYTES = 100 * 1024 * 1024
 RUN_ID_RE = re.compile(r"^[0-9a-fA-F]{32}$")

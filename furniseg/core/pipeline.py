@@ -80,8 +80,6 @@ class Pipeline:
         self.seed = int(cfg.get("seed", 0))
         self.n_jobs = int(cfg.get("n_jobs", 1))
         self.plugins: dict[str, Any] = {}
-        # models saved before the objectness stage existed have no such group
-        cfg.setdefault("objectness", {"name": "none"})
         for key, reg in STAGES:
             if key not in cfg:
                 raise ConfigError(
@@ -296,8 +294,8 @@ class _Propose:
     among the training fronts, fewer than four training fronts, or a half whose edge stage
     cannot be fitted (no front with true boxes) fall back to the pipeline's own edges (which
     the pipeline may have made from the two halves' stages: ``Pipeline.fit_fronts``). A
-    front belongs to the training front with its ``sample_id``, so a mirrored or jittered
-    view of a training front is run with the same half's edge stage as the front."""
+    front belongs to the training front with its ``sample_id``, so a photometric copy
+    (``jittered``) of a training front is run with the same half's edge stage as the front."""
 
     def __init__(self, pipe: Pipeline, fronts: Sequence[Front] = ()) -> None:
         self.pipe = pipe

@@ -44,9 +44,6 @@ HANDLE_FEATURES = (
     "off_centre",
     "height",
 )
-# with ``spread``: the mass's standard deviation across the box's width and height (relative
-# to them); one element holds one handle or a knob pair, a merge of two holds theirs apart
-SPREAD_FEATURES = ("spread_x", "spread_y")
 
 
 def _kernel(k: int) -> np.ndarray:
@@ -148,18 +145,15 @@ def handle_features(
     boxes: np.ndarray,
     ring: float = 0.04,
     ring_px: float = 3.0,
-    spread: bool = False,
 ) -> np.ndarray:
-    """(N, 10) handle layout of each box from a handle mass map (``HANDLE_FEATURES``);
-    (N, 12) with ``spread`` (``SPREAD_FEATURES`` appended).
+    """(N, 10) handle layout of each box from a handle mass map (``HANDLE_FEATURES``).
 
     Without any mass, the shares are uniform and the offsets neutral, so a handle-less
-    front reads as "no evidence" rather than as a particular layout (spreads 0)."""
+    front reads as "no evidence" rather than as a particular layout."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     n = len(boxes)
-    n_feats = len(HANDLE_FEATURES) + (len(SPREAD_FEATURES) if spread else 0)
     if n == 0:
-        return np.zeros((0, n_feats))
+        return np.zeros((0, len(HANDLE_FEATURES)))
     h, w = mass.shape
     m64 = mass.astype(np.float64)
     ii = integral(m64)
@@ -200,54 +194,20 @@ def handle_features(
         ],
         axis=1,
     )
-    if spread:
-        feats = np.c_[feats, _spreads(m64, ix, iy, (x0, x1, y0, y1), total, safe)]
     feats[~has] = 0.0
     return np.nan_to_num(feats, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-def _spreads(
-    m64: np.ndarray,
-    ix: np.ndarray,
-    iy: np.ndarray,
-    inner: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-    total: np.ndarray,
-    safe: np.ndarray,
-) -> np.ndarray:
-    """(N, 2): the standard deviation of the mass's column and row inside each box's inner
-    part, over the part's width and height (0 for one point-like handle, ~0.5 for two
-    blobs at opposite sides)."""
-    x0, x1, y0, y1 = inner
-    h, w = m64.shape
-    out = []
-    for first, coord, lo, hi in (
-        (ix, np.arange(w)[None, :], x0, x1),
-        (iy, np.arange(h)[:, None], y0, y1),
-    ):
-        second = integral(m64 * coord.astype(np.float64) ** 2)
-        mean = box_sums(first, y0, y1, x0, x1) / safe
-        var = box_sums(second, y0, y1, x0, x1) / safe - mean**2
-        out.append(np.sqrt(np.clip(var, 0.0, None)) / np.maximum(hi - lo, 1))
-    res = np.stack(out, axis=1)
-    res[total <= 1e-9] = 0.0
-    return res
-
-
-def _features_at(
-    mass: np.ndarray, front_hw: tuple[int, int], boxes: np.ndarray, spread: bool = False
-) -> np.ndarray:
+def _features_at(mass: np.ndarray, front_hw: tuple[int, int], boxes: np.ndarray) -> np.ndarray:
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     sx, sy = mass.shape[1] / front_hw[1], mass.shape[0] / front_hw[0]
     small = boxes * np.array([sx, sy, sx, sy])
-    return handle_features(mass, small, ring_px=3.0 * sx, spread=spread)
+    return handle_features(mass, small, ring_px=3.0 * sx)
 
 
-def rgb_handle_cues(
-    gray: np.ndarray, boxes: np.ndarray, scale: float = 0.5, spread: bool = False
-) -> np.ndarray:
-    """(N, 10) handle layout from the grey image (an appearance cue, p(I | r, l)); (N, 12)
-    with ``spread``."""
-    return _features_at(rgb_handle_mass(gray, scale), gray.shape[:2], boxes, spread)
+def rgb_handle_cues(gray: np.ndarray, boxes: np.ndarray, scale: float = 0.5) -> np.ndarray:
+    """(N, 10) handle layout from the grey image (an appearance cue, p(I | r, l))."""
+    return _features_at(rgb_handle_mass(gray, scale), gray.shape[:2], boxes)
 
 
 def depth_handle_cues(
@@ -255,10 +215,8 @@ def depth_handle_cues(
     boxes: np.ndarray,
     scale: float = 0.5,
     recess: bool = True,
-    spread: bool = False,
 ) -> np.ndarray:
     """(N, 10) handle layout from protrusions (with ``recess`` also cut-in grips) in the
-    depth map (a depth cue of the shape prior, like the paper's other depth features);
-    (N, 12) with ``spread``."""
+    depth map (a depth cue of the shape prior, like the paper's other depth features)."""
     mass = depth_handle_mass(depth, scale, recess=recess)
-    return _features_at(mass, depth.shape[:2], boxes, spread)
+    return _features_at(mass, depth.shape[:2], boxes)

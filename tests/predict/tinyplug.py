@@ -233,6 +233,7 @@ def tiny_cfg(use_depth: bool = False, long_side: int = 160, seed: int = 0) -> di
         "proposer": {"name": "tiny_cells"},
         "augment": {"name": "tiny_keep"},
         "weighting": {"name": "tiny_logreg"},
+        "objectness": {"name": "none"},
         "optimizer": {"name": "tiny_greedy"},
         "energy": {"terms": {"tiny_size": {"weight": 1.0}}},
         "moves": {"kernels": {"tiny_noop": {"weight": 1.0}}},

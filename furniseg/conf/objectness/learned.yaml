@@ -5,7 +5,6 @@ fit_images: null     # training fronts whose pools are generated for it, evenly 
                      # folds have 120; 80: -1.7 F1; a cap of 120 on 320 training images: -1.7 F1, -2.2 combined,
                      # docs/results.md)
 iou: 0.75            # a proposal is an element if its IoU with a true one exceeds this (0.65, the evaluation's: -0.7 F1 depth on, -1.6 off; 0.7: F1 -0.1, combined +0.5, precision -1.4 over seeds 0-2; depth off +0.35 / +0.85 / -1.0 over seeds 0-1; docs/objectness.md)
-ignore: null         # proposals with IoU in (ignore, iou] left out of training (0.65: the near-hits the evaluation counts as found); -0.4 F1 / -0.8 combined on seeds 0-1, so off
 max_rows: 40000      # training rows, randomly subsampled above this (with context: each half fit gets half)
 iterations: 300      # boosted trees (150 at 0.2: main job -1.0 F1 for -7 % time; docs/objectness.md)
 learning_rate: 0.1
@@ -20,12 +19,7 @@ steps: false         # with depth: signed depth steps at the sides (a shelf is a
 recess: true         # with depth: how far behind its nearest surroundings the rest of them lie (cues.depth_recess; docs/objectness.md)
 shape: full          # shape cues: full (+ size relative to the front), scale_free (aspect, border distance), none
 handles: true        # handle layout inside the box (the handle detectors of furniseg/ops/handles.py, unlearned); fewer merges, F1 +0.7, combined +1.3 depth on (docs/objectness.md)
-handle_spread: false # with handles: how spread out the handle mass is across the box; F1 +0.3 / -0.6 on two data seeds and more merges, so off (docs/objectness.md)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
-through: false       # every map's cues add the strongest line running through the box to both its sides (a merge's gap; a panel's inner frame stops short); +0.2 F1 / -0.1 combined over three seeds, merges not fewer, so off (docs/objectness.md)
-mirror: false        # also train on every training front's mirror image (its own pool); with parts 2: F1 +0.6, combined +0.6 over seeds 0-2, under the spread, for proposing on twice the fronts, so off; with parts 4 (seed 0): F1 -0.9, combined -1.0 and 18 min instead of 6-8.5 (docs/objectness.md)
 parts: 4             # the stack's cross-fitting: 4 first-stage models, each fitted without one quarter of the images (2 = halves: F1 -1.1, combined -1.7 over seeds 0-2; docs/objectness.md)
-last_parts: 1        # the last stage as that many ensembles on disjoint shares of its max_rows rows, fitted side by side, scores averaged; 2 took -5.5 s of training per fold but +0.07 s per test image and F1 -1.0, combined -1.4 on seed 0, so 1 (docs/objectness.md)
-mirror_test: false   # test-time mirror: every box also scored on the mirrored front (image, depth, edge maps and boxes flipped), the two scores averaged; F1 -0.4, combined -0.5 on seed 0, merges 89 -> 89, +0.35 s per image, so off (docs/objectness.md)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0

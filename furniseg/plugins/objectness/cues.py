@@ -6,11 +6,7 @@ Every furniture front shares two facts whatever the renderer, material or light:
   length has a strong gradient across it (within ±2 px); a fragment has at least one side
   cut through a flat panel (or along a handle that covers a fraction of it);
 * **interior crossing** -- a merge of elements is crossed by the gap between them, a straight
-  line over (nearly) the whole width or height; handles and texture give short lines;
-* **through lines** (opt-in) -- that gap runs *through*: it meets the box's sides at both
-  ends (T-junctions), while the inner frame of a shaker or glass panel, equally long and
-  straight, stops short of them (it turns at the panel's corners), and a book's spine or a
-  shadow reaches one side at most.
+  line over (nearly) the whole width or height; handles and texture give short lines.
 
 Gradients are scaled by the image's own 95th percentile (lighting and contrast do not
 matter) and read both softly (mean strength along a side) and as coverage (share of the side
@@ -31,8 +27,6 @@ BAND = 2  # px either side of a side in which its edge may lie
 END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
 COVER_LEVEL = 0.3  # a side pixel "has an edge" above this share of the 95th percentile
 N_PER_MAP = 7
-N_THROUGH = 2  # per map and reading (soft, coverage) with ``through``
-ZONE = 0.05  # share of a side's length next to each end where a through line must continue
 
 
 def smoothed(img: np.ndarray) -> np.ndarray:
@@ -111,61 +105,11 @@ def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end):  # noqa: ANN001, ANN202
     return out
 
 
-@njit(cache=True)
-def _through_lines(ch_i, cv_i, boxes, end, zone):  # noqa: ANN001, ANN202
-    """(N, 2): the strongest interior horizontal and vertical line that runs through the box
-    -- per row (column) at least max(4 px, 15 %) from the sides, the smallest of its mean
-    strength over the box's middle (``end`` trimmed at each end, as ``_box_cues``) and over
-    the two zones where it meets the sides, each ``zone`` of the box's extent long (at least
-    2 px) from the side inwards. A panel's inner frame, at least ~3.5 cm inside its door's
-    border, lies beyond those zones on all but the largest fronts."""
-    h = ch_i.shape[0]
-    w = cv_i.shape[1]
-    n = boxes.shape[0]
-    out = np.zeros((n, 2))
-    for b in range(n):
-        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
-        bw, bh = x1 - x0, y1 - y0
-        xa, xb, ya, yb = _middle(x0, y0, x1, y1, end, h, w)
-        zx = max(2, int(round(zone * bw)))
-        zy = max(2, int(round(zone * bh)))
-        # the zones next to the sides, clipped to the image (none left: the middle alone)
-        la, lb = min(max(int(round(x0)), 0), w), min(max(int(round(x0)) + zx, 0), w)
-        ra, rb = min(max(int(round(x1)) - zx, 0), w), min(max(int(round(x1)), 0), w)
-        ta, tb = min(max(int(round(y0)), 0), h), min(max(int(round(y0)) + zy, 0), h)
-        ba, bb = min(max(int(round(y1)) - zy, 0), h), min(max(int(round(y1)), 0), h)
-        my = max(4, int(0.15 * bh))
-        mx = max(4, int(0.15 * bw))
-        best = 0.0
-        for r in range(max(int(round(y0)) + my, 0), min(int(round(y1)) - my, h)):
-            v = (ch_i[r, xb] - ch_i[r, xa]) / (xb - xa)
-            if lb > la:
-                v = min(v, (ch_i[r, lb] - ch_i[r, la]) / (lb - la))
-            if rb > ra:
-                v = min(v, (ch_i[r, rb] - ch_i[r, ra]) / (rb - ra))
-            best = max(best, v)
-        out[b, 0] = best
-        best = 0.0
-        for c in range(max(int(round(x0)) + mx, 0), min(int(round(x1)) - mx, w)):
-            v = (cv_i[yb, c] - cv_i[ya, c]) / (yb - ya)
-            if tb > ta:
-                v = min(v, (cv_i[tb, c] - cv_i[ta, c]) / (tb - ta))
-            if bb > ba:
-                v = min(v, (cv_i[bb, c] - cv_i[ba, c]) / (bb - ba))
-            best = max(best, v)
-        out[b, 1] = best
-    return out
-
-
-def _cues_of(
-    gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray, through: bool = False
-) -> np.ndarray:
+def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """(N, 2 × N_PER_MAP) from across-line strength maps (``gx`` for vertical sides,
     ``gy`` for horizontal ones): for soft strength and for coverage, the four side supports
     sorted (weakest first), the strongest interior horizontal and vertical lines, and the
-    strongest line relative to the mean side support; with ``through`` also the strongest
-    horizontal and vertical line that runs through the box (``_through_lines``), so
-    2 × (N_PER_MAP + N_THROUGH)."""
+    strongest line relative to the mean side support."""
     feats = []
     for a, b in (
         (gx, gy),
@@ -177,8 +121,6 @@ def _cues_of(
         sides = np.sort(raw[:, :4], axis=1)
         line = raw[:, 4:].max(axis=1)
         feats.append(np.c_[sides, raw[:, 4:], line / (sides.mean(axis=1) + 0.05)])
-        if through:
-            feats.append(_through_lines(ch_i, cv_i, boxes, END, ZONE))
     return np.concatenate(feats, axis=1)
 
 
@@ -206,17 +148,14 @@ def valley_maps(m: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray,
     return out[0], out[1]
 
 
-def map_cues(
-    img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0, through: bool = False
-) -> np.ndarray:
+def map_cues(img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0) -> np.ndarray:
     """(N, 2 × N_PER_MAP) cues of one image channel from its gradients (``_cues_of``), and
-    with ``valley_sign`` ≠ 0 another 2 × N_PER_MAP from its thin valleys (``valley_maps``);
-    ``through`` adds 2 × N_THROUGH per map (the through lines)."""
+    with ``valley_sign`` ≠ 0 another 2 × N_PER_MAP from its thin valleys (``valley_maps``)."""
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     g = smoothed(img)
-    feats = [_cues_of(*soft_gradients(g), boxes, through)]
+    feats = [_cues_of(*soft_gradients(g), boxes)]
     if valley_sign:
-        feats.append(_cues_of(*valley_maps(g, valley_sign), boxes, through))
+        feats.append(_cues_of(*valley_maps(g, valley_sign), boxes))
     return np.concatenate(feats, axis=1)
 
 
@@ -361,10 +300,9 @@ def edge_layers(edges: EdgeMap) -> list[np.ndarray]:
     return maps or [edges.strength]
 
 
-def edge_cues(edges: EdgeMap, boxes: np.ndarray, through: bool = False) -> np.ndarray:
-    """(N, 2 × N_PER_MAP × maps; with ``through`` 2 × (N_PER_MAP + N_THROUGH) × maps) border
-    support, coverage and interior crossing read
-    directly from each ``edge_layers`` map (an edge probability in [0, 1] is already the
+def edge_cues(edges: EdgeMap, boxes: np.ndarray) -> np.ndarray:
+    """(N, 2 × N_PER_MAP × maps) border support, coverage and interior crossing read directly
+    from each ``edge_layers`` map (an edge probability in [0, 1] is already the
     across-side strength a gradient map only approximates; coverage counts the side pixels
     above 0.3). The learned edges tell a gap from wood grain, a print or a shadow, which the
     gradient cues cannot: trained on held-out edge maps (``_Propose.pools(held_out=True)``),
@@ -373,5 +311,5 @@ def edge_cues(edges: EdgeMap, boxes: np.ndarray, through: bool = False) -> np.nd
     out = []
     for m in edge_layers(edges):
         p = np.clip(np.ascontiguousarray(m, dtype=np.float32), 0.0, 1.0)
-        out.append(_cues_of(p, p, boxes, through))
+        out.append(_cues_of(p, p, boxes))
     return np.concatenate(out, axis=1)

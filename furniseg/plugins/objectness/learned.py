@@ -38,7 +38,6 @@ from typing import Literal
 import cv2
 import numpy as np
 from joblib import Parallel, delayed, effective_n_jobs
-from sklearn.ensemble import HistGradientBoostingClassifier
 from threadpoolctl import threadpool_limits
 
 from furniseg.core.errors import ConfigError
@@ -68,8 +67,6 @@ def features(
     handles: bool = False,
     recess: bool = False,
     shape: str = "full",
-    handle_spread: bool = False,
-    through: bool = False,
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
@@ -79,43 +76,27 @@ def features(
     handles off where an element's sit), ``recess`` (with depth) how far behind its nearest
     surroundings the rest of them and its surface lie (``cues.depth_recess``); ``shape``
     which shape cues (``cues.geometry``: ``full``, ``scale_free`` without the box's size,
-    ``none``); ``handle_spread`` (with ``handles``) adds how spread out the handle mass is
-    across the box's width and height (``handles.SPREAD_FEATURES``: a merge of two
-    elements holds their handles apart); ``through`` adds, to every map's cues, the
-    strongest line that runs through the box to both its sides (``cues._through_lines``:
-    a merge's gap does, a panel's inner frame does not)."""
+    ``none``)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    feats = [map_cues(front.gray, boxes, -1.0 if valleys else 0.0, through)]  # gaps: dark
+    feats = [map_cues(front.gray, boxes, -1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
         d = np.asarray(front.depth, dtype=np.float32).copy()
         valid = d > 0
         d[~valid] = float(np.median(d[valid])) if valid.any() else 0.0
-        feats.append(map_cues(d, boxes, 1.0 if valleys else 0.0, through))  # farther
+        feats.append(map_cues(d, boxes, 1.0 if valleys else 0.0))  # farther
         if steps:
             feats.append(depth_steps(d, boxes))
         if recess:
             feats.append(depth_recess(front.depth, boxes))
         if handles:
-            feats.append(depth_handle_cues(front.depth, boxes, spread=handle_spread))
+            feats.append(depth_handle_cues(front.depth, boxes))
     if handles:
-        feats.append(rgb_handle_cues(front.gray, boxes, spread=handle_spread))
+        feats.append(rgb_handle_cues(front.gray, boxes))
     feats.append(geometry(boxes, (front.height, front.width), shape))
     return np.concatenate(feats, axis=1)
 
 
-class MeanOf:
-    """Classifiers fitted on disjoint shares of one stage's rows, scoring as the mean of
-    their probabilities (``LearnedObjectness.last_parts``)."""
-
-    def __init__(self, models: Sequence[BinnedBoosting]) -> None:
-        self.models = list(models)
-
-    def predict_proba(self, x: np.ndarray) -> np.ndarray:
-        return np.mean([m.predict_proba(x) for m in self.models], axis=0)
-
-
-Classifier = BinnedBoosting | HistGradientBoostingClassifier | MeanOf
-# boxes, features, labels (1, 0; -1: in the ignore band), real pool size
+# boxes, features, labels (1: an element, 0: not), real pool size
 Pool = tuple[np.ndarray, np.ndarray, np.ndarray, int]
 
 
@@ -141,41 +122,6 @@ def jittered(front: Front, rng: np.random.Generator) -> Front:
     return Front(front.sample_id, rgb, depth, front.H, front.gt_boxes, front.gt_labels)
 
 
-def mirrored(front: Front) -> Front:
-    """The front seen in a mirror (left and right swapped): image, depth and true boxes
-    flipped, ``H`` followed by the flip. Furniture is made in both hands -- doors hinged
-    left and right, handles on either side -- so the mirror image is another plausible
-    front, with its own proposal pool (unlike ``jittered``, whose boxes stay the same)."""
-    w = front.width
-    flip = np.array([[-1.0, 0.0, w], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    depth = None if front.depth is None else np.ascontiguousarray(front.depth[:, ::-1])
-    return Front(
-        front.sample_id,
-        np.ascontiguousarray(front.rgb[:, ::-1]),
-        depth,
-        flip @ np.asarray(front.H, dtype=np.float64),
-        mirrored_boxes(front.gt_boxes, w),
-        np.asarray(front.gt_labels).copy(),
-    )
-
-
-def mirrored_boxes(boxes: np.ndarray, width: float) -> np.ndarray:
-    """(N, 4) xyxy boxes of a front ``width`` wide, as they lie in its mirror image."""
-    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    return np.c_[width - b[:, 2], b[:, 1], width - b[:, 0], b[:, 3]]
-
-
-def mirrored_edges(edges: EdgeMap | None) -> EdgeMap | None:
-    """The edge map of ``mirrored(front)``: every layer flipped left to right (the maps
-    are per-pixel probabilities, so flipping them is the mirror's map)."""
-    if edges is None:
-        return None
-    flip = lambda m: np.ascontiguousarray(m[:, ::-1])  # noqa: E731
-    return EdgeMap(
-        flip(edges.strength), flip(edges.binary), {k: flip(v) for k, v in edges.layers.items()}
-    )
-
-
 def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
     """(N,) the best IoU of each box with a true box (0 without true boxes)."""
     if not len(gt) or not len(boxes):
@@ -187,43 +133,26 @@ def iou_to_truth(boxes: np.ndarray, gt: np.ndarray) -> np.ndarray:
 class LearnedObjectness(Objectness):
     """P(element | proposal) from a boosted-tree classifier over border and crossing cues.
 
-    ``fit_images`` training fronts (evenly spaced; None: all of them) give the pools; ``iou`` makes a proposal
-    positive; ``ignore`` (None: off) leaves the proposals whose IoU with a true box lies in
-    (``ignore``, ``iou``] out of training -- near-hits the evaluation counts as found but
-    the stricter positives would teach as negatives (detectors' usual ignore band);
-    ``max_rows`` caps the training rows (random subsample); ``iterations``,
+    ``fit_images`` training fronts (evenly spaced; None: all of them) give the pools; ``iou``
+    makes a proposal positive; ``max_rows`` caps the training rows (random subsample); ``iterations``,
     ``learning_rate`` and ``leaves`` are the ensemble's size, ``min_leaf`` (rows per leaf)
     and ``l2`` its regularisation; ``seed`` fixes it; ``valleys`` switches the signed
     thin-valley cues (off: gradient cues only, for the ablation); ``context`` the stacked
     second stage over the pool's relations (off: one stage), ``rounds`` how many context
     stages (2: a third stage re-reads the pool's relations from the second's scores),
     ``repeats`` adds each box's repeats (same-size aligned neighbours, ``context.py``) to
-    the context stages' cues (off: +0.3 F1 over three seeds); ``steps`` adds the
-    signed depth steps at the sides (with depth), ``recess`` (with depth) how far behind the
-    nearest of its surroundings the others and the box itself lie (``cues.depth_recess``;
-    off in the constructor so that models saved before it score as before, on in the YAML),
-    ``shape`` the shape cues (``full``: also the box's size relative to the front;
+    the context stages' cues; ``steps`` adds the signed depth steps at the sides (with
+    depth), ``recess`` (with depth) how far behind the nearest of its surroundings the
+    others and the box itself lie (``cues.depth_recess``), ``shape`` the shape cues (``full``: also the box's size relative to the front;
     ``scale_free``: log aspect and border distance only, so that no size the training fronts
-    favour is learned), ``handles`` the handle layout inside the box, ``through`` every
-    map's strongest line running through the box to both its sides (``cues._through_lines``;
-    off in the constructor for models saved before it, and in the YAML: +0.2 F1 over three
-    seeds); ``mirror`` adds every training front's mirror image (``mirrored``:
-    a new pool, proposed on the flipped front, grouped with its original so the stack's
-    parts stay honest); ``parts`` how many parts the stack's cross-fitting splits the images
-    into (each first-stage model learns from all but one part: 2 = halves; at most one part
-    per training image); ``last_parts`` how many ensembles the last stage is (each on its
-    own random share of the ``max_rows`` rows, fitted side by side, their scores averaged:
-    ``MeanOf``; 1 = one ensemble on them all); ``mirror_test`` scores every box on the front
-    and, flipped, on its mirror image (``mirrored``, ``mirrored_edges``) and averages the two
-    (test-time augmentation: the cues that read where a handle sits are not symmetric, so a
-    stack that saw fronts hinged one way more often scores the other way lower; off in the
-    constructor and the YAML); ``copies`` adds that many photometric copies of every training front
+    favour is learned), ``handles`` the handle layout inside the box (``ops.handles``);
+    ``parts`` how many parts the stack's cross-fitting splits the images into (each
+    first-stage model learns from all but one part: 2 = halves; at most one part per
+    training image); ``copies`` adds that many photometric copies of every training front
     (``jittered``: same boxes and labels, new cue values); ``edge_cues`` adds border and
     crossing cues read from the edge stage's map (``cues.edge_cues``), trained on pools the
     pipeline builds with held-out edge stages (``propose.pools(..., held_out=True)``), so
-    that the training fronts' edge maps are as trustworthy as a new front's (off by default
-    in the constructor: models saved before the option read no edge map; the YAML turns it
-    on); ``n_jobs`` (the run's, passed in by the pipeline) fits two of the stack's
+    that the training fronts' edge maps are as trustworthy as a new front's; ``n_jobs`` (the run's, passed in by the pipeline) fits two of the stack's
     first-stage models at once. Untrained (or trained without both classes), the score is 1
     for every box: no opinion."""
 
@@ -231,8 +160,7 @@ class LearnedObjectness(Objectness):
         self,
         use_depth: bool = False,
         fit_images: int | None = None,
-        iou: float = 0.65,
-        ignore: float | None = None,
+        iou: float = 0.75,
         max_rows: int = 40000,
         iterations: int = 300,
         learning_rate: float = 0.1,
@@ -244,24 +172,18 @@ class LearnedObjectness(Objectness):
         repeats: bool = False,
         rounds: int = 1,
         steps: bool = False,
-        handles: bool = False,
-        handle_spread: bool = False,
+        handles: bool = True,
         copies: int = 0,
-        edge_cues: bool = False,
-        recess: bool = False,
+        edge_cues: bool = True,
+        recess: bool = True,
         shape: Literal["full", "scale_free", "none"] = "full",
-        through: bool = False,
-        mirror: bool = False,
-        parts: int = 2,
-        last_parts: int = 1,
-        mirror_test: bool = False,
+        parts: int = 4,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
         self.use_depth = use_depth
         self.fit_images = fit_images
         self.iou = iou
-        self.ignore = ignore
         self.max_rows = max_rows
         self.iterations = iterations
         self.learning_rate = learning_rate
@@ -274,22 +196,17 @@ class LearnedObjectness(Objectness):
         self.rounds = rounds
         self.steps = steps
         self.handles = handles
-        self.handle_spread = handle_spread
         self.copies = copies
         self.edge_cues = edge_cues
         self.recess = recess
         self.shape = shape
-        self.through = through
-        self.mirror = mirror
         self.parts = parts
-        self.last_parts = last_parts
-        self.mirror_test = mirror_test
         self.seed = seed
         self.n_jobs = n_jobs
-        # fitted ensembles (BinnedBoosting; plain HGB classifiers in models saved before it)
-        self.first_: list[Classifier] = []
-        self.middle_: list[list[Classifier]] = []
-        self.second_: Classifier | None = None
+        # fitted ensembles
+        self.first_: list[BinnedBoosting] = []
+        self.middle_: list[list[BinnedBoosting]] = []
+        self.second_: BinnedBoosting | None = None
 
     @property
     def held_out_edges(self) -> bool:
@@ -306,13 +223,6 @@ class LearnedObjectness(Objectness):
             raise ConfigError(f"objectness.rounds: expected >= 1, got {self.rounds}")
         if self.parts < 2:
             raise ConfigError(f"objectness.parts: expected >= 2, got {self.parts}")
-        if self.last_parts < 1:
-            raise ConfigError(f"objectness.last_parts: expected >= 1, got {self.last_parts}")
-        if self.ignore is not None and not 0.0 < self.ignore < self.iou:
-            raise ConfigError(
-                f"objectness.ignore: expected null or 0 < ignore < iou ({self.iou}), "
-                f"got {self.ignore}"
-            )
         self.first_, self.middle_, self.second_ = [], [], None
         fronts = [f for f in fronts if len(f.gt_boxes)]
         if not fronts:
@@ -320,19 +230,14 @@ class LearnedObjectness(Objectness):
         n_fit = len(fronts) if self.fit_images is None else min(self.fit_images, len(fronts))
         pick = np.unique(np.linspace(0, len(fronts) - 1, n_fit))
         picked = [fronts[i] for i in pick.astype(int)]
-        views = picked + [mirrored(f) for f in picked] if self.mirror else picked
-        # per training image: its pool, then its photometric copies and its mirror's pools
-        # (kept together, so the stack's parts never score an image with a model that saw a
-        # copy of it); the pipeline's propose reads them in its n_jobs workers (a mirror
-        # with its front's held-out edge stage), a plain callable one by one
+        # per training image: its pool, then its photometric copies' (kept together, so the
+        # stack's parts never score an image with a model that saw a copy of it); the
+        # pipeline's propose reads them in its n_jobs workers, a plain callable one by one
         many = getattr(propose, "pools", None)
         if many is not None:
-            groups: list[list[Pool]] = many(views, self._rows, held_out=self.edge_cues)
+            groups: list[list[Pool]] = many(picked, self._rows, held_out=self.edge_cues)
         else:
-            groups = [self._rows(f, *propose(f)) for f in views]
-        if self.mirror:
-            n = len(picked)
-            groups = [g + m for g, m in zip(groups[:n], groups[n:], strict=True)]
+            groups = [self._rows(f, *propose(f)) for f in picked]
         if self.context and len(groups) >= 2 and self._fit_stacked(groups):
             return self
         # one stage: asked for, or the stack could not learn (a part, or the real pools
@@ -344,7 +249,7 @@ class LearnedObjectness(Objectness):
 
     def _rows(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> list[Pool]:
         """The training pools of one front: its proposals and true boxes (1: IoU above
-        ``iou`` with a true box, -1: in the ``ignore`` band, 0: the rest; the features of
+        ``iou`` with a true box, 0: the rest; the features of
         every box, as the context stage reads the whole pool) on the front and on its
         ``copies`` photometric copies (drawn from a per-image seed: the same copies in any
         worker and order; the edge cues are the front's own for every copy)."""
@@ -354,8 +259,6 @@ class LearnedObjectness(Objectness):
         boxes = np.concatenate([boxes, gt])
         best = iou_to_truth(boxes, gt)
         y = (best > self.iou).astype(np.int8)
-        if self.ignore is not None:
-            y[(best > self.ignore) & (best <= self.iou)] = -1
         rng = np.random.default_rng(image_seed(self.seed, front.sample_id))
         views = [front] + [jittered(front, rng) for _ in range(self.copies)]
         return [(boxes, self._features(v, edges, boxes), y, n_pool) for v in views]
@@ -370,14 +273,12 @@ class LearnedObjectness(Objectness):
             self.handles,
             self.recess,
             self.shape,
-            self.handle_spread,
-            self.through,
         )
         if not self.edge_cues:
             return x
         if edges is None:
             raise ConfigError("objectness.edge_cues: needs the edge map (got none)")
-        return np.c_[x, edge_cues(edges, boxes, self.through)]
+        return np.c_[x, edge_cues(edges, boxes)]
 
     def _fit_stacked(self, groups: Sequence[Sequence[Pool]]) -> bool:
         """Every stage on (boxes, features, positives, real pool size) per pool, the pools
@@ -396,7 +297,7 @@ class LearnedObjectness(Objectness):
         # from the real pools only (the true boxes would be near-duplicates no test pool has)
         inputs = [[(x, y) for _, x, y, _ in part] for part in split]
         rows = self.max_rows * (k - 1) // k  # each model sees (k - 1) / k of the images
-        stacks: list[list[Classifier]] = []
+        stacks: list[list[BinnedBoosting]] = []
         for _ in range(self.rounds):
             # model j's rows: every part's but part j's
             rests = [
@@ -418,29 +319,13 @@ class LearnedObjectness(Objectness):
                 ]
                 for part, done, model in zip(split, inputs, models, strict=True)
             ]
-        last = self._fit_last([x for h in inputs for x, _ in h], [y for h in inputs for _, y in h])
+        last = self._fit(
+            [x for h in inputs for x, _ in h], [y for h in inputs for _, y in h], self.max_rows
+        )
         if last is None:
             return False
         self.first_, self.middle_, self.second_ = stacks[0], stacks[1:], last
         return True
-
-    def _fit_last(
-        self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray]
-    ) -> BinnedBoosting | MeanOf | None:
-        """The stack's last stage: one ensemble on ``max_rows`` random rows or, with
-        ``last_parts`` k > 1, k ensembles on disjoint random shares of them (``max_rows`` / k
-        rows each, fitted side by side in worker processes with ``n_jobs``) whose scores
-        are averaged; None without both classes (in any share)."""
-        if self.last_parts == 1:
-            return self._fit(xs, ys, self.max_rows)
-        x, y = _labelled(xs, ys)
-        order = np.random.default_rng(self.seed).permutation(len(y))[: self.max_rows]
-        shares = [order[j :: self.last_parts] for j in range(self.last_parts)]
-        jobs = [([x[i]], [y[i]], len(i)) for i in shares]
-        models = self._fit_each(jobs, min(self.last_parts, effective_n_jobs(self.n_jobs)))
-        if any(m is None for m in models):  # a share without both classes
-            return None
-        return MeanOf(models)
 
     def _fit_each(
         self, jobs: Sequence[tuple[Sequence[np.ndarray], Sequence[np.ndarray], int]], workers: int
@@ -455,9 +340,8 @@ class LearnedObjectness(Objectness):
     def _fit(
         self, xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], rows: int
     ) -> BinnedBoosting | None:
-        """One boosted ensemble on at most ``rows`` random rows (those of the ``ignore``
-        band, -1, left out); None without both classes."""
-        x, y = _labelled(xs, ys)
+        """One boosted ensemble on at most ``rows`` random rows; None without both classes."""
+        x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
         if len(np.unique(y)) < 2:
             return None
         if len(y) > rows:
@@ -486,33 +370,17 @@ class LearnedObjectness(Objectness):
         boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
         if not self.first_ or not len(boxes):
             return np.ones(len(boxes))
-        s = self._score(front, edges, boxes)
-        if not getattr(self, "mirror_test", False):  # models saved before the option
-            return s
-        flipped = mirrored_boxes(boxes, front.width)
-        return 0.5 * (s + self._score(mirrored(front), mirrored_edges(edges), flipped))
-
-    def _score(self, front: Front, edges: EdgeMap | None, boxes: np.ndarray) -> np.ndarray:
-        """The stack's score of every box on one view of the front."""
         x = self._features(front, edges, boxes)
         s = np.mean([_proba(c, x) for c in self.first_], axis=0)
         if self.second_ is None:
             return s
-        for pair in self.middle_:  # empty for one context stage (and in older saved models)
+        for pair in self.middle_:  # empty for one context stage
             s = np.mean(
                 [_proba(c, np.c_[x, context_cues(boxes, s, self.repeats)]) for c in pair], axis=0
             )
         return _proba(self.second_, np.c_[x, context_cues(boxes, s, self.repeats)])
 
 
-def _labelled(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The rows and labels, those of the ``ignore`` band (-1) left out."""
-    x, y = np.concatenate(xs), np.concatenate(ys).astype(np.int64)
-    if (y < 0).any():
-        x, y = x[y >= 0], y[y >= 0]
-    return x, y
-
-
-def _proba(clf: Classifier, x: np.ndarray) -> np.ndarray:
+def _proba(clf: BinnedBoosting, x: np.ndarray) -> np.ndarray:
     with threadpool_limits(1):
         return clf.predict_proba(x)[:, 1]

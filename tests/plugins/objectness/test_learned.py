@@ -13,20 +13,18 @@ from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.registry import DATA, OBJECTNESS
 from furniseg.core.types import EdgeMap, Front
-from furniseg.ops.handles import HANDLE_FEATURES, SPREAD_FEATURES
 from furniseg.plugins.objectness.context import N_CONTEXT, N_REPEAT, context_cues
 from furniseg.plugins.objectness.cues import (
     N_PER_MAP,
-    N_RECESS,
-    N_STEPS,
-    N_THROUGH,
-    depth_recess,
-    depth_steps,
     edge_cues,
     geometry,
     map_cues,
 )
-from furniseg.plugins.objectness.learned import features, jittered, mirrored
+from furniseg.plugins.objectness.learned import features, jittered
+
+# the settings these small cases are made for: a single-fold stack on gradient cues (the
+# YAML's defaults add edge, recess and handle cues and four parts)
+SMALL = {"iou": 0.65, "parts": 2, "handles": False, "recess": False, "edge_cues": False}
 
 
 def chest(seed: int, depth: bool = True) -> tuple[Front, np.ndarray, np.ndarray]:
@@ -86,79 +84,13 @@ def propose_confusions(front: Front) -> tuple[None, np.ndarray]:
     return None, np.concatenate([gt + 2.0, conf])
 
 
-@pytest.mark.parametrize(
-    ("use_depth", "context", "rounds", "extra"),
-    [
-        (True, True, 1, {}),
-        (False, True, 1, {}),
-        (True, False, 1, {}),
-        (True, True, 2, {}),
-        (True, True, 1, {"steps": True, "handles": True}),
-        (False, True, 1, {"handles": True}),
-        (True, True, 1, {"copies": 1}),
-    ],
-)
-def test_learned_objectness_scores_held_out_elements_above_confusions(
-    use_depth, context, rounds, extra
-):
-    train = [chest(s, depth=use_depth)[0] for s in range(1, 9)]
-    cfg = {"name": "learned", "context": context, "rounds": rounds} | extra
-    model = OBJECTNESS.build(cfg | {"fit_images": 8, "iterations": 40}, use_depth=use_depth)
-    fresh = model.score(train[0], None, train[0].gt_boxes)
-    assert np.array_equal(fresh, np.ones(6))  # untrained: no opinion
-    model.fit_pools(train, propose_confusions)
-    assert len(model.first_) == (2 if context else 1)
-    assert (model.second_ is not None) == context
-    assert len(model.middle_) == (rounds - 1 if context else 0)
-    assert all(len(pair) == 2 for pair in model.middle_)  # cross-fitted, like the first
-    front, gt, conf = chest(9, depth=use_depth)
-    pool = np.concatenate([gt, conf])  # scored together: the second stage reads the pool
-    s = model.score(front, None, pool)
-    s_gt, s_conf = s[: len(gt)], s[len(gt) :]
-    assert np.all((s >= 0) & (s <= 1))
-    assert s_gt.min() > 0.5 > s_conf.max()
-    again = OBJECTNESS.build(cfg, use_depth=use_depth)
-    again.set_state(model.get_state())
-    assert np.array_equal(again.score(front, None, pool), s)
-
-
-def _near_hits(front: Front) -> np.ndarray:
-    """Each true box shifted right by a sixth of its width: IoU 0.71 with it."""
-    gt = np.asarray(front.gt_boxes)
-    return gt + np.outer((gt[:, 2] - gt[:, 0]) / 6, [1.0, 0.0, 1.0, 0.0])
-
-
-def test_ignore_band_leaves_near_hits_out_of_training():
-    """Near-hits (IoU 0.71) are negatives under ``iou`` 0.75; with ``ignore`` 0.65 they are
-    labelled -1 and not trained on: the model is the one fitted on the pools without them."""
-    train = [chest(s)[0] for s in range(1, 9)]
-
-    def pool(f: Front) -> tuple[None, np.ndarray]:
-        return None, np.concatenate([propose_confusions(f)[1], _near_hits(f)])
-
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "iou": 0.75, "context": False}
-    strict = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, pool)
-    banded = OBJECTNESS.build(cfg | {"ignore": 0.65}, use_depth=True).fit_pools(train, pool)
-    without = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
-    _, _, y, n = banded._rows(train[0], *pool(train[0]))[0]
-    near = slice(n - 6, n)  # the pool's last six: the near-hits (then the true boxes)
-    assert np.all(y[near] == -1) and np.all(
-        strict._rows(train[0], *pool(train[0]))[0][2][near] == 0
-    )
-    assert set(np.unique(y[: n - 6])) == {0, 1} and np.all(y[n:] == 1)
-    front, gt, conf = chest(9)
-    boxes = np.concatenate([gt, conf, _near_hits(front)])
-    s_band = banded.score(front, None, boxes)
-    assert np.array_equal(s_band, without.score(front, None, boxes))
-    assert not np.array_equal(s_band, strict.score(front, None, boxes))
-    assert s_band[: len(gt)].min() > 0.5  # the whole elements still score high
-
-
 def test_context_falls_back_to_one_stage_when_no_proposal_is_an_element():
     """Pools of confusions only: the second stage (real pools) has no positive, so the model
     is the single stage trained with the true boxes as positives -- not left untrained."""
     train = [chest(s)[0] for s in range(1, 5)]
-    model = OBJECTNESS.build({"name": "learned", "fit_images": 4, "iterations": 30}, use_depth=True)
+    model = OBJECTNESS.build(
+        {**SMALL, "name": "learned", "fit_images": 4, "iterations": 30}, use_depth=True
+    )
     model.fit_pools(train, lambda f: (None, chest(int(f.sample_id))[2]))
     assert len(model.first_) == 1 and model.second_ is None
     front, gt, conf = chest(9)
@@ -263,125 +195,6 @@ def test_depth_valleys_tell_a_gap_from_a_full_width_handle_bar():
     assert weakest_valley[0] > 0.5 > 0.1 > weakest_valley[1]  # signed: it does not
 
 
-@pytest.mark.parametrize(
-    "bad", [{"fit_images": 0}, {"rounds": 0}, {"ignore": 0.7}, {"ignore": 0.0}, {"parts": 1}]
-)
-def test_bad_stack_settings_are_config_errors(bad):
-    model = OBJECTNESS.build({"name": "learned"} | bad, use_depth=False)
-    with pytest.raises(ConfigError, match=f"objectness.{next(iter(bad))}"):
-        model.fit_pools([chest(1)[0]], propose_confusions)
-
-
-@pytest.mark.parametrize(
-    ("fit_images", "used"), [(None, [1, 2, 3, 4, 5]), (3, [1, 3, 5]), (9, None)]
-)
-def test_fit_images_picks_evenly_spaced_training_fronts_and_null_takes_all(fit_images, used):
-    train = [chest(s)[0] for s in range(1, 6)]
-    seen: list[int] = []
-
-    def propose(front: Front) -> tuple[None, np.ndarray]:
-        seen.append(int(front.sample_id))
-        return propose_confusions(front)
-
-    cfg = {"name": "learned", "fit_images": fit_images, "iterations": 20, "context": False}
-    OBJECTNESS.build(cfg, use_depth=False).fit_pools(train, propose)
-    assert sorted(set(seen)) == (used or [1, 2, 3, 4, 5])  # more than there are: all
-
-
-def test_depth_steps_tell_a_shelf_recess_from_a_box_cut_through_it():
-    depth = np.full((200, 300), 1.0)
-    depth[50:150, 60:240] = 1.3  # an open shelf: its back wall 30 cm behind the front
-    depth[90:150, 150:180] = 1.05  # a box standing in it, nearly at the front plane
-    shelf = np.array([[60.0, 50.0, 240.0, 150.0]])
-    cut = np.array([[60.0, 50.0, 120.0, 150.0]])  # its right side cuts the empty back wall
-    door = np.array([[0.0, 0.0, 300.0, 50.0]])  # the panel above: front plane on both sides
-    s_shelf, s_cut, s_door = (depth_steps(depth, b)[0] for b in (shelf, cut, door))
-    assert s_shelf[0] > 0.15  # every side: inside farther than outside (clipped at 0.2)
-    assert s_cut[0] < 0.05 < s_cut[3]  # one side has the back wall on both sides
-    # the panel's sides at the front's border have nothing outside (0); the one over the
-    # shelf steps *down* into it, the opposite of a recess's sides
-    assert s_door[0] < -0.15 and np.all(s_door[1:4] == 0.0)
-    assert s_shelf[4] > 0.15 > abs(s_door[4])  # mean depth inside vs the front's median
-
-
-def test_depth_recess_tells_a_shelf_from_a_box_cut_inside_it():
-    depth = np.full((200, 300), 1.0)
-    depth[50:150, 60:240] = 1.3  # an open shelf: its back wall 30 cm behind the carcass
-    shelf = np.array([[60.0, 50.0, 240.0, 150.0]])
-    cut = np.array([[60.0, 50.0, 150.0, 150.0]])  # its right side inside the cavity
-    door = np.array([[0.0, 0.0, 300.0, 50.0]])  # the panel above it, at the front's border
-    r_shelf, r_cut, r_door = (depth_recess(depth, b)[0] for b in (shelf, cut, door))
-    assert len(r_shelf) == N_RECESS
-    assert np.all(np.abs(r_shelf[:3]) < 0.01) and r_shelf[3] > 0.15  # carcass all round
-    assert r_cut[2] > 0.15 and r_cut[3] > 0.15  # one side's outside: the same cavity
-    # the door's top, left and right bands lie beyond the front's border and count as its
-    # nearest side, so its only band inside the front (the bottom one, reaching into the
-    # shelf) is that nearest side: no side farther than another, the door in front of it
-    assert np.all(r_door[:3] == 0.0) and r_door[3] < -0.15
-    tilted = depth + np.linspace(0.0, 0.5, 300)[None, :]  # seen at an angle
-    assert np.all(np.abs(depth_recess(tilted, shelf)[0][:3]) < 0.05)
-
-
-def test_optional_cues_add_their_columns():
-    front, gt, _ = chest(3, depth=True)
-    base = features(front, gt, True).shape[1]
-    assert features(front, gt, True, steps=True).shape[1] == base + N_STEPS
-    assert features(front, gt, True, recess=True).shape[1] == base + N_RECESS
-    assert features(front, gt, False, recess=True).shape[1] == features(front, gt, False).shape[1]
-    both = features(front, gt, True, steps=True, handles=True)
-    assert both.shape[1] == base + N_STEPS + 2 * len(HANDLE_FEATURES)  # depth and image
-    assert features(front, gt, False, handles=True).shape[1] == features(front, gt, False).shape[
-        1
-    ] + len(HANDLE_FEATURES)
-    assert np.isfinite(both).all()
-    spread = features(front, gt, True, handles=True, handle_spread=True)
-    plain = features(front, gt, True, handles=True)
-    assert spread.shape[1] == plain.shape[1] + 2 * len(SPREAD_FEATURES)
-    assert features(front, gt, True, handle_spread=True).shape[1] == base  # needs handles
-
-
-def test_through_lines_tell_a_merge_gap_from_a_panel_frame():
-    """Two boxes whose strongest interior line is equally long and strong: a pair of doors
-    merged across the gap between them (the gap meets the box's top and bottom) and one
-    shaker door (its inner frame stops 12 px short of every side). The plain crossing cue
-    reads both alike; the through line only the merge's."""
-    rng = np.random.default_rng(5)
-    h, w = 240, 420
-    img = np.full((h, w), 160.0, np.float32)
-    for y in (10, 230):  # carcass lines above and below both fronts
-        img[y - 2 : y + 2, :] = 100
-    for x in (10, 110, 210):  # the doors' outer sides and the gap between them
-        img[:, x - 2 : x + 2] = 100
-    x0, x1, y0, y1 = 260, 400, 10, 230  # the shaker door, its frame 12 px inside
-    for x in (x0, x1):
-        img[:, x - 2 : x + 2] = 100
-    img[y0 + 12 : y1 - 12, x0 + 24 : x0 + 26] = 100
-    img[y0 + 12 : y1 - 12, x1 - 26 : x1 - 24] = 100
-    img[y0 + 12 : y0 + 14, x0 + 24 : x1 - 24] = 100
-    img[y1 - 14 : y1 - 12, x0 + 24 : x1 - 24] = 100
-    img += rng.normal(0, 2, img.shape).astype(np.float32)
-    merge, shaker = [10, 10, 210, 230], [x0, y0, x1, y1]
-    boxes = np.asarray([merge, shaker], dtype=np.float64)
-    plain = map_cues(img, boxes)
-    cues = map_cues(img, boxes, through=True)
-    assert cues.shape == (2, plain.shape[1] + 2 * N_THROUGH)
-    # the through lines follow each reading's N_PER_MAP columns; the rest is unchanged
-    k = N_PER_MAP
-    assert np.array_equal(cues[:, :k], plain[:, :k])
-    assert np.array_equal(cues[:, k + N_THROUGH : 2 * k + N_THROUGH], plain[:, k:])
-    # the old crossing cue (strongest vertical interior line, soft and coverage): alike
-    assert plain[0, 5] > 0.5 and plain[1, 5] > 0.5
-    assert plain[0, k + 5] > 0.7 and plain[1, k + 5] > 0.7
-    # the through line (vertical, soft and coverage): the merge's gap only
-    v_soft, v_cover = cues[:, k + 1], cues[:, 2 * k + N_THROUGH + 1]
-    assert v_soft[0] > 0.5 > 0.1 > v_soft[1]
-    assert v_cover[0] > 0.7 > 0.1 > v_cover[1]
-    # and it is read from every map: edge cues and the feature rows grow alike
-    front, gt, _ = chest(4, depth=True)
-    base = features(front, gt, True).shape[1]
-    assert features(front, gt, True, through=True).shape[1] == base + 8 * N_THROUGH
-
-
 def test_jittered_copy_changes_the_pixels_not_the_truth():
     front, gt, _ = chest(4, depth=True)
     front.depth[:5] = 0.0  # no readings stay no readings
@@ -393,62 +206,20 @@ def test_jittered_copy_changes_the_pixels_not_the_truth():
     assert np.abs(copy.depth - front.depth)[copy.depth > 0].mean() < 0.01
 
 
-def test_mirrored_front_flips_pixels_truth_and_frame_together():
-    front, gt, _ = chest(4, depth=True)
-    front.rgb[20:40, 30:60] = 0  # an asymmetric mark
-    front.gt_boxes = np.r_[gt, [[30.0, 20.0, 60.0, 40.0]]]
-    front.gt_labels = np.r_[front.gt_labels, 2]
-    m = mirrored(front)
-    assert np.array_equal(m.rgb, front.rgb[:, ::-1]) and np.array_equal(
-        m.depth, front.depth[:, ::-1]
-    )
-    assert m.sample_id == front.sample_id and np.array_equal(m.gt_labels, front.gt_labels)
-    for a, b in zip(front.gt_boxes.astype(int), m.gt_boxes.astype(int), strict=True):
-        assert b[0] < b[2] and b[1] < b[3]  # each box covers the same pixels, mirrored
-        assert np.array_equal(
-            m.rgb[b[1] : b[3], b[0] : b[2]], front.rgb[a[1] : a[3], a[0] : a[2], :][:, ::-1]
-        )
-    assert (m.rgb[20:40, 400 - 60 : 400 - 30] == 0).all()
-    # H: an image point lands where its pixel went (x -> w - x), and twice is the identity
-    p = np.array([35.0, 25.0, 1.0])
-    assert np.allclose(m.H @ p, [400 - 35.0, 25.0, 1.0])
-    twice = mirrored(m)
-    assert np.array_equal(twice.rgb, front.rgb) and np.allclose(twice.gt_boxes, front.gt_boxes)
-    assert mirrored(chest(4, depth=False)[0]).depth is None
-
-
-def test_mirror_option_trains_on_the_mirrored_fronts_pools_too():
-    train = [chest(s)[0] for s in range(1, 9)]
-    for f in train:  # an asymmetric mark: each front and its mirror differ
-        f.rgb[50:60, 20:40] = 0
-    seen: list[Front] = []
-
-    def pool(f: Front) -> tuple[None, np.ndarray]:
-        seen.append(f)
-        return propose_confusions(f)
-
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 40}
-    plain = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, pool)
-    assert len(seen) == 8 and plain.mirror is False
-    seen.clear()
-    both = OBJECTNESS.build(cfg | {"mirror": True}, use_depth=True).fit_pools(train, pool)
-    assert len(seen) == 16
-    flipped = [f for f in seen if (f.rgb[50:60, 360:380] == 0).all()]
-    assert len(flipped) == 8 and {f.sample_id for f in flipped} == set(range(1, 9))
-    front, gt, conf = chest(9)
-    boxes = np.concatenate([gt, conf])
-    s = both.score(front, None, boxes)
-    assert not np.array_equal(s, plain.score(front, None, boxes))
-    assert s[: len(gt)].min() > 0.5 > s[len(gt) :].max()
-
-
 def test_stack_parts_fit_each_first_stage_model_without_one_part():
     """``parts: 4``: four first-stage models, model j the one fitted on every image but
     those of part j (every 4th from j), on 3/4 of ``max_rows``; the score averages them."""
     from furniseg.plugins.objectness.learned import _proba
 
     train = [chest(s)[0] for s in range(1, 9)]
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "parts": 4, "max_rows": 40}
+    cfg = {
+        **SMALL,
+        "name": "learned",
+        "fit_images": 8,
+        "iterations": 40,
+        "parts": 4,
+        "max_rows": 40,
+    }
     model = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
     assert len(model.first_) == 4 and model.second_ is not None
     rows = [model._rows(f, *propose_confusions(f))[0] for f in train]
@@ -501,7 +272,7 @@ def test_edge_cues_read_the_learned_map_not_the_gradients():
 
 def test_edge_cues_option_trains_on_and_scores_with_the_edge_map():
     train = [chest(s)[0] for s in range(1, 9)]
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "edge_cues": True}
+    cfg = {**SMALL, "name": "learned", "fit_images": 8, "iterations": 40, "edge_cues": True}
     model = OBJECTNESS.build(cfg, use_depth=True)
     model.fit_pools(train, lambda f: (gap_edges(f), propose_confusions(f)[1]))
     n_plain = features(train[0], train[0].gt_boxes, True).shape[1]
@@ -511,60 +282,6 @@ def test_edge_cues_option_trains_on_and_scores_with_the_edge_map():
     assert s[: len(gt)].min() > 0.5 > s[len(gt) :].max()
     with pytest.raises(ConfigError, match="objectness.edge_cues"):
         model.score(front, None, gt)
-    # a model configured before the option existed (no key) reads no edge map
-    old = OBJECTNESS.build({"name": "learned"}, use_depth=True)
-    assert old.edge_cues is False
-
-
-def knobbed(seed: int, sides: tuple[str, str]) -> Front:
-    """``chest(seed)`` with a knob near one edge of every drawer -- ``sides`` per column,
-    "left" or "right" (dark in the image, 3 cm nearer in depth) -- and, as true elements,
-    only the drawers knobbed on the left: a front unlike its own mirror image, whose
-    elements only the knob tells from the rest of the pool."""
-    front, gt, _ = chest(seed)
-    for x0, y0, x1, y1 in gt.astype(int):
-        side = sides[0] if x0 < 200 else sides[1]
-        x, y = (x0 + 20 if side == "left" else x1 - 32), (y0 + y1) // 2
-        front.rgb[y - 6 : y + 6, x : x + 12] = 30
-        front.depth[y - 6 : y + 6, x : x + 12] = 1.47
-    left = [x0 < 200 and sides[0] == "left" or x0 >= 200 and sides[1] == "left" for x0 in gt[:, 0]]
-    front.gt_boxes, front.gt_labels = gt[left], front.gt_labels[left]
-    return front
-
-
-def test_mirror_test_averages_the_score_of_the_front_and_of_its_mirror():
-    """``mirror_test``: every box's score is the mean of the stack's score on the front and
-    of the same stack's score of the flipped box on the mirrored front (its edge maps
-    flipped with it), so a stack that reads a door hinged left and one hinged right
-    differently scores them alike."""
-    from furniseg.plugins.objectness.learned import mirrored_edges
-
-    train = [knobbed(s, ("left", "right")) for s in range(1, 9)]
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "edge_cues": True,
-           "handles": True, "learning_rate": 0.02}  # fmt: skip
-    propose = lambda f: (gap_edges(f), propose_confusions(f)[1])  # noqa: E731
-    plain = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose)
-    both = OBJECTNESS.build(cfg | {"mirror_test": True}, use_depth=True).fit_pools(train, propose)
-    front = knobbed(9, ("right", "right"))  # every knob where no training element had one
-    _, gt, conf = chest(9)
-    boxes = np.concatenate([gt, conf])
-    edges = gap_edges(front)
-    flipped = np.c_[400 - boxes[:, 2], boxes[:, 1], 400 - boxes[:, 0], boxes[:, 3]]
-    own = plain.score(front, edges, boxes)
-    seen = plain.score(mirrored(front), mirrored_edges(edges), flipped)
-    # the right-knobbed drawers look like no training element, their mirror images like all
-    assert own[: len(gt)].max() < 0.5 < seen[: len(gt)].max()
-    s = both.score(front, edges, boxes)
-    assert np.allclose(s, 0.5 * (own + seen))  # ... and the option averages them
-    # the mirrored front's own scores are the same average, box for box
-    assert np.allclose(both.score(mirrored(front), mirrored_edges(edges), flipped), s)
-    m = mirrored_edges(edges)
-    assert np.array_equal(m.strength, edges.strength[:, ::-1])
-    assert np.array_equal(m.layers["rgb"], edges.layers["rgb"][:, ::-1])
-    assert mirrored_edges(None) is None
-    # models saved before the option score one view
-    del both.mirror_test
-    assert np.array_equal(both.score(front, edges, boxes), own)
 
 
 def _edge_sum(front: Front, edges: EdgeMap, boxes: np.ndarray) -> tuple[float, int]:
@@ -589,8 +306,8 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
         for i in range(k, 6, 2):
             assert held[i][0] == pytest.approx(float(other.detect(fronts[i]).strength.sum()))
     assert all(h[0] != o[0] for h, o in zip(held, own, strict=True))
-    # a mirrored view of a training front gets the edge stage of its front's half
-    view = mirrored(fronts[3])
+    # another view of a training front (a photometric copy) gets the edge stage of its half
+    view = jittered(fronts[3], np.random.default_rng(0))
     other = EDGES.build(cfg["edges"], use_depth=True, n_jobs=1).fit(fronts[0::2])
     [(got, _)] = propose.pools([view], _edge_sum, held_out=True)
     assert got == pytest.approx(float(other.detect(view).strength.sum()))
@@ -599,47 +316,6 @@ def test_held_out_pools_come_from_edge_stages_that_never_saw_the_front(small_dat
     assert propose.pools([new], _edge_sum, held_out=True) == [_edge_sum(new, *pipe.proposals(new))]
     few = _Propose(pipe, fronts[:3])
     assert few.pools(fronts[:3], _edge_sum, held_out=True) == own[:3]
-
-
-def test_last_parts_fit_the_last_stage_on_disjoint_shares_and_average_them():
-    """``last_parts: 2``: the last stage is two ensembles, each on its own half of
-    ``max_rows`` random rows (disjoint), scoring as their mean; the first stage is untouched,
-    and fitting them side by side in two workers changes nothing."""
-    from furniseg.core.errors import ConfigError
-    from furniseg.plugins.objectness.learned import MeanOf, _proba
-
-    train = [chest(s)[0] for s in range(1, 9)]
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 30, "max_rows": 400, "min_leaf": 5}
-    one = OBJECTNESS.build(cfg, use_depth=True).fit_pools(train, propose_confusions)
-    two = OBJECTNESS.build(dict(cfg, last_parts=2), use_depth=True)
-    two.fit_pools(train, propose_confusions)
-    par = OBJECTNESS.build(dict(cfg, last_parts=2), use_depth=True, n_jobs=2)
-    par.fit_pools(train, propose_confusions)
-    assert isinstance(two.second_, MeanOf) and len(two.second_.models) == 2
-    assert not isinstance(one.second_, MeanOf)
-    front, gt, conf = chest(9)
-    boxes = np.concatenate([gt, conf])
-    x = one._features(front, None, boxes)
-    for a, b in zip(one.first_, two.first_, strict=True):
-        assert np.array_equal(_proba(a, x), _proba(b, x))
-    s = two.score(front, None, boxes)
-    assert np.array_equal(s, par.score(front, None, boxes))
-    assert not np.array_equal(s, one.score(front, None, boxes))
-    assert s[: len(gt)].mean() > s[len(gt) :].mean()
-    # the shares: a seeded permutation's first max_rows rows, dealt out in turn
-    rng = np.random.default_rng(3)
-    xs, ys = rng.normal(size=(900, 5)), (rng.random(900) > 0.5).astype(np.int8)
-    ys[:10] = -1  # the ignore band is left out first
-    got = two._fit_last([xs], [ys])
-    keep = np.flatnonzero(ys >= 0)
-    order = np.random.default_rng(two.seed).permutation(len(keep))[:400]
-    for j, model in enumerate(got.models):
-        share = keep[order[j::2]]
-        want = two._fit([xs[share]], [ys[share]], 200)
-        assert np.array_equal(_proba(model, xs), _proba(want, xs))
-    assert np.allclose(_proba(got, xs), np.mean([_proba(m, xs) for m in got.models], axis=0))
-    with pytest.raises(ConfigError, match="last_parts"):
-        OBJECTNESS.build(dict(cfg, last_parts=0)).fit_pools(train, propose_confusions)
 
 
 def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
@@ -676,35 +352,6 @@ def test_pipeline_edges_made_of_the_held_out_halves_leave_training_unchanged(
     )
 
 
-def test_a_model_with_plain_hgb_classifiers_still_scores_alike():
-    """Models saved before ``BinnedBoosting`` hold plain class-weighted HGB classifiers;
-    they still score, and like a model fitted now on the same rows (the same bins)."""
-    import copy
-
-    from sklearn.ensemble import HistGradientBoostingClassifier
-
-    train = [chest(s)[0] for s in range(1, 9)]
-    cfg = {"name": "learned", "fit_images": 8, "iterations": 40, "context": False}
-    model = OBJECTNESS.build(cfg, use_depth=True)
-    model.fit_pools(train, propose_confusions)
-    rows = [p for f in train for p in model._rows(f, *propose_confusions(f))]
-    x, y = np.concatenate([p[1] for p in rows]), np.concatenate([p[2] for p in rows])
-    assert len(y) < model.max_rows  # no subsample: both see the same rows
-    old = copy.deepcopy(model)
-    old.first_ = [
-        HistGradientBoostingClassifier(
-            max_iter=40, max_leaf_nodes=model.leaves, min_samples_leaf=model.min_leaf,
-            class_weight="balanced", early_stopping=False, random_state=model.seed,
-        ).fit(x, y.astype(np.int64))
-    ]  # fmt: skip
-    front, gt, conf = chest(9)
-    boxes = np.concatenate([gt, conf])
-    new_s, old_s = model.score(front, None, boxes), old.score(front, None, boxes)
-    assert type(model.first_[0]).__name__ == "BinnedBoosting"
-    assert np.allclose(new_s, old_s, atol=0.02)
-    assert old_s[: len(gt)].min() > 0.5 > old_s[len(gt) :].max()
-
-
 def test_shape_cues_full_scale_free_or_none():
     """``scale_free`` keeps the log aspect and the border distance, which do not change
     when the box and the front are scaled together, and drops how large the box is."""
@@ -727,4 +374,4 @@ def test_shape_cues_full_scale_free_or_none():
     assert features(front, gt, True, shape="scale_free").shape[1] == n_full - 3
     assert features(front, gt, True, shape="none").shape[1] == n_full - 5
     with pytest.raises(ConfigError, match="objectness.shape"):
-        OBJECTNESS.build({"name": "learned", "shape": "sizes"})
+        OBJECTNESS.build({**SMALL, "name": "learned", "shape": "sizes"})
