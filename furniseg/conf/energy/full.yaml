@@ -3,8 +3,8 @@
 # * E_w summed, not averaged (form: sum, offset 0.45): every element pays 0.45 and earns its
 #   weight p(l | r, I) x objectness, so a rectangle the objectness stage doubts is not
 #   worth adding; the paper's mean is scale-free in K and cannot refuse one. With oracle
-#   objectness the sum (offset 0.6) reaches F1 0.93 (the pool's ceiling), the mean
-#   0.73-0.82. On the main job's pools of
+#   objectness the sum (offset 0.6) reaches F1 0.933 (the pool's ceiling 0.936), the mean
+#   0.864 (benchmarks/bench_objectness.py, oracle rows; docs/selection.md). On the main job's pools of
 #   seeds 0-2 (benchmarks/bench_pipeline.py --seeds 2, the same pools for every offset)
 #   F1 is flat from 0.35 to 0.5 (85.0-85.2) and combined rises as the offset falls:
 #   0.45 gives combined 77.1 against 76.3 at 0.55 (every seed up), precision -0.3

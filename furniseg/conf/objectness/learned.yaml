@@ -5,7 +5,7 @@ fit_images: null     # training fronts whose pools are generated for it, evenly 
                      # folds have 120; 80: -1.7 F1; a cap of 120 on 320 training images: -1.7 F1, -2.2 combined,
                      # docs/results.md)
 iou: 0.75            # a proposal is an element if its IoU with a true one exceeds this (0.65, the evaluation's: -0.7 F1 depth on, -1.6 off; 0.7: F1 -0.1, combined +0.5, precision -1.4 over seeds 0-2; depth off +0.35 / +0.85 / -1.0 over seeds 0-1; docs/objectness.md)
-max_rows: 40000      # training rows, randomly subsampled above this (with context: each half fit gets half)
+max_rows: 40000      # training rows per stage, randomly subsampled above this (with context: each cross-fitted model gets (parts - 1) / parts of it)
 iterations: 300      # boosted trees (150 at 0.2: main job -1.0 F1 for -7 % time; docs/objectness.md)
 learning_rate: 0.1
 leaves: 63           # max leaf nodes per tree

@@ -7,7 +7,6 @@ import pytest
 
 from furniseg.ops.handles import (
     HANDLE_FEATURES,
-    SPREAD_FEATURES,
     depth_handle_cues,
     depth_handle_mass,
     handle_features,
@@ -186,37 +185,3 @@ def test_model_saved_before_the_grip_cue_weighs_as_it_was_trained():
     np.testing.assert_array_equal(clone.weigh(f, f.gt_boxes).probs, old.weigh(f, f.gt_boxes).probs)
     new = WEIGHTING.build(cfg, use_depth=True).fit(fronts[:6])
     assert new.shape_grips_ and not old.shape_grips_
-
-
-def test_spread_tells_a_merge_of_two_drawers_from_one():
-    """Two stacked drawers, each with a knob centred near its top: one drawer's box holds one
-    compact blob (spreads near 0), the box over both holds two blobs a drawer's height apart
-    (vertical spread ~ half that distance over the box's height); the first ten columns are
-    the layout without ``spread``."""
-    mass = np.zeros((200, 300), np.float32)
-    yy, xx = np.mgrid[0:200, 0:300]
-    for cy in (40, 140):  # knobs of drawers spanning rows 20-120 and 120-220
-        mass[(xx - 150) ** 2 + (yy - cy) ** 2 <= 4**2] = 1.0
-    boxes = np.array([[50.0, 20.0, 250.0, 120.0], [50.0, 0.0, 250.0, 200.0]])
-    f = handle_features(mass, boxes, spread=True)
-    assert f.shape == (2, len(HANDLE_FEATURES) + len(SPREAD_FEATURES))
-    np.testing.assert_array_equal(f[:, : len(HANDLE_FEATURES)], handle_features(mass, boxes))
-    sx, sy = len(HANDLE_FEATURES), len(HANDLE_FEATURES) + 1
-    assert f[0, sx] < 0.02 and f[0, sy] < 0.03  # one knob: compact
-    inner_h = 200 - 2 * (0.04 * 200 + 3.0)
-    assert f[1, sy] == pytest.approx(50.0 / inner_h, rel=0.05)  # blobs at +-50 px
-    assert f[1, sx] < 0.02
-    # no mass: neutral, like the other features
-    np.testing.assert_array_equal(handle_features(np.zeros_like(mass), boxes, spread=True), 0.0)
-    assert handle_features(mass, np.zeros((0, 4)), spread=True).shape == (0, 12)
-
-
-def test_cues_with_spread_add_two_columns():
-    depth = _kinect_front(np.random.default_rng(0))
-    boxes = np.stack([DOOR, DRAWER])
-    plain = depth_handle_cues(depth, boxes)
-    both = depth_handle_cues(depth, boxes, spread=True)
-    np.testing.assert_array_equal(both[:, :10], plain)
-    assert both.shape == (2, 12) and np.isfinite(both).all()
-    gray = np.full((350, 500), 128, np.uint8)
-    assert rgb_handle_cues(gray, boxes, spread=True).shape == (2, 12)
