@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import pytest
+
+# the toy plugin package (tests/toy_plugin/furniseg_toy): tiny plugins of every kind and small
+# fronts for the tests; its entry points register only where it is installed
+sys.path.insert(0, str(Path(__file__).resolve().parent / "toy_plugin"))
 
 # Before anything imports mlflow: no telemetry, no usage pings, no git prompts.
 os.environ["MLFLOW_DISABLE_TELEMETRY"] = "true"

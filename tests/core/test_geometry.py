@@ -4,20 +4,15 @@ quads and small images through the geometry and the pipeline."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import cv2
 import numpy as np
 import pytest
+from furniseg_toy import tiny as T
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "predict"))
-import tinyplug as T  # noqa: E402
-
-from furniseg.core.errors import InputError  # noqa: E402
-from furniseg.core.geometry import (  # noqa: E402
+from furniseg.core.errors import InputError
+from furniseg.core.geometry import (
     box_area,
     box_corners,
     box_iou,
@@ -29,8 +24,8 @@ from furniseg.core.geometry import (  # noqa: E402
     transform_boxes,
     transform_points,
 )
-from furniseg.core.pipeline import Pipeline  # noqa: E402
-from furniseg.core.types import Sample  # noqa: E402
+from furniseg.core.pipeline import Pipeline
+from furniseg.core.types import Sample
 
 HALF = np.array([[1, 0, 0.5], [0, 1, 0.5], [0, 0, 1.0]])
 

@@ -4,18 +4,15 @@ checks, the size limit, and loading through a real MLflow store by run id."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from furniseg_toy import tiny as T
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "predict"))
-import tinyplug as T  # noqa: E402
-
-from furniseg.app import model as M  # noqa: E402
-from furniseg.core.errors import ConfigError, InputError  # noqa: E402
-from furniseg.core.pipeline import Pipeline  # noqa: E402
+from furniseg.app import model as M
+from furniseg.core.errors import ConfigError, InputError
+from furniseg.core.pipeline import Pipeline
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 def test_the_readme_plugin_example_registers_and_detects():
-    from fronts import grid_layout, toy_front
+    from furniseg_toy.fronts import grid_layout, toy_front
 
     from furniseg.core.registry import EDGES
 

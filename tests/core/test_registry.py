@@ -1,4 +1,5 @@
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -74,8 +75,12 @@ def test_every_kind_has_a_registry_named_as_its_folder():
 @pytest.fixture(scope="module")
 def toy_site(tmp_path_factory):
     """The toy plugin package from tests/ installed into a folder of its own."""
-    src = Path(__file__).parents[1] / "toy_plugin"
-    target = tmp_path_factory.mktemp("toy") / "site"
+    # installed from a copy: a build leaves metadata beside the sources, which would make
+    # the package's entry points visible to every later test that has tests/toy_plugin on
+    # its path
+    src = tmp_path_factory.mktemp("toy") / "src"
+    shutil.copytree(Path(__file__).parents[1] / "toy_plugin", src)
+    target = src.parent / "site"
     subprocess.run(
         [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
          "--target", str(target), str(src)],

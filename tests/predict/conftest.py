@@ -3,15 +3,12 @@ helper that runs ``furniseg.predict``'s own ``main`` in-process (exit code, stdo
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
+from furniseg_toy import tiny as T
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import tinyplug as T  # noqa: E402
-
-from furniseg.app.model import save_model  # noqa: E402
+from furniseg.app.model import save_model
 
 REAL_OVERRIDES = [
     "+energy=full",

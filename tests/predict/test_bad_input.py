@@ -10,7 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-import tinyplug as T
+from furniseg_toy import tiny as T
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import cv2
 import pytest
-import tinyplug as T
+from furniseg_toy import tiny as T
 
 
 def env() -> dict[str, str]:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import tinyplug as T
+from furniseg_toy import tiny as T
 
 from furniseg.app.experiment import score_prediction
 from furniseg.app.model import load_model

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from edge_quality import edge_f1
-from fronts import grid_layout, toy_front
+from furniseg_toy.fronts import grid_layout, toy_front
 
 from furniseg.core.registry import EDGES
 

@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 from edge_quality import edge_f1
-from fronts import grid_layout, toy_front
+from furniseg_toy.fronts import grid_layout, toy_front
 
 from furniseg.core.registry import EDGES
 from furniseg.core.types import Front

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fronts import grid_layout, toy_front
+from furniseg_toy.fronts import grid_layout, toy_front
 
 from furniseg.core.geometry import box_iou
 from furniseg.core.registry import EDGES, LINES, PROPOSER
