@@ -101,6 +101,7 @@ def oracle_cfg():
         "proposer": {"name": "oracle_test_truth"},
         "augment": {"name": "oracle_test_none"},
         "weighting": {"name": "oracle_test_labels"},
+        "objectness": {"name": "none"},
         "optimizer": {"name": "oracle_test_select"},
         "energy": {"terms": {"oracle_test_term": {"weight": 1.0}}},
         "moves": {"kernels": {"oracle_test_move": {"weight": 1.0}}},
