@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -31,7 +30,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from furniseg.core.geometry import transform_boxes, transform_points, whole_image_quad
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from lib_runs import run_furniseg  # noqa: E402
+
+from furniseg.core.geometry import transform_boxes, transform_points, whole_image_quad  # noqa: E402
 
 KEYS = [
     ("structure/precision", "P"),
@@ -96,16 +99,8 @@ def write_pair(root: Path, out: Path, n: int, lo: float, hi: float, seed: int) -
 
 
 def run(data: Path, cwd: Path, depth: str, extra: list[str]) -> dict[str, float]:
-    cwd.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, "-m", "furniseg", "+energy=full", f"depth={depth}", "data=coco",
-           f"data.root={data}", *extra]  # fmt: skip
-    print("$", " ".join(cmd[1:]), flush=True)
-    env = os.environ | {"MLFLOW_DISABLE_TELEMETRY": "true", "DO_NOT_TRACK": "true"}
-    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
-    if proc.returncode:
-        raise SystemExit(f"furniseg failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
-    (metrics,) = (cwd / "runs" / "outputs").glob("*/metrics.json")
-    return json.loads(metrics.read_text())
+    args = ["+energy=full", f"depth={depth}", "data=coco", f"data.root={data}", *extra]
+    return run_furniseg(cwd, args)
 
 
 def main() -> None:

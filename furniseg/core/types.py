@@ -24,6 +24,8 @@ import numpy as np
 LABELS: tuple[str, ...] = ("door", "drawer", "shelf")
 N_LABELS = len(LABELS)
 CATEGORY_IDS: tuple[int, ...] = (1, 2, 3)
+MOTIONS: tuple[str, ...] = ("revolute", "prismatic", "none")  # door, drawer, shelf
+HINGES: tuple[str, ...] = ("left", "right", "top", "bottom")
 
 
 def empty_boxes() -> np.ndarray:
@@ -47,6 +49,10 @@ class Sample:
     labels: np.ndarray = field(default_factory=empty_labels)
     file_name: str = ""  # relative to the dataset root (empty for in-memory samples)
     meta: dict[str, Any] = field(default_factory=dict)  # generator parameters etc.
+    # per true box, when the dataset records them (else empty): "handles" ((K, 4) image
+    # boxes of its handles, knobs or grips), "motion" (MOTIONS) and, for doors, "hinge"
+    # (HINGES: the side its axis is on, seen from the front)
+    attrs: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def height(self) -> int:

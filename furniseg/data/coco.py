@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from furniseg.core.errors import InputError
-from furniseg.core.types import LABELS, Sample
+from furniseg.core.types import HINGES, LABELS, MOTIONS, Sample
 
 CATEGORIES = [{"id": i + 1, "name": name} for i, name in enumerate(LABELS)]
 _BOX_TOL = 0.5  # pixels a box may stick out of the image (rounding in other tools' exports)
@@ -24,6 +24,39 @@ _STD_IMAGE_KEYS = {"id", "file_name", "width", "height", "depth_file", "depth_sc
 
 def _r(v: float) -> float:
     return round(float(v), 3)
+
+
+def _attrs_out(attrs: dict[str, Any]) -> dict[str, Any]:
+    """An element's recorded attributes as annotation fields (handles as ``[x, y, w, h]``)."""
+    out: dict[str, Any] = {}
+    if "handles" in attrs:
+        out["handles"] = [
+            [_r(x0), _r(y0), _r(x1 - x0), _r(y1 - y0)]
+            for x0, y0, x1, y1 in np.asarray(attrs["handles"], dtype=np.float64).reshape(-1, 4)
+        ]
+    for key in ("motion", "hinge"):
+        if attrs.get(key):
+            out[key] = str(attrs[key])
+    return out
+
+
+def _attrs_in(a: dict[str, Any], where: str) -> dict[str, Any]:
+    """The optional robot-ready fields of one annotation, checked (docs/reference.md)."""
+    out: dict[str, Any] = {}
+    if "handles" in a:
+        try:
+            hb = np.asarray(a["handles"], dtype=np.float64).reshape(-1, 4)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: handles must be a list of [x, y, w, h] boxes") from None
+        if (hb[:, 2:] <= 0).any() or not np.isfinite(hb).all():
+            raise InputError(f"{where}: handles must have positive width and height")
+        out["handles"] = np.c_[hb[:, :2], hb[:, :2] + hb[:, 2:]]
+    for key, allowed in (("motion", MOTIONS), ("hinge", HINGES)):
+        if key in a and a[key] is not None:
+            if a[key] not in allowed:
+                raise InputError(f"{where}: {key} {a[key]!r} is not one of {', '.join(allowed)}")
+            out[key] = str(a[key])
+    return out
 
 
 def write_dataset(
@@ -53,18 +86,19 @@ def write_dataset(
             entry["front_quad"] = [[_r(x), _r(y)] for x, y in s.front_quad]
         entry.update({k: v for k, v in s.meta.items() if k not in _STD_IMAGE_KEYS})
         images.append(entry)
-        for box, lab in zip(s.boxes, s.labels, strict=True):
+        for i, (box, lab) in enumerate(zip(s.boxes, s.labels, strict=True)):
             x0, y0, x1, y1 = (_r(v) for v in box)
-            annotations.append(
-                {
-                    "id": len(annotations) + 1,
-                    "image_id": int(s.id),
-                    "category_id": int(lab) + 1,
-                    "bbox": [x0, y0, _r(x1 - x0), _r(y1 - y0)],
-                    "area": _r((x1 - x0) * (y1 - y0)),
-                    "iscrowd": 0,
-                }
-            )
+            ann: dict[str, Any] = {
+                "id": len(annotations) + 1,
+                "image_id": int(s.id),
+                "category_id": int(lab) + 1,
+                "bbox": [x0, y0, _r(x1 - x0), _r(y1 - y0)],
+                "area": _r((x1 - x0) * (y1 - y0)),
+                "iscrowd": 0,
+            }
+            if i < len(s.attrs):
+                ann.update(_attrs_out(s.attrs[i]))
+            annotations.append(ann)
     doc = {
         "info": info or {},
         "images": images,
@@ -191,6 +225,7 @@ def _load_image(
                 f"{ann_path}: front_quad of {im['file_name']} must be 4 [x, y] points, got shape {quad.shape}"
             )
     boxes, labels = [], []
+    attrs: list[dict[str, Any]] = []
     for a in anns:
         cid = int(a.get("category_id", -1))
         if cid not in cat_map:
@@ -212,6 +247,7 @@ def _load_image(
             )
         boxes.append([max(x, 0.0), max(y, 0.0), min(x + bw, float(w)), min(y + bh, float(h))])
         labels.append(cat_map[cid])
+        attrs.append(_attrs_in(a, f"{ann_path}: annotation id={a.get('id')}"))
     return Sample(
         id=int(im["id"]),
         stem=Path(str(im["file_name"])).stem,
@@ -222,4 +258,5 @@ def _load_image(
         labels=np.asarray(labels, dtype=np.int64),
         file_name=str(im["file_name"]),
         meta={k: v for k, v in im.items() if k not in _STD_IMAGE_KEYS},
+        attrs=attrs if any(attrs) else [],
     )

@@ -19,7 +19,7 @@ def layout_for(params: GeneratorParams, index: int) -> tuple[Layout, np.random.G
     """The furniture of image ``index`` and the random state that goes on to render it."""
     rng = np.random.default_rng([params.seed, index, 0x5EED])
     for _ in range(20):  # a layout without any element is rare; draw again
-        layout = make_layout(rng)
+        layout = make_layout(rng, params.mix)
         if layout.cells:
             break
     return layout, rng
@@ -31,7 +31,7 @@ def generate_sample(params: GeneratorParams, index: int) -> Sample:
     layout, rng = layout_for(params, index)
     cam = Camera(params.focal, params.width, params.height)
     scene = build_scene(
-        layout, cam, rng, params.distance_min, params.distance_max, params.p_objects
+        layout, cam, rng, params.distance_min, params.distance_max, params.p_objects, params.mix
     )
     out = _render(scene, cam, params.supersample)
     rgb = camera_rgb(out["rgb"], rng, params.noise, params.p_jpeg)
@@ -49,7 +49,13 @@ def generate_sample(params: GeneratorParams, index: int) -> Sample:
         boxes=scene.boxes,
         labels=scene.labels,
         file_name=f"rgb/{stem}.png",
-        meta={"archetype": layout.archetype, "distance_m": round(scene.distance, 4)},
+        meta={
+            "archetype": layout.archetype,
+            "distance_m": round(scene.distance, 4),
+            "intrinsics": {"fx": cam.f, "fy": cam.f, "cx": cam.cx, "cy": cam.cy},
+            **({"styles": dict(layout.styles)} if params.mix is not None else {}),
+        },
+        attrs=scene.attrs,
     )
 
 

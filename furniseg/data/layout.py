@@ -10,6 +10,7 @@ import numpy as np
 
 from furniseg.data.handles import place_handles
 from furniseg.data.parts import Cell, Layout, Rect, Sides
+from furniseg.data.styles import Mix
 
 ARCHETYPES: dict[str, float] = {
     "wardrobe": 0.13,
@@ -27,12 +28,20 @@ ARCHETYPES: dict[str, float] = {
 class _Builder:
     """Recursive splitting of the front into modules; records carcass strips and leaf cells."""
 
-    def __init__(self, rng: np.random.Generator, t_div: float, min_size: float) -> None:
+    def __init__(
+        self, rng: np.random.Generator, t_div: float, min_size: float, mix: Mix | None = None
+    ) -> None:
         self.rng = rng
         self.t = t_div
         self.min = min_size
         self.cells: list[Cell] = []
         self.strips: list[Rect] = []
+        # with a style mix: one door and one drawer front style per piece, and whether the
+        # fronts sit in a face frame (rails between drawers always); None: the classic draws
+        self.mix = mix
+        self.door_style = "slab"
+        self.drawer_style = "slab"
+        self.face_frame = False
 
     def max_pieces(self, length: float, t: float, min_size: float | None = None) -> int:
         m = self.min if min_size is None else min_size
@@ -70,6 +79,9 @@ class _Builder:
 
     def door(self, r: Rect, s: Sides, double: bool | None = None) -> None:
         w, h = r[2] - r[0], r[3] - r[1]
+        if self.mix is not None:
+            self._styled_door(r, s, double)
+            return
         if double is None:
             double = w > 1.0 or (w > 0.6 and self.rng.random() < 0.6)
         double = double and w / 2 >= self.min
@@ -84,9 +96,40 @@ class _Builder:
             hinge = "L" if self.rng.random() < 0.5 else "R"
             self.cells.append(Cell("door", r, s, hinge=hinge, style=style))
 
+    def _styled_door(self, r: Rect, s: Sides, double: bool | None) -> None:
+        """A door of the piece's front style: a flap hinged at the top or bottom when the
+        opening is wide and short (wall units, above-oven units), else side-hung, single
+        or a pair."""
+        assert self.mix is not None
+        w, h = r[2] - r[0], r[3] - r[1]
+        style = self.door_style
+        if style == "glass" and (h < 0.35 or w < 0.25):
+            style = "slab"
+        if w > 1.3 * h and h < 0.75 and self.rng.random() < self.mix.flaps:
+            hinge = "T" if self.rng.random() < 0.6 else "B"
+            self.cells.append(Cell("door", r, s, hinge=hinge, style=style))
+            return
+        if double is None:
+            double = w > 1.0 or (w > 0.6 and self.rng.random() < 0.6)
+        if double and w / 2 >= self.min:
+            (ra, sa), (rb, sb) = self.split(
+                r,
+                s,
+                0,
+                [1.0, 1.0],
+                t=self.t if self.face_frame and self.rng.random() < 0.5 else 0.0,
+            )
+            self.cells.append(Cell("door", ra, sa, hinge="L", style=style))
+            self.cells.append(Cell("door", rb, sb, hinge="R", style=style))
+        else:
+            hinge = "L" if self.rng.random() < 0.5 else "R"
+            self.cells.append(Cell("door", r, s, hinge=hinge, style=style))
+
     def drawers(self, r: Rect, s: Sides, n: int | None = None, graded: bool | None = None) -> None:
         h = r[3] - r[1]
         t = self.t if self.rng.random() < 0.5 else 0.0  # rails between drawers, or gaps only
+        if self.face_frame:
+            t = self.t
         n_max = min(6, self.max_pieces(h, t))
         if n is None:
             n = int(self.rng.integers(min(2, n_max), n_max + 1))
@@ -95,6 +138,8 @@ class _Builder:
             graded = self.rng.random() < 0.4
         fr = list(np.linspace(1.0, 1.8, n)) if graded else [1.0] * n
         style = "shaker" if self.rng.random() < 0.2 else "flat"
+        if self.mix is not None:
+            style = self.drawer_style
         for sub, sides in self.split(r, s, 1, fr, t=t):
             self.cells.append(Cell("drawer", sub, sides, style=style))
 
@@ -223,7 +268,15 @@ _SIZES = {  # (W range, H range, D range) in metres
 }
 
 
-def make_layout(rng: np.random.Generator) -> Layout:
+def _pick(rng: np.random.Generator, shares: dict[str, float]) -> str:
+    names = list(shares)
+    p = np.asarray([shares[k] for k in names], dtype=np.float64)
+    return str(rng.choice(names, p=p / p.sum()))
+
+
+def make_layout(rng: np.random.Generator, mix: Mix | None = None) -> Layout:
+    """A piece of furniture: the classic generator's draws without ``mix``, else one
+    piece built in the mix's styles (``furniseg/data/styles.py``)."""
     names = list(ARCHETYPES)
     p = np.asarray([ARCHETYPES[k] for k in names])
     archetype = str(rng.choice(names, p=p / p.sum()))
@@ -234,8 +287,29 @@ def make_layout(rng: np.random.Generator) -> Layout:
     t_top = t_side if rng.random() < 0.7 else rng.uniform(0.016, 0.05)
     overlay = bool(rng.random() < 0.6)
     gap = rng.uniform(0.002, 0.006)
+    styles: dict[str, str] = {}
+    partial = 0.0
+    if mix is not None:  # the piece's construction, drawn once
+        door_style = _pick(rng, mix.fronts)
+        drawer_style = door_style
+        if door_style == "glass" or rng.random() < 0.3:  # drawers: never glass
+            rest = {k: v for k, v in mix.fronts.items() if k != "glass"}
+            drawer_style = _pick(rng, rest) if sum(rest.values()) > 0 else "slab"
+        face_frame = bool(rng.random() < mix.face_frame)
+        if face_frame:  # stiles and rails 3.5-7 cm wide; fronts inset or partly over them
+            t_side = rng.uniform(0.04, 0.07)
+            t_div = rng.uniform(0.035, min(0.06, t_side))
+            t_top = rng.uniform(0.04, 0.08)
+            overlay = bool(rng.random() < 0.5)
+            partial = rng.uniform(0.2, 0.35) if overlay else 0.0
+        styles = {"doors": door_style, "drawers": drawer_style}
+        if face_frame:
+            styles["construction"] = "face_frame"
     # elements must survive rectification to a 500-px long side with >= ~32 px per side
-    b = _Builder(rng, t_div, max(0.1, 0.065 * max(W, H)))
+    b = _Builder(rng, t_div, max(0.1, 0.065 * max(W, H)), mix)
+    if mix is not None:
+        b.door_style, b.drawer_style = styles["doors"], styles["drawers"]
+        b.face_frame = "construction" in styles
     inner = (t_side, t_top, W - t_side, H - t_side)
     _fill(b, archetype, inner, (t_side, t_top, t_side, t_side))
     b.strips += [(0, 0, t_side, H), (W - t_side, 0, W, H), (t_side, 0, W - t_side, t_top)]
@@ -244,7 +318,9 @@ def make_layout(rng: np.random.Generator) -> Layout:
     for c in b.cells:
         if c.kind == "shelf":
             continue
-        if overlay:
+        if partial:  # a face frame's partial overlay: the front covers part of each rail
+            e = [partial * si for si in c.sides]
+        elif overlay:
             e = [min(si, t_div) / 2 - gap / 2 for si in c.sides]
         else:
             e = [-gap] * 4
@@ -256,5 +332,6 @@ def make_layout(rng: np.random.Generator) -> Layout:
     layout = Layout(
         archetype, W, H, D, base, base_h, overlay, float(front_t), gap, t_side, b.strips, b.cells
     )
-    place_handles(layout, rng)
+    layout.styles = styles
+    place_handles(layout, rng, mix)
     return layout

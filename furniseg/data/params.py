@@ -8,10 +8,11 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from furniseg.core.errors import ConfigError
+from furniseg.data.styles import Mix, resolve
 
 # Bump whenever the generator's output changes for the same parameters, so that a cached set
 # made by an older generator is never silently reused.
-GENERATOR_VERSION = "1.3"
+GENERATOR_VERSION = "1.4"  # 1.4: handles, motion, hinge and intrinsics recorded
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,11 @@ class GeneratorParams:
     # integrate light (a gap narrower than a pixel shows as a fainter line); depth and the
     # sensor model stay those of the pixel's centre ray (odd s) or the one next to it
     supersample: int = 1
+    # construction styles (furniseg/data/styles.py): the mix, and a style family left out of
+    # it or made the only choice of its kind ("" = none)
+    styles: str = "classic"
+    leave_out: str = ""
+    only: str = ""
 
     def __post_init__(self) -> None:
         checks = [
@@ -57,6 +63,11 @@ class GeneratorParams:
         for ok, key, msg in checks:
             if not ok:
                 raise ConfigError(f"{key}: {msg} (got {getattr(self, key, None)!r})")
+        resolve(self.styles, self.leave_out, self.only)  # names the key it rejects
+
+    @property
+    def mix(self) -> Mix | None:
+        return resolve(self.styles, self.leave_out, self.only)
 
     @classmethod
     def keys(cls) -> list[str]:
@@ -78,6 +89,8 @@ class GeneratorParams:
                     out[key] = raw.lower() in ("true", "1", "yes")
                 elif kind in ("int", int):
                     out[key] = int(raw)
+                elif kind in ("str", str):
+                    out[key] = raw
                 else:
                     out[key] = float(raw)
             except ValueError:
@@ -86,8 +99,6 @@ class GeneratorParams:
 
     def cache_key(self) -> str:
         fields_ = asdict(self)
-        if fields_["supersample"] == 1:  # the set before the knob existed: keep its key
-            del fields_["supersample"]
         blob = json.dumps({"version": GENERATOR_VERSION, **fields_}, sort_keys=True)
         return hashlib.sha1(blob.encode()).hexdigest()[:12]
 

@@ -14,7 +14,7 @@ Sides = tuple[
 
 @dataclass
 class Handle:
-    kind: str  # bar, knob, cup, grip
+    kind: str  # bar, knob, cup, grip, edge (a J-pull profile along the free edge)
     rect: Rect
     proud: float  # how far it stands out of the front (grip: how deep it is cut in)
 
@@ -25,8 +25,8 @@ class Cell:
     rect: Rect  # opening in the carcass face
     sides: Sides
     front: Rect | None = None  # visible front of a door or drawer
-    hinge: str = ""  # "L" or "R" for doors
-    style: str = "flat"  # flat, shaker, glass
+    hinge: str = ""  # doors: "L", "R" (side-hung) or "T", "B" (flaps hinged at the top or bottom)
+    style: str = "flat"  # classic: flat, shaker, glass; mixes: furniseg.data.styles.FRONTS
     handles: list[Handle] = field(default_factory=list)
 
 
@@ -44,3 +44,6 @@ class Layout:
     t_side: float
     strips: list[Rect]
     cells: list[Cell]
+    # the piece's construction styles when built from a mix (furniseg/data/styles.py):
+    # "doors", "drawers" (front styles), "construction", "handles"; empty: classic
+    styles: dict[str, str] = field(default_factory=dict)

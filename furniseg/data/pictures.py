@@ -1,7 +1,8 @@
 """Pictures of a dataset: a contact sheet with the ground truth drawn and an RGB/depth/GT
 triple. ``python -m furniseg.data.pictures [out=docs/images] [n=160] [seed=0]``;
 ``... aa=INDEX [seed=1]`` instead writes the front of image INDEX rendered with one ray per
-pixel beside 3 x 3 rays per pixel (``supersample``), enlarged 3 x."""
+pixel beside 3 x 3 rays per pixel (``supersample``), enlarged 3 x; ``... sheets=styles
+[n=6]`` one row per construction style (``style_sheets``)."""
 
 from __future__ import annotations
 
@@ -83,9 +84,35 @@ def supersample_pair(params: GeneratorParams, index: int, zoom: int = 3) -> np.n
     return cv2.resize(pair, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_NEAREST)
 
 
+def style_sheets(out: Path, n: int, args: dict[str, str], thumb: int = 160) -> Path:
+    """One row per construction style (ground truth drawn): ``styles=real`` with each front
+    style, handle kind, face frames and filled shelves made the only choice of its kind
+    (``only``; the same ``n`` pieces in every row), then the whole mix; written as
+    ``out/dataset_styles.jpg``."""
+    from furniseg.data.generator import generate
+    from furniseg.data.styles import CHOICES
+
+    rows = []
+    for only in (*[c for c in CHOICES if c != "none"], ""):
+        params = GeneratorParams.from_strings({"n": str(n), "styles": "real", "only": only, **args})
+        row = contact_sheet(list(generate(params)), cols=n, thumb=thumb)
+        label = np.full((row.shape[0], 110, 3), 255, np.uint8)
+        cv2.putText(label, only or "real mix", (6, row.shape[0] // 2 + 5),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)  # fmt: skip
+        rows.append(np.concatenate([label, row], axis=1))
+    path = out / "dataset_styles.jpg"
+    save_rgb(path, np.concatenate(rows, axis=0))
+    return path
+
+
 def save_rgb(path: Path, img: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    flags = (
+        [cv2.IMWRITE_JPEG_QUALITY, 82]
+        if path.suffix == ".jpg"
+        else [cv2.IMWRITE_PNG_COMPRESSION, 9]
+    )
+    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR), flags)
 
 
 def main(argv: list[str]) -> int:
@@ -95,6 +122,9 @@ def main(argv: list[str]) -> int:
     out = Path(args.pop("out", "docs/images"))
     index = int(args.pop("triple", "26"))
     aa = args.pop("aa", None)
+    if args.pop("sheets", "") == "styles":
+        style_sheets(out, int(args.pop("n", "6")), args)
+        return 0
     if aa is not None:
         params = GeneratorParams.from_strings({"n": str(int(aa) + 1), **args})
         save_rgb(out / "dataset_supersample.png", supersample_pair(params, int(aa)))

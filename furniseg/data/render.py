@@ -32,6 +32,8 @@ class Quad:
     receiver: bool = False  # wall/floor: receives the furniture's cast shadow
     grain_t: bool = True
     missing: float = 0.0  # extra chance of no depth reading (glass, very dark surfaces)
+    # boxes (x0, x1, y0, y1, z0, z1) that cast a soft shadow on it: a handle, a moulding
+    casters: list[tuple[float, float, float, float, float, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -70,6 +72,7 @@ class Recess:
     y1: float
     z_open: float
     z_back: float
+    occlusion: float = 0.4  # how much darker its back is than its opening (ambient light)
 
 
 def add_box(
@@ -155,7 +158,7 @@ def _recess_light(rec: Recess, L: np.ndarray, X: np.ndarray, Y: np.ndarray, Z: n
     soft = 0.003 + 0.05 * np.maximum(Z - rec.z_open, 0.0)
     lit = np.clip(inside / soft + 0.5, 0.0, 1.0)
     depth_frac = np.clip((Z - rec.z_open) / max(rec.z_back - rec.z_open, 1e-3), 0.0, 1.0)
-    return lit, 1.0 - 0.4 * depth_frac
+    return lit, 1.0 - rec.occlusion * depth_frac
 
 
 def _box_shadow(
@@ -177,6 +180,22 @@ def _box_shadow(
         t_in = np.maximum(t_in, np.minimum(ta, tb))
         t_out = np.minimum(t_out, np.maximum(ta, tb))
     return (t_in > t_out).astype(np.float32)
+
+
+def _soft_shadow(
+    boxes: list[tuple], L: np.ndarray, X: np.ndarray, Y: np.ndarray, Z: np.ndarray
+) -> np.ndarray:
+    """The share of a small area light (four directions around ``L``) that no box hides:
+    a cast shadow with a penumbra growing with the distance to the caster."""
+    out = np.zeros_like(X, dtype=np.float32)
+    for ox, oy in ((0.06, 0.06), (-0.06, 0.06), (0.06, -0.06), (-0.06, -0.06)):
+        d = np.array([L[0] + ox, L[1] + oy, L[2]])
+        d = d / np.linalg.norm(d)
+        free = np.ones_like(out)
+        for box in boxes:
+            free *= _box_shadow(box, d, X, Y, Z)
+        out += 0.25 * free
+    return out
 
 
 def render(
@@ -222,6 +241,8 @@ def render(
             lit, ao = _recess_light(recesses[q.recess], L, X, Y, zm)
         if q.receiver and occluder is not None:
             lit = lit * (0.35 + 0.65 * _box_shadow(occluder, L, X, Y, zm))
+        if q.casters:
+            lit = lit * _soft_shadow(q.casters, L, X, Y, zm)
         shading = (light.ambient * ao + light.diffuse * ndotl * lit) * q.shade
         spec = mats[q.mat].shininess * ndotl**8 * lit
         col = col * shading[:, None] * light.color[None, :] + spec[:, None]

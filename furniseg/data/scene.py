@@ -3,15 +3,18 @@ truth (boxes in image pixels and the front face) computed from the same geometry
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from furniseg.data.materials import WOODS, Material, finish_material, make_material
 from furniseg.data.parts import Cell, Layout
 from furniseg.data.render import Camera, Light, Quad, Recess, add_box
+from furniseg.data.styles import Mix
 
 LABEL_INDEX = {"door": 0, "drawer": 1, "shelf": 2}
+MOTION = {"door": "revolute", "drawer": "prismatic", "shelf": "none"}
+HINGE = {"L": "left", "R": "right", "T": "top", "B": "bottom"}
 WALL, FLOOR, CARCASS, FRONT, FRONT2, INTERIOR, CAVITY, METAL, GLASS, OBJ0 = range(10)
 N_OBJECT_MATS = 6
 
@@ -28,6 +31,7 @@ class Scene:
     labels: np.ndarray
     front_quad: np.ndarray  # (4, 2) TL TR BR BL
     distance: float
+    attrs: list[dict] = field(default_factory=list)  # per box: handles, motion, hinge
 
 
 def _muted(rng: np.random.Generator, lo: float, hi: float, saturation: float) -> tuple:
@@ -133,8 +137,176 @@ def _front(
                 )
 
 
-def _objects(quads: list[Quad], rec: Recess, k: int, rng: np.random.Generator) -> None:
-    """Books or boxes standing on a shelf board, covering at most half of the opening."""
+def _ring(
+    quads: list[Quad],
+    box: tuple,
+    width: float,
+    z: float,
+    mat: int,
+    grain_t: bool,
+    shades: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+) -> tuple:
+    """A frame of ``width`` just inside ``box`` (x0, x1, y0, y1) as four z-plane strips at
+    depth ``z``, shaded (top, bottom, left, right) as slopes facing that way would be lit;
+    returns the box inside it."""
+    x0, x1, y0, y1 = box
+    st, sb, sl, sr = shades
+    quads += [
+        Quad(2, z, (x0, x1), (y0, y0 + width), mat, shade=st, grain_t=grain_t),
+        Quad(2, z, (x0, x1), (y1 - width, y1), mat, shade=sb, grain_t=grain_t),
+        Quad(2, z, (x0, x0 + width), (y0 + width, y1 - width), mat, shade=sl, grain_t=grain_t),
+        Quad(2, z, (x1 - width, x1), (y0 + width, y1 - width), mat, shade=sr, grain_t=grain_t),
+    ]
+    return (x0 + width, x1 - width, y0 + width, y1 - width)
+
+
+def _walls(quads: list[Quad], box: tuple, z0: float, z1: float, mat: int) -> None:
+    """The four side walls of a recess (x0, x1, y0, y1) from depth z0 back to z1."""
+    x0, x1, y0, y1 = box
+    quads += [
+        Quad(0, x0, (z0, z1), (y0, y1), mat),
+        Quad(0, x1, (z0, z1), (y0, y1), mat),
+        Quad(1, y0, (x0, x1), (z0, z1), mat, grain_t=False),
+        Quad(1, y1, (x0, x1), (z0, z1), mat, grain_t=False),
+    ]
+
+
+def _styled_front(
+    quads: list[Quad],
+    recesses: list[Recess],
+    c: Cell,
+    X0: float,
+    Y0: float,
+    zf: float,
+    t: float,
+    mat: int,
+    rng: np.random.Generator,
+    behind: float,
+    hinges: bool,
+) -> tuple | None:
+    """A door or drawer front of a mix's style (``furniseg.data.styles.FRONTS``), its relief
+    as real geometry: recessed and raised panels with their frame's shadow, louvres,
+    grooves, mouldings, a glass insert with the cabinet's contents behind it, handles
+    that cast their shadow on the face; ``behind``: depth of the cabinet's back. Returns
+    the glass insert's window (x0, x1, y0, y1), which nothing behind the front may hide,
+    or None."""
+    assert c.front is not None
+    x0, y0, x1, y1 = c.front[0] + X0, c.front[1] + Y0, c.front[2] + X0, c.front[3] + Y0
+    w, h = x1 - x0, y1 - y0
+    grain_t = c.kind == "door" or rng.random() < 0.3
+    face = Quad(2, zf, (x0, x1), (y0, y1), mat, grain_t=grain_t)
+    quads.append(face)
+    if t > 1e-4:
+        quads += [
+            Quad(0, x0, (zf, zf + t), (y0, y1), mat),
+            Quad(0, x1, (zf, zf + t), (y0, y1), mat),
+            Quad(1, y0, (x0, x1), (zf, zf + t), mat),
+            Quad(1, y1, (x0, x1), (zf, zf + t), mat),
+        ]
+    style = c.style
+    window = None
+    m = min(rng.uniform(0.04, 0.09), 0.22 * min(w, h))  # stile and rail width
+    panel = (x0 + m, x1 - m, y0 + m, y1 - m)
+    if style in ("shaker", "raised", "louvred", "glass") and min(w, h) > 2.5 * m:
+        face.holes.append(panel)
+        d = rng.uniform(0.006, 0.012)
+        k = len(recesses)
+        recesses.append(Recess(*panel, zf, zf + d, occlusion=0.1))
+        n0 = len(quads)
+        _walls(quads, panel, zf, zf + d, mat)
+        if style == "shaker":
+            quads.append(Quad(2, zf + d, panel[:2], panel[2:], mat, grain_t=grain_t, recess=k))
+        elif style == "raised":  # a groove, then a bevel rising in steps to the field
+            inner = _ring(quads, panel, min(0.012, 0.1 * (panel[1] - panel[0])), zf + d, mat,
+                          grain_t)  # fmt: skip
+            bevel = min(
+                rng.uniform(0.02, 0.04), 0.2 * min(inner[1] - inner[0], inner[3] - inner[2])
+            )
+            for step in range(3):
+                z = zf + d * (0.75 - 0.25 * step)
+                inner = _ring(quads, inner, bevel / 3, z, mat, grain_t, (1.15, 0.7, 1.05, 0.85))
+            quads.append(Quad(2, zf + d * 0.2, inner[:2], inner[2:], mat, grain_t=grain_t))
+        elif style == "louvred":  # slats: a lit upper face, a shaded underside, a dark slot
+            pitch = rng.uniform(0.025, 0.045)
+            y = panel[2]
+            while y < panel[3] - 1e-4:
+                ya, yb, yc = y + 0.55 * pitch, y + 0.85 * pitch, y + pitch
+                for lo, hi, shade in ((y, ya, 1.1), (ya, yb, 0.55), (yb, yc, 0.2)):
+                    quads.append(Quad(2, zf + d * 0.3, panel[:2], (lo, min(hi, panel[3])), mat,
+                                      shade=shade, grain_t=False, recess=k))  # fmt: skip
+                y = yc
+        else:  # glass: the cabinet's inside and its contents, seen through the pane
+            window = panel
+            back = Recess(*panel, zf, behind, occlusion=0.5)
+            kb = len(recesses)
+            recesses.append(back)
+            quads.append(Quad(2, behind, panel[:2], panel[2:], INTERIOR, recess=kb, missing=0.3))
+            if rng.random() < 0.8:
+                _objects(quads, back, kb, rng, filled=True)
+        for q in quads[n0:]:
+            if q.recess < 0:
+                q.recess = k
+    elif style == "grooved":  # V-joints: narrow grooves across the face
+        vertical = c.kind == "door" or rng.random() < 0.5
+        pitch = rng.uniform(0.06, 0.12)
+        gw, gd = rng.uniform(0.003, 0.006), rng.uniform(0.002, 0.004)
+        lo, hi = (x0, x1) if vertical else (y0, y1)
+        for a in np.arange(lo + pitch, hi - pitch / 2, pitch):
+            g = (a, a + gw, y0, y1) if vertical else (x0, x1, a, a + gw)
+            face.holes.append(g)
+            quads.append(Quad(2, zf + gd, g[:2], g[2:], mat, shade=0.45, grain_t=grain_t))
+            _walls(quads, g, zf, zf + gd, mat)
+    elif style == "moulded" and min(w, h) > 3 * m:  # a bead standing proud, inset from the edge
+        bw, bp = rng.uniform(0.008, 0.018), rng.uniform(0.004, 0.008)
+        for bx0, bx1, by0, by1 in (
+            (panel[0], panel[1], panel[2], panel[2] + bw),
+            (panel[0], panel[1], panel[3] - bw, panel[3]),
+            (panel[0], panel[0] + bw, panel[2] + bw, panel[3] - bw),
+            (panel[1] - bw, panel[1], panel[2] + bw, panel[3] - bw),
+        ):
+            add_box(quads, bx0, bx1, by0, by1, zf - bp, zf, mat)
+            face.casters.append((bx0, bx1, by0, by1, zf - bp, zf - 1e-4))
+    if hinges and c.kind == "door" and c.hinge in ("L", "R", "T", "B"):
+        for f in (0.12, 0.88):  # two barrel hinges on the hinge side
+            if c.hinge in ("L", "R"):
+                hx = x0 - 0.004 if c.hinge == "L" else x1 - 0.006
+                hy = y0 + f * h
+                add_box(quads, hx, hx + 0.01, hy - 0.025, hy + 0.025, zf - 0.006, zf, METAL)
+            else:
+                hy = y0 - 0.004 if c.hinge == "T" else y1 - 0.006
+                hx = x0 + f * w
+                add_box(quads, hx - 0.025, hx + 0.025, hy, hy + 0.01, zf - 0.006, zf, METAL)
+    for hd in c.handles:
+        a0, b0, a1, b1 = hd.rect[0] + X0, hd.rect[1] + Y0, hd.rect[2] + X0, hd.rect[3] + Y0
+        if hd.kind == "grip":
+            face.holes.append((a0, a1, b0, b1))
+            quads.append(Quad(2, zf + hd.proud, (a0, a1), (b0, b1), CAVITY))
+            _walls(quads, (a0, a1, b0, b1), zf, zf + hd.proud, mat)
+            continue
+        if hd.kind == "knob":
+            quads.append(Quad(2, zf - hd.proud, (a0, a1), (b0, b1), METAL, disk=True))
+            r = (a1 - a0) * 0.3
+            cx, cy = (a0 + a1) / 2, (b0 + b1) / 2
+            add_box(quads, cx - r, cx + r, cy - r, cy + r, zf - hd.proud, zf, METAL)
+            face.casters.append((cx - r, cx + r, cy - r, cy + r, zf - hd.proud, zf - 1e-4))
+            continue
+        add_box(quads, a0, a1, b0, b1, zf - hd.proud, zf, METAL)
+        face.casters.append((a0, a1, b0, b1, zf - hd.proud, zf - 1e-4))
+        if hd.kind in ("cup", "edge"):  # the pull's shadowed underside
+            y_lo = b0 + 0.6 * (b1 - b0)
+            quads.append(Quad(2, zf - hd.proud * 0.5, (a0, a1), (y_lo, b1), CAVITY))
+    return window
+
+
+def _objects(
+    quads: list[Quad], rec: Recess, k: int, rng: np.random.Generator, filled: bool = False
+) -> None:
+    """Books or boxes standing on a shelf board, covering at most half of the opening;
+    ``filled``: the compartment as people fill it (books, boxes, stacks of folded clothes
+    or dishes, clutter) across most of its width."""
+    if filled:
+        _filled(quads, rec, k, rng)
+        return
     w, h = rec.x1 - rec.x0, rec.y1 - rec.y0
     depth = rec.z_back - rec.z_open
     budget = w * rng.uniform(0.2, 0.5)
@@ -150,6 +322,46 @@ def _objects(quads: list[Quad], rec: Recess, k: int, rng: np.random.Generator) -
         mat = OBJ0 + int(rng.integers(N_OBJECT_MATS))
         add_box(quads, x, x + bw, rec.y1 - bh, rec.y1 - 1e-4, z0, z0 + bd, mat, recess=k)
         x += bw + (rng.uniform(0.0, 0.004) if books else rng.uniform(0.01, 0.06))
+
+
+def _filled(quads: list[Quad], rec: Recess, k: int, rng: np.random.Generator) -> None:
+    w, h = rec.x1 - rec.x0, rec.y1 - rec.y0
+    depth = rec.z_back - rec.z_open
+    x = rec.x0 + rng.uniform(0.0, 0.08 * w)
+    end = rec.x1 - rng.uniform(0.0, 0.1 * w)
+    while x < end - 0.01:
+        kind = str(rng.choice(["books", "box", "stack", "clutter"], p=[0.4, 0.2, 0.25, 0.15]))
+        mat = OBJ0 + int(rng.integers(N_OBJECT_MATS))
+        if kind == "books":  # a run of books of varied height and colour
+            run_end = min(end, x + rng.uniform(0.1, 0.5))
+            while x < run_end - 0.01:
+                bw = min(rng.uniform(0.015, 0.05), run_end - x)
+                bh = h * rng.uniform(0.5, 0.92)
+                bd = min(depth * 0.9, rng.uniform(0.12, 0.3))
+                z0 = rec.z_open + rng.uniform(0.005, max(0.006, depth - bd - 0.005))
+                m = OBJ0 + int(rng.integers(N_OBJECT_MATS))
+                add_box(quads, x, x + bw, rec.y1 - bh, rec.y1 - 1e-4, z0, z0 + bd, m, recess=k)
+                x += bw + rng.uniform(0.0, 0.003)
+        elif kind == "stack":  # folded clothes, towels or plates, one on another
+            sw = min(rng.uniform(0.15, 0.35), end - x)
+            layer = rng.uniform(0.01, 0.04)
+            top = rec.y1 - h * rng.uniform(0.3, 0.9)
+            y = rec.y1
+            z0 = rec.z_open + rng.uniform(0.01, max(0.011, depth * 0.4))
+            while y - layer > top:
+                m = mat if rng.random() < 0.6 else OBJ0 + int(rng.integers(N_OBJECT_MATS))
+                jitter = rng.uniform(-0.01, 0.01)
+                add_box(quads, x + jitter, x + sw + jitter, y - layer, y - 1e-4, z0,
+                        z0 + min(depth * 0.8, 0.3), m, recess=k)  # fmt: skip
+                y -= layer
+            x += sw + rng.uniform(0.01, 0.04)
+        else:  # a box, or clutter: small things at varied depth
+            bw = min(rng.uniform(0.06, 0.3) if kind == "box" else rng.uniform(0.03, 0.1), end - x)
+            bh = h * (rng.uniform(0.3, 0.85) if kind == "box" else rng.uniform(0.1, 0.4))
+            bd = min(depth * 0.9, rng.uniform(0.08, 0.3))
+            z0 = rec.z_open + rng.uniform(0.0, max(0.001, depth - bd - 0.005))
+            add_box(quads, x, x + bw, rec.y1 - bh, rec.y1 - 1e-4, z0, z0 + bd, mat, recess=k)
+            x += bw + rng.uniform(0.005, 0.05)
 
 
 def _room(
@@ -178,6 +390,22 @@ def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[
     u0, v0 = cam.project(X0 + r[0], Y0 + r[1], z)
     u1, v1 = cam.project(X0 + r[2], Y0 + r[3], z)
     return [u0, v0, u1, v1]
+
+
+def _attrs(cam: Camera, c: Cell, X0: float, Y0: float, zf: float) -> dict:
+    """The element's robot-ready annotation: its handles' image boxes (each at the depth of
+    its own front face: a bar or knob stands proud, a grip is cut in), motion and hinge."""
+    hb = [
+        _project_box(cam, h.rect, X0, Y0, zf if h.kind == "grip" else zf - h.proud)
+        for h in c.handles
+    ]
+    out: dict = {
+        "handles": np.asarray(hb, dtype=np.float64).reshape(-1, 4),
+        "motion": MOTION[c.kind],
+    }
+    if c.kind == "door":
+        out["hinge"] = HINGE[c.hinge]
+    return out
 
 
 def _clip_shelves(boxes: np.ndarray, labels: np.ndarray) -> np.ndarray:
@@ -209,7 +437,11 @@ def build_scene(
     dmin: float,
     dmax: float,
     p_objects: float,
+    mix: Mix | None = None,
 ) -> Scene:
+    """The scene of a layout; with a style ``mix`` its fronts are built in their styles
+    (``_styled_front``), open compartments filled by its share, and its pieces get
+    cornices and visible hinges by theirs."""
     mats = _materials(rng)
     Zc, X0, Y0 = _place_camera(layout, cam, rng, dmin, dmax)
     W, H, D = layout.W, layout.H, layout.D
@@ -251,6 +483,15 @@ def build_scene(
         th, ov = rng.uniform(0.02, 0.04), rng.uniform(0.0, 0.03)
         top_mat = int(rng.choice([CARCASS, FRONT, OBJ0]))
         add_box(quads, X0 - ov, X0 + W + ov, Y0 - th, Y0, Zc - layout.front_t - ov, Zc + D, top_mat)
+    hinges = False
+    if mix is not None:
+        hinges = bool(rng.random() < mix.hinges)
+        tall = layout.archetype in ("wardrobe", "bookcase", "locker", "mixed")
+        if tall and rng.random() < mix.cornice:  # a cornice moulding on top of a tall piece
+            ch, ov = rng.uniform(0.04, 0.1), rng.uniform(0.02, 0.05)
+            add_box(quads, X0 - ov, X0 + W + ov, Y0 - ch, Y0, Zc - layout.front_t - ov,
+                    Zc + D, CARCASS)  # fmt: skip
+            layout.styles["top"] = "cornice"
     if layout.base == "plinth":
         setback = rng.uniform(0.0, 0.06)
         quads.append(
@@ -273,7 +514,7 @@ def build_scene(
     t = layout.front_t
     zf = Zc - t
     recesses: list[Recess] = []
-    boxes, labels = [], []
+    boxes, labels, attrs = [], [], []
     two_tone = rng.random() < 0.5
     for c in layout.cells:
         x0, y0, x1, y1 = X0 + c.rect[0], Y0 + c.rect[1], X0 + c.rect[2], Y0 + c.rect[3]
@@ -287,22 +528,34 @@ def build_scene(
             quads.append(Quad(0, x1, (Zc, zb), (y0, y1), CARCASS, recess=k))
             quads.append(Quad(1, y0, (x0, x1), (Zc, zb), CARCASS, recess=k, grain_t=False))
             quads.append(Quad(1, y1, (x0, x1), (Zc, zb), CARCASS, recess=k, grain_t=False))
-            if rng.random() < p_objects:
+            if mix is not None and rng.random() < mix.filled:
+                _objects(quads, rec, k, rng, filled=True)
+                layout.styles["shelves"] = "filled"
+            elif rng.random() < p_objects:
                 _objects(quads, rec, k, rng)
             boxes.append(_project_box(cam, c.rect, X0, Y0, Zc))
+            attrs.append(_attrs(cam, c, X0, Y0, Zc))
         else:
             assert c.front is not None
             fx0, fy0, fx1, fy1 = X0 + c.front[0], Y0 + c.front[1], X0 + c.front[2], Y0 + c.front[3]
             if layout.overlay:  # the shadowed gap between neighbouring proud fronts
                 g = layout.gap
-                quads.append(
-                    Quad(2, Zc - 5e-4, (fx0 - g, fx1 + g), (fy0 - g, fy1 + g), CAVITY, shade=0.8)
+                gap_q = Quad(
+                    2, Zc - 5e-4, (fx0 - g, fx1 + g), (fy0 - g, fy1 + g), CAVITY, shade=0.8
                 )
             else:
-                quads.append(Quad(2, Zc + 0.012, (x0, x1), (y0, y1), CAVITY, missing=0.2))
+                gap_q = Quad(2, Zc + 0.012, (x0, x1), (y0, y1), CAVITY, missing=0.2)
+            quads.append(gap_q)
             mat = FRONT2 if (two_tone and c.kind == "drawer") else FRONT
-            _front(quads, c, X0, Y0, zf, t, mat, rng)
+            if mix is None:
+                _front(quads, c, X0, Y0, zf, t, mat, rng)
+            else:
+                behind = Zc + D - 0.02
+                window = _styled_front(quads, recesses, c, X0, Y0, zf, t, mat, rng, behind, hinges)
+                if window is not None:  # the glass insert looks into the cabinet
+                    gap_q.holes.append(window)
             boxes.append(_project_box(cam, c.front, X0, Y0, zf))
+            attrs.append(_attrs(cam, c, X0, Y0, zf))
         labels.append(LABEL_INDEX[c.kind])
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     lab = np.asarray(labels, dtype=np.int64)
@@ -321,4 +574,4 @@ def build_scene(
         rng.uniform(0.92, 1.08, 3).astype(np.float32),
     )
     occluder = (X0, X0 + W, Y0, y_floor, Zc - t, Zc + D)
-    return Scene(quads, mats, cam, light, recesses, occluder, b, lab, quad, Zc)
+    return Scene(quads, mats, cam, light, recesses, occluder, b, lab, quad, Zc, attrs)

@@ -188,9 +188,12 @@ def test_supersampling_keeps_the_scene_and_depth():
     assert 0.0 < np.mean(diff > 20) < 0.1  # only at edges and fine texture
 
 
-def test_supersample_one_keeps_the_cache_key_of_the_set_before_the_knob():
-    assert GeneratorParams().cache_key() == "9aaec65fb8db"  # the built-in set's cache folder
+def test_the_cache_key_follows_every_parameter():
+    assert GeneratorParams().cache_key() == GeneratorParams(n=160, styles="classic").cache_key()
     assert GeneratorParams(supersample=3).cache_key() != GeneratorParams().cache_key()
+    assert GeneratorParams(styles="real").cache_key() != GeneratorParams().cache_key()
+    real = GeneratorParams(styles="real")
+    assert GeneratorParams(styles="real", leave_out="shaker").cache_key() != real.cache_key()
     with pytest.raises(ConfigError, match="supersample"):
         GeneratorParams(supersample=0)
 

@@ -33,6 +33,9 @@ class SyntheticDataset(Dataset):
         p_objects: float = 0.5,
         depth_noise: bool = True,
         supersample: int = 1,
+        styles: str = "classic",
+        leave_out: str = "",
+        only: str = "",
     ) -> None:
         self.n = n
         self.seed = seed
@@ -47,6 +50,9 @@ class SyntheticDataset(Dataset):
         self.p_objects = p_objects
         self.depth_noise = depth_noise
         self.supersample = supersample
+        self.styles = styles
+        self.leave_out = leave_out
+        self.only = only
 
     def params(self) -> GeneratorParams:
         keys = set(asdict(GeneratorParams()))
