@@ -3,7 +3,7 @@ truth (boxes in image pixels and the front face) computed from the same geometry
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -386,6 +386,70 @@ def _room(
             quads.append(Quad(2, z0 - 1e-4, (xm, xm + 0.004), (y_floor - hn, y_floor), CAVITY))
 
 
+def _wall_things(
+    quads: list[Quad],
+    rng: np.random.Generator,
+    layout: Layout,
+    X0: float,
+    Y0: float,
+    y_floor: float,
+    z_wall: float,
+) -> None:
+    """Framed pictures beside or above the piece and sockets near the floor: rectangles on
+    the wall that are no element of it (never overlapping it, seen from the front)."""
+    W = layout.W
+    for _ in range(int(rng.integers(1, 4))):
+        pw, ph = rng.uniform(0.2, 0.7), rng.uniform(0.2, 0.6)
+        side = rng.random()
+        if side < 0.4:
+            x0 = X0 - rng.uniform(0.1, 0.6) - pw
+        elif side < 0.8:
+            x0 = X0 + W + rng.uniform(0.1, 0.6)
+        else:
+            x0 = X0 + rng.uniform(-0.2, max(-0.19, W - pw + 0.2))
+        top = Y0 - rng.uniform(0.15, 0.6) - ph if side >= 0.8 else y_floor - rng.uniform(0.9, 1.9)
+        fw, fd = rng.uniform(0.015, 0.05), rng.uniform(0.01, 0.03)
+        frame = OBJ0 + int(rng.integers(N_OBJECT_MATS))
+        add_box(quads, x0, x0 + pw, top, top + ph, z_wall - fd, z_wall, frame)
+        inner = OBJ0 + int(rng.integers(N_OBJECT_MATS))
+        quads.append(Quad(2, z_wall - fd - 1e-4, (x0 + fw, x0 + pw - fw), (top + fw, top + ph - fw),
+                          inner, shade=rng.uniform(0.6, 1.2)))  # fmt: skip
+    for _ in range(int(rng.integers(0, 3))):  # sockets and switches
+        sw = rng.uniform(0.07, 0.09)
+        x0 = (
+            X0 - rng.uniform(0.1, 1.0) - sw
+            if rng.random() < 0.5
+            else X0 + W + rng.uniform(0.1, 1.0)
+        )
+        y0 = (
+            y_floor - rng.uniform(0.2, 0.4)
+            if rng.random() < 0.6
+            else y_floor - rng.uniform(1.0, 1.2)
+        )
+        add_box(quads, x0, x0 + sw, y0, y0 + sw, z_wall - 0.01, z_wall, WALL, shade=1.15)
+
+
+def _floor_clutter(
+    quads: list[Quad],
+    rng: np.random.Generator,
+    layout: Layout,
+    X0: float,
+    y_floor: float,
+    z_front: float,
+) -> None:
+    """A few things on the floor in front of the piece (a basket, a bin, a box), hiding the
+    lower part of its lowest fronts; the elements' boxes stay those of the whole fronts,
+    as an annotator draws them."""
+    for _ in range(int(rng.integers(1, 4))):
+        w, h = rng.uniform(0.15, 0.45), rng.uniform(0.08, min(0.35, 0.3 * layout.H))
+        d = rng.uniform(0.15, 0.4)
+        x0 = X0 + rng.uniform(-0.1, layout.W - 0.05)
+        z0 = max(z_front - rng.uniform(0.05, 0.6) - d, 0.4)  # never at the camera
+        mat = OBJ0 + int(rng.integers(N_OBJECT_MATS))
+        if z0 + d < z_front - 0.01:
+            add_box(quads, x0, x0 + w, y_floor - h, y_floor - 1e-4, z0, z0 + d, mat)
+
+
 def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[float]:
     u0, v0 = cam.project(X0 + r[0], Y0 + r[1], z)
     u1, v1 = cam.project(X0 + r[2], Y0 + r[3], z)
@@ -486,6 +550,16 @@ def build_scene(
     hinges = False
     if mix is not None:
         hinges = bool(rng.random() < mix.hinges)
+        if rng.random() < mix.gloss:  # lacquer: the same colours, with highlights
+            for i in (FRONT, FRONT2):
+                mats[i] = replace(mats[i], shininess=float(rng.uniform(0.35, 0.7)))
+            layout.styles["finish"] = "gloss"
+        if rng.random() < mix.pictures:
+            _wall_things(quads, rng, layout, X0, Y0, y_floor, z_wall)
+            layout.styles["wall"] = "pictures"
+        if floor_visible and rng.random() < mix.clutter:
+            _floor_clutter(quads, rng, layout, X0, y_floor, Zc - layout.front_t)
+            layout.styles["floor"] = "clutter"
         tall = layout.archetype in ("wardrobe", "bookcase", "locker", "mixed")
         if tall and rng.random() < mix.cornice:  # a cornice moulding on top of a tall piece
             ch, ov = rng.uniform(0.04, 0.1), rng.uniform(0.02, 0.05)

@@ -33,6 +33,9 @@ class Mix:
     filled: float = 0.0  # share of open compartments filled as people fill them
     hinges: float = 0.0  # share of pieces whose doors show their hinges
     cornice: float = 0.0  # share of tall pieces with a cornice on top
+    gloss: float = 0.0  # share of pieces with lacquered, glossy fronts (specular highlights)
+    pictures: float = 0.0  # share of rooms with framed pictures and sockets on the wall
+    clutter: float = 0.0  # share of rooms with things on the floor in front of the piece
     name: str = ""
 
 
@@ -45,6 +48,9 @@ REAL = Mix(
     filled=0.7,
     hinges=0.2,
     cornice=0.4,
+    gloss=0.2,
+    pictures=0.5,
+    clutter=0.3,
     name="real",
 )  # fmt: skip
 MIXES: dict[str, Mix | None] = {"classic": None, "real": REAL}
