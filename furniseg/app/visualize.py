@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -114,7 +115,31 @@ def save_png(path: str | Path, rgb: np.ndarray) -> None:
     cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
 
 
-def _pyplot():
+class _FontCacheNotice(logging.Filter):
+    """Drops matplotlib's notice that it is building its font cache (logged as a warning
+    when the first scan of the system's fonts takes over 5 s; nothing is wrong)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "building the font cache" not in record.getMessage()
+
+
+def quiet_matplotlib() -> None:
+    """Matplotlib's INFO lines (``generated new fontManager``, fonts it could not read)
+    and its font-cache notice kept off the terminal, whose root logger Hydra sets to INFO;
+    its other warnings and errors still come through. A level set on the ``matplotlib``
+    logger beforehand (to debug it) is kept."""
+    mpl = logging.getLogger("matplotlib")
+    if mpl.level == logging.NOTSET:
+        mpl.setLevel(logging.WARNING)
+    fm = logging.getLogger("matplotlib.font_manager")
+    if not any(isinstance(f, _FontCacheNotice) for f in fm.filters):
+        fm.addFilter(_FontCacheNotice())
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display), quiet
+    (:func:`quiet_matplotlib`, before the import that loads the font cache)."""
+    quiet_matplotlib()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,7 +149,7 @@ def _pyplot():
 
 
 def confusion_png(path: str | Path, conf: np.ndarray, title: str) -> None:
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(3.6, 3.2), dpi=110)
     norm = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
     ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
@@ -151,7 +176,7 @@ def confusion_png(path: str | Path, conf: np.ndarray, title: str) -> None:
 
 
 def trace_png(path: str | Path, traces: Sequence[tuple[str, Sequence[float]]]) -> None:
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3), dpi=110)
     for name, tr in traces:
         ax.plot(np.asarray(tr, dtype=float), label=name, lw=1)

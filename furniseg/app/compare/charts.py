@@ -14,19 +14,10 @@ from furniseg.app.compare.tables import PAPER_CONFUSION, normalise
 from furniseg.core.types import LABELS
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def fig6_png(path: Path, rows: Sequence[RunRow]) -> dict[str, list]:
     """The paper's Fig. 6: structure F1 (left) and mean label accuracy (right) per run.
     Returns the plotted values (written beside the chart, so a test can read them)."""
-    plt = _pyplot()
+    plt = vis.pyplot()
     labels = [r.label for r in rows]
     f1 = [float(r.metrics.get("structure/f1", 0.0)) for r in rows]
     acc = [float(r.mean_label_acc) for r in rows]
@@ -57,7 +48,7 @@ def confusion_grid_png(
     path: Path, rows: Sequence[RunRow], confusions: dict[str, np.ndarray]
 ) -> None:
     """Row-normalised confusion heat maps, the paper's matrices first (Table 3)."""
-    plt = _pyplot()
+    plt = vis.pyplot()
     panels: list[tuple[str, np.ndarray, np.ndarray | None]] = []
     for name, m in PAPER_CONFUSION.items():
         a = np.array([[np.nan if v is None else v / 100 for v in row] for row in m])
