@@ -21,13 +21,16 @@ from furniseg.app import visualize as vis
 from furniseg.app.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
 from furniseg.app.results import coco_results, element_records
 from furniseg.app.signals import interrupt_in, terminated
-from furniseg.app.summary import summary_table
+from furniseg.app.summary import run_note, summary_table
 from furniseg.app.tracking import Run, flatten, hydra_overrides, run_name, sweep_parent_id
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.types import Prediction, Sample
+
+NOTE_TAG = "mlflow.note.content"  # the run's description, shown at the top of its page
+_MAX_NOTE = 8000  # MLflow's longest tag value
 
 
 def load_samples(node: Mapping[str, Any] | None, where: str) -> list[Sample]:
@@ -273,6 +276,7 @@ class Recorder:
         self.per_image_s: list[float] = []
         self.stage_s: dict[str, list[float]] = {}
         self.sampler: list[tuple[float, float]] = []
+        self.fold_metrics: list[dict[str, float]] = []  # as logged under folds/
 
     def add(self, r: ImageRecord) -> None:
         self.pred_file.write(r.line + "\n")
@@ -326,6 +330,10 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         result["time/total_s"] = time.perf_counter() - t_start
         result["resources/peak_rss_mb"] = peak_rss_mb()
         run.log_metrics(result)
+        # the run page shows its description above the metrics, which MLflow lists in its
+        # own order: the overall figures go there first
+        note = run_note(result, rec.fold_metrics, cfg, len(rec.per_image_s), rec.model_dir)
+        run.set_tags({NOTE_TAG: note[:_MAX_NOTE]})
         (out / "metrics.json").write_text(json.dumps(result, indent=2, sort_keys=True))
         status = "FINISHED"
         print(summary_table(result, cfg, run.id, rec.model_dir), file=stream)
@@ -368,6 +376,7 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
         fm = ev.metrics(res.counts) if res.images else {}
         fm["time/train_s"] = res.train_s
         run.log_metrics(fm, step=fold, prefix="folds/")
+        rec.fold_metrics.append(fm)
         all_counts += res.counts
         np.save(rec.out / f"confusion_fold{fold}.npy", res.counts.confusion)
     result = ev.metrics(all_counts) if all_counts.n_gt or all_counts.n_pred else {}

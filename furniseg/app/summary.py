@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -66,4 +66,82 @@ def summary_table(
     ]
     lines.append("  ".join(extra))
     lines.append(f"MLflow run: {run_id}")
+    return "\n".join(lines)
+
+
+#: the per-fold columns of the run's description: (heading, key under ``folds/``)
+FOLD_KEYS = (
+    ("precision", "structure/precision"),
+    ("recall", "structure/recall"),
+    ("F1", "structure/f1"),
+    ("label acc", "label/acc_mean"),
+    ("combined", "segmentation/combined"),
+)
+
+
+def _md_row(cells: Sequence[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def run_note(
+    m: Mapping[str, float],
+    folds: Sequence[Mapping[str, float]],
+    cfg: Mapping[str, Any],
+    n_images: int,
+    model_dir: Path | None = None,
+) -> str:
+    """The run's description (MLflow's ``mlflow.note.content``, Markdown), which the run
+    page shows above its metrics: the overall figures first (this run's row of the paper's
+    table, in %, beside the paper's), then each fold's. MLflow lists the metrics themselves
+    in its own order, ``folds/...`` among them; the keys are unchanged (docs/reference.md).
+    For ``protocol=full``, where the model went and how to use it."""
+    if cfg.get("protocol", {}).get("name") == "full":
+        return "\n\n".join(
+            ["**protocol=full**: trained on every image of data (none held out, so no score)"]
+            + (
+                [
+                    f"model: `{model_dir}`",
+                    f"`python -m furniseg.predict model={model_dir} input=PHOTO_OR_FOLDER`",
+                ]
+                if model_dir
+                else ["model: not saved"]
+            )
+        )
+    depth = "RGB-D" if cfg.get("depth", {}).get("enabled") else "RGB"
+    name = f"furniseg {cfg.get('optimizer', {}).get('name', '?')}, {depth}"
+    n_folds = len(folds)
+    lines = [
+        f"**Overall**: {n_images} test image(s) of {n_folds} fold(s), an element found at "
+        "IoU > 0.65, in % (metrics `structure/precision` ... `segmentation/combined`)",
+        "",
+        _md_row(["", *HEAD]),
+        _md_row(["---", *["---:"] * len(HEAD)]),
+        _md_row([f"**{name}**", *(f"**{_fmt(m.get(k)).strip()}**" for k in KEYS)]),
+    ]
+    lines += [_md_row([label, *(f"{v:.1f}" for v in row)]) for label, row in PAPER.items()]
+    extra = [
+        f"`{k}` {m[k]:.3f}"
+        for k in (
+            "proposals/recall",
+            "proposals/pool_size",
+            "edges/f1",
+            "time/per_image_s",
+            "time/total_s",
+        )
+        if k in m
+    ]
+    if extra:
+        lines += ["", ", ".join(extra)]
+    if folds:
+        lines += [
+            "",
+            "**Per fold** (metrics `folds/<key>` at step = fold), in %",
+            "",
+            _md_row(["fold", *(h for h, _ in FOLD_KEYS)]),
+            _md_row(["---:", *["---:"] * len(FOLD_KEYS)]),
+        ]
+        lines += [
+            _md_row([str(i), *(_fmt(f.get(k)).strip() for _, k in FOLD_KEYS)])
+            for i, f in enumerate(folds)
+        ]
     return "\n".join(lines)

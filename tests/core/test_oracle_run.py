@@ -198,3 +198,37 @@ def test_failed_run_is_marked_failed_and_keeps_outputs(tmp_path, monkeypatch):
         .splitlines()
     )
     assert len(lines) == 1  # the image finished before the error is kept
+
+
+def test_run_page_shows_the_overall_figures_first(tmp_path, monkeypatch):
+    """The run's description (``mlflow.note.content``, shown above the metrics on the run
+    page) read back from a real sqlite store: it begins with the overall figures, this
+    run's row of the paper's table, and the per-fold table comes after."""
+    from mlflow.tracking import MlflowClient
+
+    from furniseg.app.experiment import run_experiment
+
+    monkeypatch.chdir(tmp_path)
+    cfg = oracle_cfg()
+    cfg["data"]["n"] = 6  # 3 test images per fold
+    run_experiment(cfg)
+    client = MlflowClient(f"sqlite:///{tmp_path}/runs/mlflow.db")
+    (run,) = client.search_runs([client.get_experiment_by_name("oracle").experiment_id])
+    note = run.data.tags["mlflow.note.content"]
+    lines = note.splitlines()
+    assert lines[0].startswith("**Overall**: 6 test image(s) of 2 fold(s)")
+    header, _, ours = lines[2:5]
+    assert header.split("|")[2:9] == [
+        f" {h} " for h in ("precision", "recall", "F1", "door", "drawer", "shelf", "combined")
+    ]
+    assert ours.startswith("| **furniseg oracle_test_select, RGB** | **100.0** |")
+    assert ours.count("**100.0**") == 7  # the oracle scores 1 on every overall figure
+    assert note.index("**Overall**") < note.index("**Per fold**")
+    per_fold = lines[lines.index("| fold | precision | recall | F1 | label acc | combined |") :]
+    assert [r.split("|")[1].strip() for r in per_fold[2:]] == ["0", "1"]
+    # the metric keys stay as they were
+    assert run.data.metrics["structure/f1"] == 1.0
+    assert {h.step for h in client.get_metric_history(run.info.run_id, "folds/structure/f1")} == {
+        0,
+        1,
+    }
