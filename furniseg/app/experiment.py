@@ -1,7 +1,10 @@
 """One experiment: load data, train per fold, segment the test images, evaluate, log.
 
-Outputs are written as they are produced (``runs/outputs/<run id>/``) and logged as
-artifacts at the end, also when the run fails or is interrupted.
+Outputs are written as they are produced to ``runs/outputs/<run id>/``. With the
+artifacts on this machine (the default sqlite store, a file store) that folder is a link to
+the run's artifact folder, so each file is stored once and is the run's artifact as soon
+as it is written; with a tracking server it is a plain folder, logged as artifacts at the
+end, also when the run fails or is interrupted.
 """
 
 from __future__ import annotations
@@ -313,6 +316,7 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         parent_id=sweep_parent_id(),
     )
     out = Path.cwd() / "runs" / "outputs" / run.id
+    in_store = run.link_artifacts(out)  # else written here and logged at the end
     rec = Recorder(
         out,
         int(cfg.get("artifacts", {}).get("overlays", 6)),
@@ -355,7 +359,8 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         rec.close()
         _write_final_artifacts(rec, out)
         try:
-            run.log_artifacts(out)
+            if not in_store:
+                run.log_artifacts(out)
         finally:
             run.end(status)
 
@@ -404,9 +409,14 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
     if cfg["protocol"].get("name") == "full" and last_pipe is not None:
         from furniseg.app.model import save_model
 
-        model_dir = Path(cfg["protocol"].get("out") or (Path.cwd() / "runs" / "models" / run.id))
+        chosen = cfg["protocol"].get("out")
+        model_dir = Path(chosen) if chosen else Path.cwd() / "runs" / "models" / run.id
+        # runs/models/<run id> is a link to the run's artifact "model" where it can be; a
+        # folder of protocol.out is the user's own copy, and logged as the artifact too
+        linked = not chosen and run.link_artifacts(model_dir, "model")
         save_model(last_pipe, model_dir)
-        run.log_artifacts(model_dir, "model")
+        if not linked:
+            run.log_artifacts(model_dir, "model")
         run.set_tags({"furniseg.model_dir": str(model_dir)})
         rec.model_dir = model_dir
     return result

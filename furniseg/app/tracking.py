@@ -80,6 +80,47 @@ def artifact_root(uri: str) -> str | None:
     return (Path.cwd() / "runs" / "artifacts").as_uri()
 
 
+def local_artifact_dir(artifact_uri: str | None) -> Path | None:
+    """A run's artifact folder when it is on this machine's file system (a file store, or
+    a database whose artifact root is a local folder, as by default); None when a server
+    or a cloud store keeps the artifacts."""
+    from mlflow.utils.file_utils import local_file_uri_to_path
+    from mlflow.utils.uri import is_local_uri
+
+    if not artifact_uri or not is_local_uri(artifact_uri):
+        return None
+    return Path(local_file_uri_to_path(artifact_uri))
+
+
+def link_artifacts(artifact_uri: str | None, link: Path, artifact_path: str | None = None) -> bool:
+    """Make ``link`` a symbolic link to the run's local artifact folder (``artifact_path``
+    inside it), so that what is written under ``link`` is stored once, as the run's
+    artifacts, as it is written, and needs no copying. True when ``link`` is (already) that
+    link; False, and nothing changed, when the artifacts are not on this machine, ``link``
+    is something else, or the file system makes no links: the caller writes a plain folder
+    and logs it at the end."""
+    art = local_artifact_dir(artifact_uri)
+    if art is None:
+        return False
+    target = (art / artifact_path) if artifact_path else art
+    if link.is_symlink():
+        return link.resolve() == target.resolve()
+    if link.exists():
+        return False
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        link.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            rel = os.path.relpath(target, link.parent)  # still good when runs/ is moved whole
+        except ValueError:  # another drive (Windows)
+            rel = str(target)
+        link.symlink_to(rel, target_is_directory=True)
+    except OSError as exc:
+        log.info("artifacts of %s copied at the end (no link: %s)", link, exc)
+        return False
+    return True
+
+
 def is_transient(exc: BaseException) -> bool:
     """A lock or busy error of a concurrent sqlite writer (worth retrying)."""
     seen: set[int] = set()
@@ -255,6 +296,11 @@ class Run:
         from mlflow.entities import RunTag
 
         retrying(self.client.log_batch, self.id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
+
+    def link_artifacts(self, link: Path, artifact_path: str | None = None) -> bool:
+        """:func:`link_artifacts` for this run: True when what is written under ``link`` is
+        the run's artifacts already (no :meth:`log_artifacts` needed)."""
+        return link_artifacts(self.run.info.artifact_uri, link, artifact_path)
 
     def log_artifacts(self, local_dir: str | Path, artifact_path: str | None = None) -> None:
         if Path(local_dir).exists() and any(Path(local_dir).iterdir()):

@@ -232,3 +232,56 @@ def test_run_page_shows_the_overall_figures_first(tmp_path, monkeypatch):
         0,
         1,
     }
+
+
+def _stored_files(root):
+    """Every file stored under ``root`` (symbolic links not followed, nor counted)."""
+    import os
+    from pathlib import Path
+
+    for folder, _, names in os.walk(root):
+        for name in names:
+            p = Path(folder) / name
+            if not p.is_symlink():
+                yield p
+
+
+def test_each_output_is_stored_once(tmp_path, monkeypatch):
+    """A run's outputs (pictures, predictions, metrics, the model of protocol=full) are
+    written once, into the run's MLflow artifacts, and still found at the documented
+    runs/outputs/<run id>/ and runs/models/<run id>/ (links to them)."""
+    import hashlib
+    from collections import Counter
+
+    from mlflow.tracking import MlflowClient
+
+    from furniseg.app.experiment import run_experiment
+    from furniseg.app.model import MODEL_FILE, load_model
+
+    monkeypatch.chdir(tmp_path)
+    run_experiment(oracle_cfg())
+    full = oracle_cfg()
+    full["protocol"] = {"name": "full"}
+    run_experiment(full)
+    client = MlflowClient(f"sqlite:///{tmp_path}/runs/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("oracle").experiment_id])
+    by_protocol = {r.data.tags["furniseg.protocol"]: r.info.run_id for r in runs}
+    cv, trained = by_protocol["cv"], by_protocol["full"]
+
+    stored = [p for p in _stored_files(tmp_path / "runs") if p.name != "mlflow.db"]
+    copies = Counter((p.name, hashlib.sha256(p.read_bytes()).hexdigest()) for p in stored)
+    assert stored and max(copies.values()) == 1, [k for k, n in copies.items() if n > 1]
+
+    out = tmp_path / "runs" / "outputs" / cv
+    for rel in ("predictions.jsonl", "predictions_coco.json", "metrics.json", "config.json"):
+        assert (out / rel).is_file(), rel
+    overlays = sorted(p.name for p in (out / "overlays").iterdir())
+    assert overlays
+    logged = {a.path for a in client.list_artifacts(cv, "overlays")}
+    assert logged == {f"overlays/{n}" for n in overlays}  # the same files, seen by MLflow
+    assert "predictions.jsonl" in {a.path for a in client.list_artifacts(cv)}
+
+    model_dir = tmp_path / "runs" / "models" / trained
+    assert (model_dir / MODEL_FILE).is_file()
+    assert {a.path for a in client.list_artifacts(trained, "model")} >= {f"model/{MODEL_FILE}"}
+    assert load_model(trained).model_dir_ == str(model_dir)

@@ -1,7 +1,8 @@
 """``python -m furniseg.compare``: compare the runs of a sweep.
 
 Reads the runs with the MLflow client and writes, to a folder and as artifacts (``compare/``)
-of the sweep's parent run: ``tables.md`` (the paper's Tables 1-3 with the paper's numbers
+of the sweep's parent run (the default folder ``runs/compare/<parent run id>`` is a link to
+those, stored once, when the artifacts are on this machine): ``tables.md`` (the paper's Tables 1-3 with the paper's numbers
 beside ours, Fig. 6 as numbers, proposals and timing), ``fig6_energy.png`` (structure F1 and
 mean label accuracy per run), ``confusion.png`` (heat maps), ``overlays/`` (the same test
 images across runs) and ``compare.json`` (every number shown, for tools and tests).
@@ -18,7 +19,7 @@ import numpy as np
 
 from furniseg.app.compare import charts, tables
 from furniseg.app.compare.query import RunRow, Selection, select
-from furniseg.app.tracking import client, retrying
+from furniseg.app.tracking import client, link_artifacts, retrying
 
 
 @dataclass
@@ -78,6 +79,14 @@ def compare(
     folder = (
         Path(out) if out else Path.cwd() / "runs" / "compare" / (sel.parent_id or sel.experiment)
     )
+    # the default folder of a sweep is a link to its parent's artifact "compare" where the
+    # artifacts are on this machine: written once, nothing to copy
+    in_store = (
+        log
+        and not out
+        and sel.parent_id is not None
+        and link_artifacts(retrying(cl.get_run, sel.parent_id).info.artifact_uri, folder, "compare")
+    )
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         confusions = _confusions(cl, rows, Path(tmp))
@@ -131,6 +140,6 @@ def compare(
         "confusion": {k: v.astype(int).tolist() for k, v in confusions.items()},
     }
     (folder / "compare.json").write_text(json.dumps(summary, indent=2, sort_keys=True))
-    if log and sel.parent_id:
+    if log and sel.parent_id and not in_store:
         retrying(cl.log_artifacts, sel.parent_id, str(folder), "compare")
     return Report(sel, folder, md)
