@@ -95,6 +95,16 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
     return c
 
 
+def proposal_scores(pred: Prediction) -> np.ndarray | None:
+    """Each proposal's weight for the sampler: its most likely label's probability times
+    its objectness (None when the weighted pool is not the proposal pool, box for box)."""
+    w = pred.weighted
+    if len(w) != len(pred.pool):
+        return None
+    best = w.probs.max(axis=1) if len(w) else np.zeros(0)
+    return best if w.objectness is None else best * w.objectness
+
+
 @dataclass
 class ImageRecord:
     """What the run keeps of one segmented test image; its pictures are on disk already."""
@@ -130,11 +140,17 @@ def image_record(
         stem = f"fold{fold}_{sample.stem}"
         vis.save_png(
             out / "overlays" / f"{stem}.png",
-            vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels),
+            vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels, e.boxes),
         )
         vis.save_png(
             out / "proposals" / f"{stem}.png",
-            vis.pool_picture(pred.front.rgb, pred.edges.strength, pred.pool.boxes),
+            vis.pool_picture(
+                pred.front.rgb,
+                pred.edges.strength,
+                pred.pool.boxes,
+                proposal_scores(pred),
+                pred.front.gt_boxes,
+            ),
         )
         if trace and "trace" in info:
             kept = (stem, list(map(float, info["trace"])))

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from furniseg.core import evaluation as ev
 from furniseg.core.types import LABELS
 
 # RGB colours: door blue, drawer orange, shelf green (colour-blind friendly pairing)
@@ -51,25 +53,125 @@ def draw_boxes(
     return out
 
 
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+STRIP = 22  # height of a title or legend row, in pixels
+#: marks of what went wrong in an overlay: true elements missed, predictions matching none
+WRONG = (220, 20, 60)
+#: the true elements in the proposals picture
+TRUTH = (235, 50, 220)
+
+#: a legend entry: (text, colour, mark), mark one of "fill", "box", "dashed", "cross", "ramp"
+Key = tuple[str, tuple[int, int, int], str]
+LABEL_KEYS: tuple[Key, ...] = tuple(
+    (name, c, "fill") for name, c in zip(LABELS, COLORS, strict=True)
+)
+
+
+def _ramp(n: int) -> np.ndarray:
+    """``n`` RGB colours of the viridis ramp, dark violet (low) to yellow (high)."""
+    lut = cv2.applyColorMap(np.arange(256, dtype=np.uint8).reshape(-1, 1), cv2.COLORMAP_VIRIDIS)
+    idx = np.round(np.linspace(0, 255, max(n, 1))).astype(int)
+    return lut[idx, 0, ::-1].astype(np.float32)
+
+
+def _text(img: np.ndarray, text: str, x: int, y: int, max_w: int, scale: float = 0.5) -> None:
+    """``text`` with its baseline at (x, y), made smaller (then cut) to fit ``max_w``."""
+    while scale > 0.35 and cv2.getTextSize(text, FONT, scale, 1)[0][0] > max_w:
+        scale -= 0.05
+    while len(text) > 3 and cv2.getTextSize(text, FONT, scale, 1)[0][0] > max_w:
+        text = text[:-3].rstrip() + ".."
+    cv2.putText(img, text, (x, y), FONT, scale, (0, 0, 0), 1, cv2.LINE_AA)
+
+
 def label_strip(width: int, text: str) -> np.ndarray:
-    strip = np.full((22, width, 3), 255, np.uint8)
-    cv2.putText(strip, text, (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    strip = np.full((STRIP, width, 3), 255, np.uint8)
+    _text(strip, text, 4, 16, width - 8)
     return strip
 
 
-def legend(width: int) -> np.ndarray:
-    strip = np.full((22, width, 3), 255, np.uint8)
+def dashed_rect(
+    img: np.ndarray,
+    box: Sequence[float],
+    color: tuple[int, int, int],
+    thickness: int = 2,
+    dash: int = 6,
+) -> None:
+    """A dashed rectangle outline of the box (x0, y0, x1, y1), drawn in place."""
+    x0, y0 = int(round(box[0])), int(round(box[1]))
+    x1, y1 = int(round(box[2])) - 1, int(round(box[3])) - 1
+    for (ax, ay), (bx, by) in (
+        ((x0, y0), (x1, y0)),
+        ((x1, y0), (x1, y1)),
+        ((x1, y1), (x0, y1)),
+        ((x0, y1), (x0, y0)),
+    ):
+        length = max(abs(bx - ax), abs(by - ay))
+        for s in range(0, length + 1, 2 * dash):
+            e = min(s + dash, length)
+            p = (ax + (bx - ax) * s // max(length, 1), ay + (by - ay) * s // max(length, 1))
+            q = (ax + (bx - ax) * e // max(length, 1), ay + (by - ay) * e // max(length, 1))
+            cv2.line(img, p, q, color, thickness, cv2.LINE_8)
+
+
+def cross(
+    img: np.ndarray, quad: np.ndarray, color: tuple[int, int, int], thickness: int = 2
+) -> None:
+    """The quad's two diagonals, drawn in place: this element is wrong."""
+    q = np.round(np.asarray(quad)).astype(np.int32)
+    cv2.line(img, tuple(map(int, q[0])), tuple(map(int, q[2])), color, thickness, cv2.LINE_8)
+    cv2.line(img, tuple(map(int, q[1])), tuple(map(int, q[3])), color, thickness, cv2.LINE_8)
+
+
+def _swatch(strip: np.ndarray, x: int, y: int, color: tuple[int, int, int], mark: str) -> int:
+    """Draw a legend entry's mark with its top left at (x, y); its width."""
+    if mark == "ramp":
+        for i, c in enumerate(_ramp(36)):
+            strip[y : y + 12, x + i] = c
+        return 36
+    if mark == "fill":
+        cv2.rectangle(strip, (x, y), (x + 12, y + 12), color, -1)
+    elif mark == "box":
+        cv2.rectangle(strip, (x, y), (x + 12, y + 12), color, 2)
+    elif mark == "dashed":
+        dashed_rect(strip, (x, y, x + 13, y + 13), color, 2, dash=3)
+    elif mark == "cross":
+        cv2.rectangle(strip, (x, y), (x + 12, y + 12), (150, 150, 150), 1)
+        cross(strip, np.array([[x, y], [x + 12, y], [x + 12, y + 12], [x, y + 12]]), color)
+    else:
+        raise ValueError(f"legend mark {mark!r}: one of fill, box, dashed, cross, ramp")
+    return 13
+
+
+def legend(width: int, keys: Sequence[Key] = LABEL_KEYS) -> np.ndarray:
+    """A strip saying what the colours and marks mean (default: the three labels),
+    on as many rows as the entries need."""
+    rows: list[list[tuple[int, Key]]] = [[]]
     x = 4
-    for name, c in zip(LABELS, COLORS, strict=True):
-        cv2.rectangle(strip, (x, 5), (x + 12, 17), c, -1)
-        cv2.putText(
-            strip, name, (x + 16, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA
-        )
-        x += 80
+    for key in keys:
+        w = (36 if key[2] == "ramp" else 13) + 4
+        w += cv2.getTextSize(key[0], FONT, 0.45, 1)[0][0] + 16
+        if rows[-1] and x + w > width:
+            rows.append([])
+            x = 4
+        rows[-1].append((x, key))
+        x += w
+    strip = np.full((STRIP * len(rows), width, 3), 255, np.uint8)
+    for r, row in enumerate(rows):
+        for x, (text, color, mark) in row:
+            sw = _swatch(strip, x, r * STRIP + 5, color, mark)
+            cv2.putText(
+                strip, text, (x + sw + 4, r * STRIP + 16), FONT, 0.45, (0, 0, 0), 1, cv2.LINE_AA
+            )
     return strip
 
 
-def side_by_side(panels: Sequence[np.ndarray], titles: Sequence[str]) -> np.ndarray:
+def side_by_side(
+    panels: Sequence[np.ndarray],
+    titles: Sequence[str],
+    footer: Callable[[int], np.ndarray] | None = legend,
+) -> np.ndarray:
+    """The panels in a row, each under its title, above ``footer(width)`` (by default the
+    labels' legend; None: nothing)."""
     h = max(p.shape[0] for p in panels)
     cols = []
     for p, t in zip(panels, titles, strict=True):
@@ -78,9 +180,80 @@ def side_by_side(panels: Sequence[np.ndarray], titles: Sequence[str]) -> np.ndar
         pad = np.full((h, p.shape[1], 3), 255, np.uint8)
         pad[: p.shape[0]] = p
         cols.append(np.vstack([label_strip(p.shape[1], t), pad]))
-        cols.append(np.full((h + 22, 6, 3), 255, np.uint8))
+        cols.append(np.full((h + STRIP, 6, 3), 255, np.uint8))
     img = np.hstack(cols[:-1])
-    return np.vstack([img, legend(img.shape[1])])
+    return img if footer is None else np.vstack([img, footer(img.shape[1])])
+
+
+def _boxes_of(quads: np.ndarray) -> np.ndarray:
+    q = np.asarray(quads, dtype=float).reshape(-1, 4, 2)
+    return np.concatenate([q.min(axis=1), q.max(axis=1)], axis=1)
+
+
+def _inset(box: np.ndarray, by: float) -> np.ndarray:
+    x0, y0, x1, y1 = box
+    by = min(by, (x1 - x0) / 4, (y1 - y0) / 4)
+    return np.array([x0 + by, y0 + by, x1 - by, y1 - by])
+
+
+@dataclass
+class ImageScore:
+    """One image's structure score, matched as the run's metrics are
+    (furniseg.core.evaluation: one to one at IoU > 0.65, labels ignored)."""
+
+    metrics: dict[str, float]  # structure/precision, structure/recall, structure/f1, ...
+    missed: np.ndarray  # indices of the true elements no prediction matches
+    false_pos: np.ndarray  # indices of the predictions that match no true element
+    labels_right: int  # matched predictions with the true element's label
+    n_found: int
+
+    @property
+    def text(self) -> str:
+        m = self.metrics
+        return (
+            f"precision {100 * m['structure/precision']:.0f}%  recall "
+            f"{100 * m['structure/recall']:.0f}%  F1 {100 * m['structure/f1']:.0f}%  "
+            f"(IoU > {ev.IOU_THRESHOLD}): {self.n_found} found, {len(self.missed)} missed, "
+            f"{len(self.false_pos)} false; labels right {self.labels_right}/{self.n_found}"
+        )
+
+
+def image_score(
+    pred_boxes: np.ndarray, pred_labels: np.ndarray, gt_boxes: np.ndarray, gt_labels: np.ndarray
+) -> ImageScore:
+    """The :class:`ImageScore` of predictions against the truth (boxes in one frame)."""
+    pred_boxes = np.asarray(pred_boxes, dtype=float).reshape(-1, 4)
+    gt_boxes = np.asarray(gt_boxes, dtype=float).reshape(-1, 4)
+    pred_labels = np.asarray(pred_labels, dtype=np.int64).reshape(-1)
+    gt_labels = np.asarray(gt_labels, dtype=np.int64).reshape(-1)
+    pi, gi = ev.match(pred_boxes, gt_boxes)
+    return ImageScore(
+        metrics=ev.metrics(ev.evaluate_image(pred_boxes, pred_labels, gt_boxes, gt_labels)),
+        missed=np.setdiff1d(np.arange(len(gt_boxes)), gi),
+        false_pos=np.setdiff1d(np.arange(len(pred_boxes)), pi),
+        labels_right=int((pred_labels[pi] == gt_labels[gi]).sum()),
+        n_found=len(pi),
+    )
+
+
+#: the overlays' legend: the labels, then the marks of misses and false positives
+OVERLAY_KEYS: tuple[Key, ...] = (
+    *LABEL_KEYS,
+    ("missed", WRONG, "dashed"),
+    ("false positive", WRONG, "cross"),
+)
+
+
+def mark_misses(panel: np.ndarray, gt_boxes: np.ndarray, missed: np.ndarray) -> None:
+    """Outline the missed true elements dashed red, just inside their boxes (in place)."""
+    for i in missed:
+        dashed_rect(panel, _inset(np.asarray(gt_boxes[i], dtype=float), 4), WRONG)
+
+
+def mark_false_positives(panel: np.ndarray, quads: np.ndarray, false_pos: np.ndarray) -> None:
+    """Cross out the predictions that match no true element in red (in place)."""
+    for j in false_pos:
+        cross(panel, quads[j], WRONG)
 
 
 def overlay(
@@ -89,25 +262,87 @@ def overlay(
     gt_labels: np.ndarray,
     pred_quads: np.ndarray,
     pred_labels: np.ndarray,
+    pred_boxes: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Input | ground truth | prediction, in image pixels."""
-    return side_by_side(
-        [
-            rgb,
-            draw_boxes(rgb, gt_boxes, gt_labels),
-            draw_boxes(rgb, np.zeros((0, 4)), pred_labels, quads=pred_quads),
-        ],
-        ["input", "ground truth", "prediction"],
+    """Input | ground truth | prediction, in image pixels, under the image's score
+    (:func:`image_score`: structure precision, recall, F1 and the labels right of the
+    matched). True elements no prediction matches (misses) are outlined dashed red inside
+    their box in the ground truth; predictions that match no true element (false
+    positives) are crossed out red. ``pred_boxes``: the predictions' image boxes, which
+    are matched (default: their quads' bounding boxes)."""
+    gt_boxes = np.asarray(gt_boxes, dtype=float).reshape(-1, 4)
+    pred_quads = np.asarray(pred_quads, dtype=float).reshape(-1, 4, 2)
+    boxes = _boxes_of(pred_quads) if pred_boxes is None else pred_boxes
+    score = image_score(boxes, pred_labels, gt_boxes, gt_labels)
+    gt_panel = draw_boxes(rgb, gt_boxes, gt_labels)
+    mark_misses(gt_panel, gt_boxes, score.missed)
+    pred_panel = draw_boxes(rgb, np.zeros((0, 4)), pred_labels, quads=pred_quads)
+    mark_false_positives(pred_panel, pred_quads, score.false_pos)
+    pic = side_by_side(
+        [rgb, gt_panel, pred_panel],
+        ["input", f"ground truth ({len(gt_boxes)})", f"prediction ({len(pred_quads)})"],
+        footer=lambda w: legend(w, OVERLAY_KEYS),
     )
+    return np.vstack([label_strip(pic.shape[1], score.text), pic])
+
+
+def _blend_outline(img: np.ndarray, box: np.ndarray, color: np.ndarray, alpha: float) -> None:
+    """A 1 px box outline blended into the float image in place (opacity ``alpha``)."""
+    h, w = img.shape[:2]
+    x0, x1 = (int(np.clip(round(v), 0, w - 1)) for v in (box[0], box[2] - 1))
+    y0, y1 = (int(np.clip(round(v), 0, h - 1)) for v in (box[1], box[3] - 1))
+    for side in (
+        img[y0, x0 : x1 + 1],
+        img[y1, x0 : x1 + 1] if y1 != y0 else img[y1, 0:0],
+        img[y0 + 1 : y1, x0],
+        img[y0 + 1 : y1, x1] if x1 != x0 else img[0:0, x1],
+    ):
+        side *= 1.0 - alpha
+        side += alpha * color
 
 
 def pool_picture(
-    front_rgb: np.ndarray, edges: np.ndarray, boxes: np.ndarray, max_boxes: int = 400
+    front_rgb: np.ndarray,
+    edges: np.ndarray,
+    boxes: np.ndarray,
+    scores: np.ndarray | None = None,
+    gt_boxes: np.ndarray | None = None,
+    max_boxes: int = 300,
 ) -> np.ndarray:
-    """Edge map | proposal pool drawn thin over the front."""
+    """Edge map | the proposal pool over the front (greyed). At most ``max_boxes``
+    proposals, the best by ``scores`` (the sampler's weight of the rectangle: its most
+    likely label's probability x objectness; default: pool order), each a thin
+    semi-transparent outline, so that overlapping proposals build up where many agree;
+    coloured by rank among those drawn, dark violet (worst) to yellow (best), the best on
+    top. True elements (front pixels, when known) just inside their boxes, solid magenta
+    when some proposal of the whole pool matches them at IoU > 0.65, dashed when none
+    does (no selection can find those). Its own legend."""
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    n = len(boxes)
+    order = np.arange(n) if scores is None else np.argsort(-np.asarray(scores), kind="stable")
+    shown = order[:max_boxes][::-1]  # worst first, so that the best end on top
     e = (np.clip(edges, 0, 1) * 255).astype(np.uint8)
-    pool = draw_boxes(front_rgb // 2 + 64, boxes[:max_boxes], thickness=1, color=(220, 30, 30))
-    return side_by_side([e, pool], ["edge map", f"proposals ({len(boxes)})"])
+    gray = cv2.cvtColor(np.ascontiguousarray(front_rgb), cv2.COLOR_RGB2GRAY)
+    canvas = np.repeat((gray * 0.35 + 25)[..., None], 3, axis=2).astype(np.float32)
+    for k, (i, c) in enumerate(zip(shown, _ramp(len(shown)), strict=True)):
+        t = k / max(len(shown) - 1, 1)
+        _blend_outline(canvas, boxes[i], c, 0.15 + 0.6 * t)
+    pool = np.clip(canvas, 0, 255).astype(np.uint8)
+    title = f"proposals ({n})" if len(shown) == n else f"proposals: best {len(shown)} of {n}"
+    keys: list[Key] = [("score: low .. high", (0, 0, 0), "ramp")]
+    if gt_boxes is not None and len(gt_boxes):
+        gt = np.asarray(gt_boxes, dtype=float).reshape(-1, 4)
+        hit = ev.proposal_hit_mask(boxes, gt)
+        for b, h in zip(gt, hit, strict=True):
+            b = _inset(b, 3)  # inside the box: the proposals on its border stay visible
+            if h:
+                p0, p1 = np.round(b[:2]).astype(int), np.round(b[2:]).astype(int) - 1
+                cv2.rectangle(pool, tuple(map(int, p0)), tuple(map(int, p1)), TRUTH, 2)
+            else:
+                dashed_rect(pool, b, TRUTH)
+        title += f"; {int(hit.sum())} of {len(gt)} true found"
+        keys += [("true, found by a proposal", TRUTH, "box"), ("true, by none", TRUTH, "dashed")]
+    return side_by_side([e, pool], ["edge map", title], footer=lambda w: legend(w, keys))
 
 
 def save_png(path: str | Path, rgb: np.ndarray) -> None:

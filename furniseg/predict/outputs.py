@@ -92,14 +92,24 @@ def overlay_picture(
         pts = np.round(np.asarray(quad) * s).astype(np.int32).reshape(-1, 1, 2)
         cv2.polylines(inp, [pts], True, (230, 30, 200), 2, cv2.LINE_AA)
     panels, titles = [inp], ["input" + (" + front quad" if quad is not None else "")]
+    prediction = vis.draw_boxes(small, np.zeros((0, 4)), e.labels, quads=e.quads * s)
+    score = None
     if gt_boxes is not None and len(gt_boxes):
-        panels.append(vis.draw_boxes(small, np.asarray(gt_boxes) * s, gt_labels))
+        # a dataset's image: scored as the run's overlays are, misses and false positives marked
+        score = vis.image_score(e.boxes, e.labels, gt_boxes, gt_labels)
+        truth = vis.draw_boxes(small, np.asarray(gt_boxes) * s, gt_labels)
+        vis.mark_misses(truth, np.asarray(gt_boxes) * s, score.missed)
+        vis.mark_false_positives(prediction, e.quads * s, score.false_pos)
+        panels.append(truth)
         titles.append("ground truth")
-    panels.append(vis.draw_boxes(small, np.zeros((0, 4)), e.labels, quads=e.quads * s))
+    panels.append(prediction)
     titles.append(f"prediction ({len(e)})")
     panels.append(vis.draw_boxes(pred.front.rgb, e.front_boxes, e.labels))
     titles.append("rectified front")
-    return vis.side_by_side(panels, titles)
+    if score is None:
+        return vis.side_by_side(panels, titles)
+    pic = vis.side_by_side(panels, titles, footer=lambda w: vis.legend(w, vis.OVERLAY_KEYS))
+    return np.vstack([vis.label_strip(pic.shape[1], score.text), pic])
 
 
 class Writer:
