@@ -1,7 +1,10 @@
 """One experiment: load data, train per fold, segment the test images, evaluate, log.
 
-Outputs are written as they are produced (``runs/outputs/<run id>/``) and logged as
-artifacts at the end, also when the run fails or is interrupted.
+Outputs are written as they are produced to ``runs/outputs/<run id>/``. With the
+artifacts on this machine (the default sqlite store, a file store) that folder is a link to
+the run's artifact folder, so each file is stored once and is the run's artifact as soon
+as it is written; with a tracking server it is a plain folder, logged as artifacts at the
+end, also when the run fails or is interrupted.
 """
 
 from __future__ import annotations
@@ -21,13 +24,16 @@ from furniseg.app import visualize as vis
 from furniseg.app.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
 from furniseg.app.results import coco_results, element_records
 from furniseg.app.signals import interrupt_in, terminated
-from furniseg.app.summary import summary_table
+from furniseg.app.summary import run_note, summary_table
 from furniseg.app.tracking import Run, flatten, hydra_overrides, run_name, sweep_parent_id
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.types import Prediction, Sample
+
+NOTE_TAG = "mlflow.note.content"  # the run's description, shown at the top of its page
+_MAX_NOTE = 8000  # MLflow's longest tag value
 
 
 def load_samples(node: Mapping[str, Any] | None, where: str) -> list[Sample]:
@@ -89,6 +95,16 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
     return c
 
 
+def proposal_scores(pred: Prediction) -> np.ndarray | None:
+    """Each proposal's weight for the sampler: its most likely label's probability times
+    its objectness (None when the weighted pool is not the proposal pool, box for box)."""
+    w = pred.weighted
+    if len(w) != len(pred.pool):
+        return None
+    best = w.probs.max(axis=1) if len(w) else np.zeros(0)
+    return best if w.objectness is None else best * w.objectness
+
+
 @dataclass
 class ImageRecord:
     """What the run keeps of one segmented test image; its pictures are on disk already."""
@@ -124,11 +140,17 @@ def image_record(
         stem = f"fold{fold}_{sample.stem}"
         vis.save_png(
             out / "overlays" / f"{stem}.png",
-            vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels),
+            vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels, e.boxes),
         )
         vis.save_png(
             out / "proposals" / f"{stem}.png",
-            vis.pool_picture(pred.front.rgb, pred.edges.strength, pred.pool.boxes),
+            vis.pool_picture(
+                pred.front.rgb,
+                pred.edges.strength,
+                pred.pool.boxes,
+                proposal_scores(pred),
+                pred.front.gt_boxes,
+            ),
         )
         if trace and "trace" in info:
             kept = (stem, list(map(float, info["trace"])))
@@ -273,6 +295,7 @@ class Recorder:
         self.per_image_s: list[float] = []
         self.stage_s: dict[str, list[float]] = {}
         self.sampler: list[tuple[float, float]] = []
+        self.fold_metrics: list[dict[str, float]] = []  # as logged under folds/
 
     def add(self, r: ImageRecord) -> None:
         self.pred_file.write(r.line + "\n")
@@ -309,6 +332,7 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         parent_id=sweep_parent_id(),
     )
     out = Path.cwd() / "runs" / "outputs" / run.id
+    in_store = run.link_artifacts(out)  # else written here and logged at the end
     rec = Recorder(
         out,
         int(cfg.get("artifacts", {}).get("overlays", 6)),
@@ -326,6 +350,10 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         result["time/total_s"] = time.perf_counter() - t_start
         result["resources/peak_rss_mb"] = peak_rss_mb()
         run.log_metrics(result)
+        # the run page shows its description above the metrics, which MLflow lists in its
+        # own order: the overall figures go there first
+        note = run_note(result, rec.fold_metrics, cfg, len(rec.per_image_s), rec.model_dir)
+        run.set_tags({NOTE_TAG: note[:_MAX_NOTE]})
         (out / "metrics.json").write_text(json.dumps(result, indent=2, sort_keys=True))
         status = "FINISHED"
         print(summary_table(result, cfg, run.id, rec.model_dir), file=stream)
@@ -347,7 +375,8 @@ def run_experiment(cfg: Mapping[str, Any], stream: Any = None) -> dict[str, floa
         rec.close()
         _write_final_artifacts(rec, out)
         try:
-            run.log_artifacts(out)
+            if not in_store:
+                run.log_artifacts(out)
         finally:
             run.end(status)
 
@@ -368,6 +397,7 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
         fm = ev.metrics(res.counts) if res.images else {}
         fm["time/train_s"] = res.train_s
         run.log_metrics(fm, step=fold, prefix="folds/")
+        rec.fold_metrics.append(fm)
         all_counts += res.counts
         np.save(rec.out / f"confusion_fold{fold}.npy", res.counts.confusion)
     result = ev.metrics(all_counts) if all_counts.n_gt or all_counts.n_pred else {}
@@ -395,9 +425,14 @@ def _run_folds(cfg: dict[str, Any], run: Run, rec: Recorder) -> dict[str, float]
     if cfg["protocol"].get("name") == "full" and last_pipe is not None:
         from furniseg.app.model import save_model
 
-        model_dir = Path(cfg["protocol"].get("out") or (Path.cwd() / "runs" / "models" / run.id))
+        chosen = cfg["protocol"].get("out")
+        model_dir = Path(chosen) if chosen else Path.cwd() / "runs" / "models" / run.id
+        # runs/models/<run id> is a link to the run's artifact "model" where it can be; a
+        # folder of protocol.out is the user's own copy, and logged as the artifact too
+        linked = not chosen and run.link_artifacts(model_dir, "model")
         save_model(last_pipe, model_dir)
-        run.log_artifacts(model_dir, "model")
+        if not linked:
+            run.log_artifacts(model_dir, "model")
         run.set_tags({"furniseg.model_dir": str(model_dir)})
         rec.model_dir = model_dir
     return result
