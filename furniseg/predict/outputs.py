@@ -36,11 +36,15 @@ OVERLAY_MAX_SIDE = 640  # pictures are for looking at; the JSON has the exact nu
 def write_atomic(path: Path, data: str | bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    if isinstance(data, str):
-        tmp.write_text(data)
-    else:
-        tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        if isinstance(data, str):
+            tmp.write_text(data)
+        else:
+            tmp.write_bytes(data)
+        os.replace(tmp, path)
+    except BaseException:  # an interrupt between the write and the rename leaves no .tmp
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def counts_to_json(c: ev.Counts) -> dict[str, Any]:
@@ -120,9 +124,13 @@ class Writer:
         self.model_id = model_id
         self.overwrite = overwrite
         out.mkdir(parents=True, exist_ok=True)
-        for stale in list(out.glob("*.tmp")) + list(out.glob("*/*.tmp")):
-            stale.unlink(missing_ok=True)
+        self.remove_partial()
         self.records: dict[str, dict[str, Any]] = {}
+
+    def remove_partial(self) -> None:
+        """Remove half-written files (``*.tmp``) a stopped batch may have left."""
+        for stale in list(self.out.glob("*.tmp")) + list(self.out.glob("*/*.tmp")):
+            stale.unlink(missing_ok=True)
 
     def record_path(self, item: Item) -> Path:
         return self.out / "elements" / f"{item.stem}.json"

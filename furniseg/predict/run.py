@@ -190,6 +190,7 @@ def predict_batch(
         # always rewritten: the interrupt may also have landed between keep()'s add and the
         # end of its flush, which leaves the COCO files one image short (or a .tmp behind)
         writer.flush(items)
+        writer.remove_partial()
         done = len(writer.records)
         stopped = "terminated" if terminated(exc) else "interrupted"
         print(
