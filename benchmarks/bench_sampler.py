@@ -1,6 +1,7 @@
 """Sampler throughput and the choice of the default annealing schedule.
 
     python benchmarks/bench_sampler.py [--n 1000] [--side 5000] [--seeds 4] [--only PART]
+    python benchmarks/bench_sampler.py --dump FILE   # the chains of a fixed set, to compare checkouts
 
 1. Throughput on a fixed pool of ``--n`` random weighted rectangles (500x350 front, flat
    Dirichlet weights) with the full energy: the compiled kernel, the readable reference
@@ -93,6 +94,40 @@ def throughput(n: int, side: int) -> None:
         print(f"| {name} | {rate:,.0f} | {w:.2f} | {rate / base:.0f}x |")
 
 
+def chains(path: str) -> None:
+    """Every chain of a fixed set, written to ``path`` as JSON (best and final states, the
+    best energy's repr, the trace, the per-move counts): the rjMCMC chain with the full,
+    cover and paper energies and the baseline's fixed-K chain, on random and grid pools,
+    three seeds each. Two checkouts that write the same file run the same chains, draw for
+    draw: ``PYTHONPATH=A python benchmarks/bench_sampler.py --dump a.json``, the same for
+    B, then ``cmp a.json b.json``."""
+    import json
+
+    from furniseg.plugins.optimizer import pohlen_chain
+
+    moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
+    out = []
+    for preset in ("full", "cover", "paper"):
+        terms = build_components(
+            compose([f"+energy={preset}"])["energy"]["terms"], ENERGY, "energy.terms"
+        )
+        for seed in range(3):
+            for pool in (random_pool(300, seed=seed), grid_pool(4, seed=seed)[0]):
+                ctx = EnergyContext.from_pool(pool)
+                temps = sampler.Schedule(1.0, 0.001, 0.97, 500).temperatures()
+                r = sampler.run_fast(ctx, terms, moves, temps, 500, seed, [0], patience=5)
+                out.append([preset, seed, r.best_entries, repr(r.best_energy), r.final_entries,
+                            r.proposed, r.accepted, r.temps_run, r.trace.tolist()])  # fmt: skip
+                labels = np.argmax(ctx.probs, axis=1)
+                start = list(range(min(8, ctx.n_rects)))
+                p = pohlen_chain.run_fast(ctx, terms, labels, temps, 200, seed, start)
+                out.append(["pohlen", preset, seed, p.best_entries, repr(p.best_energy),
+                            p.final_entries, p.proposed, p.accepted, p.trace.tolist()])  # fmt: skip
+    with open(path, "w") as f:
+        json.dump(out, f)
+    print(f"{len(out)} chains written to {path}")
+
+
 def schedules(n_seeds: int) -> None:
     terms = build_components(FULL, ENERGY, "energy.terms")
     moves = build_components(MOVES_DEFAULT, MOVES, "moves.kernels")
@@ -128,7 +163,11 @@ def main() -> None:
     ap.add_argument("--side", type=int, default=5000)
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--only", choices=["throughput", "schedules"], help="run one part")
+    ap.add_argument("--dump", metavar="FILE", help="only write every chain of a fixed set")
     args = ap.parse_args()
+    if args.dump:
+        chains(args.dump)
+        return
     if args.only != "schedules":
         throughput(args.n, args.side)
     if args.only != "throughput":
