@@ -49,13 +49,23 @@ retries_done = 0  # transient store errors retried in this process (read by the 
 SWEEP_TAG = "furniseg.sweep"
 
 
+#: loggers whose INFO lines only narrate a store's set-up ("Creating initial MLflow database
+#: tables...", the schema migrations): kept at WARNING unless the user set their level
+_SETUP_LOGGERS = ("mlflow.store.db.utils", "alembic.runtime.migration")
+
+
 def quiet_mlflow() -> None:
-    """Telemetry off, no interactive prompts (tests and CI) and no progress bar per artifact
-    downloaded (furniseg.compare reads one per run)."""
+    """Telemetry off, no interactive prompts (tests and CI), no progress bar per artifact
+    downloaded (furniseg.compare reads one per run) and no narration of a new store's
+    set-up on the terminal (its warnings and errors still show)."""
     os.environ.setdefault("MLFLOW_ENABLE_ARTIFACTS_PROGRESS_BAR", "false")
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
     os.environ.setdefault("DO_NOT_TRACK", "true")
     os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+    for name in _SETUP_LOGGERS:
+        logger = logging.getLogger(name)
+        if logger.level == logging.NOTSET:
+            logger.setLevel(logging.WARNING)
 
 
 def tracking_uri(uri: str | None) -> str:
