@@ -75,6 +75,7 @@ class CompiledMove:
 
 _GENERATOR = "3"  # bump when the generated text changes
 _LOADED: dict[str, ModuleType] = {}
+_BY_PIECES: dict[tuple, ModuleType] = {}
 
 
 def _where(fn: Callable[..., Any], what: str) -> tuple[str, str]:
@@ -380,9 +381,15 @@ def compose(terms: Sequence[CompiledTerm], moves: Sequence[CompiledMove]) -> Mod
     and ``chain`` (written and imported once per process, compiled once per machine)."""
     if not moves:
         raise ConfigError("moves: the compiled chain needs at least one move")
+    # the sampler asks once per chain (the baseline: once per K): the same pieces get the
+    # module already imported without hashing any source again
+    pieces = (tuple(terms), tuple(moves))
+    if pieces in _BY_PIECES:
+        return _BY_PIECES[pieces]
     text = source(terms, moves)
     key = _fingerprint(text)
     if key in _LOADED:
+        _BY_PIECES[pieces] = _LOADED[key]
         return _LOADED[key]
     name = f"furniseg_kernel_{key}"
     folder = _writable(kernel_dir())
@@ -397,4 +404,5 @@ def compose(terms: Sequence[CompiledTerm], moves: Sequence[CompiledMove]) -> Mod
     sys.modules[name] = module
     spec.loader.exec_module(module)
     _LOADED[key] = module
+    _BY_PIECES[pieces] = module
     return module
