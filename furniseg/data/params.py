@@ -37,7 +37,7 @@ class GeneratorParams:
     supersample: int = 1
     # construction styles (furniseg/data/styles.py): the mix, and a style family left out of
     # it or made the only choice of its kind ("" = none)
-    styles: str = "classic"
+    styles: str = "real"
     leave_out: str = ""
     only: str = ""
 

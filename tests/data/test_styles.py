@@ -51,9 +51,10 @@ def test_a_seed_gives_the_same_images_and_another_seed_others():
     assert not np.array_equal(a.rgb, c.rgb)
 
 
-def test_classic_is_the_default_and_records_no_styles():
-    s = generate_sample(GeneratorParams(n=1, **SMALL), 0)
-    assert "styles" not in s.meta and GeneratorParams().styles == "classic"
+def test_real_is_the_default_and_classic_records_no_styles():
+    assert GeneratorParams().styles == "real"
+    s = generate_sample(GeneratorParams(n=1, styles="classic", **SMALL), 0)
+    assert "styles" not in s.meta
     assert set(s.meta["intrinsics"]) == {"fx", "fy", "cx", "cy"}
 
 
@@ -83,7 +84,7 @@ def test_style_choices_are_checked_with_the_key_named():
     with pytest.raises(ConfigError, match="leave_out: unknown style"):
         GeneratorParams(styles="real", leave_out="gothic")
     with pytest.raises(ConfigError, match="only: needs a mix"):
-        GeneratorParams(only="shaker")
+        GeneratorParams(styles="classic", only="shaker")
     assert resolve("real", only="raised").fronts["raised"] == 1.0
     assert resolve("real", leave_out="bar").handles["bar"] == 0.0
 

@@ -71,7 +71,8 @@ def _inner(s, box, shrink=0.25):
 
 
 def test_open_compartments_deeper_than_fronts():
-    p = GeneratorParams(n=40, seed=3)
+    # classic compartments hold a few objects; real's filled shelves hold books up to the front
+    p = GeneratorParams(n=40, seed=3, styles="classic")
     checked = 0
     for i in range(40):
         s = generate_sample(p, i)
@@ -189,9 +190,9 @@ def test_supersampling_keeps_the_scene_and_depth():
 
 
 def test_the_cache_key_follows_every_parameter():
-    assert GeneratorParams().cache_key() == GeneratorParams(n=160, styles="classic").cache_key()
+    assert GeneratorParams().cache_key() == GeneratorParams(n=160, styles="real").cache_key()
     assert GeneratorParams(supersample=3).cache_key() != GeneratorParams().cache_key()
-    assert GeneratorParams(styles="real").cache_key() != GeneratorParams().cache_key()
+    assert GeneratorParams(styles="classic").cache_key() != GeneratorParams().cache_key()
     real = GeneratorParams(styles="real")
     assert GeneratorParams(styles="real", leave_out="shaker").cache_key() != real.cache_key()
     with pytest.raises(ConfigError, match="supersample"):

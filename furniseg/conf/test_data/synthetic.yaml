@@ -13,8 +13,8 @@ noise: 1.0          # RGB noise/blur scale (0 = clean)
 p_objects: 0.5      # chance of objects inside an open compartment
 depth_noise: true   # Kinect noise, quantisation, missing readings
 supersample: 1      # rays per pixel side (3: 9 rays averaged, a sub-pixel gap shows faintly)
-styles: classic     # construction mix (furniseg/data/styles.py, docs/dataset.md): classic (the set the results table
-                    # was measured on) or real (panels, frames, glass, louvres, mouldings, flaps, bar and edge pulls,
-                    # filled shelves)
+styles: real        # construction mix (furniseg/data/styles.py, docs/dataset.md): real (panels, frames, glass,
+                    # louvres, mouldings, flaps, bar and edge pulls, filled shelves) or classic (slab, shaker and
+                    # glass fronts drawn flat: the generator before styles, image for image)
 leave_out: ""       # a style taken out of the mix (the style-transfer protocol: benchmarks/bench_styles.py)
 only: ""            # a style made the only choice of its kind (shaker, raised, glass, face_frame, bar, filled, ...)

@@ -33,7 +33,7 @@ class SyntheticDataset(Dataset):
         p_objects: float = 0.5,
         depth_noise: bool = True,
         supersample: int = 1,
-        styles: str = "classic",
+        styles: str = "real",
         leave_out: str = "",
         only: str = "",
     ) -> None:
