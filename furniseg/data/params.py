@@ -12,7 +12,8 @@ from furniseg.data.styles import Mix, resolve
 
 # Bump whenever the generator's output changes for the same parameters, so that a cached set
 # made by an older generator is never silently reused.
-GENERATOR_VERSION = "1.4"  # 1.4: handles, motion, hinge and intrinsics recorded
+# 1.4: handles, motion, hinge and intrinsics recorded; 1.5: end panels, sinks
+GENERATOR_VERSION = "1.5"
 
 
 @dataclass(frozen=True)

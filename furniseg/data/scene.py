@@ -450,6 +450,49 @@ def _floor_clutter(
             add_box(quads, x0, x0 + w, y_floor - h, y_floor - 1e-4, z0, z0 + d, mat)
 
 
+def _side_panels(
+    quads: list[Quad],
+    rng: np.random.Generator,
+    layout: Layout,
+    X0: float,
+    Y0: float,
+    Zc: float,
+    y_floor: float,
+    worktop: tuple[float, float] | None,
+) -> None:
+    """End panels: a 16-25 mm slab beside each side of the carcass, from under the worktop
+    (or the top) to the floor, flush with the fronts or standing up to 20 mm proud of them --
+    a long strong vertical edge just outside the outermost elements."""
+    pt, proud = rng.uniform(0.016, 0.025), rng.choice([0.0, rng.uniform(0.003, 0.02)])
+    top = Y0 if worktop is None else worktop[0] + 1e-3
+    z0 = Zc - layout.front_t - proud
+    mat = int(rng.choice([CARCASS, FRONT]))
+    for x0 in (X0 - pt, X0 + layout.W):
+        add_box(quads, x0, x0 + pt, top, y_floor - 1e-4, z0, Zc + layout.D, mat)
+
+
+def _sink(
+    quads: list[Quad],
+    rng: np.random.Generator,
+    layout: Layout,
+    X0: float,
+    Zc: float,
+    y_top: float,
+    z_edge: float,
+) -> None:
+    """A sink in a kitchen worktop: its steel rim a few mm proud of the top, set back from
+    the front edge, and a tap standing behind it (a column and a spout reaching forward)."""
+    sw = min(rng.uniform(0.4, 0.8), 0.8 * layout.W)
+    sx = X0 + rng.uniform(0.1, 0.9) * (layout.W - sw)
+    zs = z_edge + rng.uniform(0.05, 0.1)
+    add_box(quads, sx, sx + sw, y_top - rng.uniform(0.002, 0.006), y_top, zs, zs + 0.4, METAL)
+    tx, tw = sx + sw / 2, rng.uniform(0.025, 0.04)
+    th, zt = rng.uniform(0.15, 0.35), zs + 0.45
+    add_box(quads, tx - tw / 2, tx + tw / 2, y_top - th, y_top, zt, zt + tw, METAL)
+    reach = rng.uniform(0.12, 0.22)
+    add_box(quads, tx - tw / 2, tx + tw / 2, y_top - th, y_top - th + tw, zt - reach, zt, METAL)
+
+
 def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[float]:
     u0, v0 = cam.project(X0 + r[0], Y0 + r[1], z)
     u1, v1 = cam.project(X0 + r[2], Y0 + r[3], z)
@@ -542,11 +585,13 @@ def build_scene(
     quads.append(Quad(0, X0, (Zc, Zc + D), (Y0, Y0 + H), CARCASS, shade=0.9))
     quads.append(Quad(0, X0 + W, (Zc, Zc + D), (Y0, Y0 + H), CARCASS, shade=0.9))
     quads.append(Quad(1, Y0, (X0, X0 + W), (Zc, Zc + D), CARCASS, grain_t=False))
+    worktop = None
     if layout.archetype in ("kitchen", "sideboard", "chest") and rng.random() < 0.5:
         # a worktop / top slab overhanging the carcass: a strong edge just above the front
         th, ov = rng.uniform(0.02, 0.04), rng.uniform(0.0, 0.03)
         top_mat = int(rng.choice([CARCASS, FRONT, OBJ0]))
         add_box(quads, X0 - ov, X0 + W + ov, Y0 - th, Y0, Zc - layout.front_t - ov, Zc + D, top_mat)
+        worktop = (Y0 - th, Zc - layout.front_t - ov)
     hinges = False
     if mix is not None:
         hinges = bool(rng.random() < mix.hinges)
@@ -566,6 +611,12 @@ def build_scene(
             add_box(quads, X0 - ov, X0 + W + ov, Y0 - ch, Y0, Zc - layout.front_t - ov,
                     Zc + D, CARCASS)  # fmt: skip
             layout.styles["top"] = "cornice"
+        if rng.random() < mix.side_panels:
+            _side_panels(quads, rng, layout, X0, Y0, Zc, y_floor, worktop)
+            layout.styles["sides"] = "panels"
+        if worktop is not None and layout.archetype == "kitchen" and rng.random() < mix.sink:
+            _sink(quads, rng, layout, X0, Zc, *worktop)
+            layout.styles["top"] = "sink"
     if layout.base == "plinth":
         setback = rng.uniform(0.0, 0.06)
         quads.append(

@@ -36,6 +36,8 @@ class Mix:
     gloss: float = 0.0  # share of pieces with lacquered, glossy fronts (specular highlights)
     pictures: float = 0.0  # share of rooms with framed pictures and sockets on the wall
     clutter: float = 0.0  # share of rooms with things on the floor in front of the piece
+    side_panels: float = 0.0  # share of pieces with end panels beside the carcass
+    sink: float = 0.0  # share of kitchen worktops with a sink rim and a tap
     name: str = ""
 
 
@@ -51,6 +53,8 @@ REAL = Mix(
     gloss=0.2,
     pictures=0.5,
     clutter=0.3,
+    side_panels=0.25,
+    sink=0.5,
     name="real",
 )  # fmt: skip
 MIXES: dict[str, Mix | None] = {"classic": None, "real": REAL}

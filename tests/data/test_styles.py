@@ -111,3 +111,30 @@ def test_bad_robot_fields_in_a_dataset_name_the_annotation(tmp_path):
     (tmp_path / "annotations.json").write_text(json.dumps(doc))
     with pytest.raises(InputError, match=r"annotation id=1: hinge 'up' is not one of"):
         load_dataset(tmp_path)
+
+
+def test_end_panels_and_sinks_are_built_outside_every_element(monkeypatch):
+    from dataclasses import replace
+
+    import furniseg.data.styles as styles
+
+    monkeypatch.setitem(styles.MIXES, "extras", replace(styles.REAL, side_panels=1.0, sink=1.0))
+    monkeypatch.setitem(styles.MIXES, "bare", replace(styles.REAL, side_panels=0.0, sink=0.0))
+    with_ = generate(GeneratorParams(n=12, seed=4, styles="extras", **SMALL))
+    without = generate(GeneratorParams(n=12, seed=4, styles="bare", **SMALL))
+    tops, nearer = [], 0
+    for s, bare in zip(with_, without, strict=True):
+        _check_rule(s)
+        assert s.meta["styles"]["sides"] == "panels" and "sides" not in bare.meta["styles"]
+        tops.append(s.meta["styles"].get("top"))
+        # the same piece and camera: the panels add no element and move no box ...
+        assert np.allclose(s.boxes, bare.boxes) and np.allclose(s.front_quad, bare.front_quad)
+        # ... and stand just left of the front, where the bare piece shows what is behind it
+        x0 = int(np.floor(s.front_quad[:, 0].min())) - 1
+        y0, y1 = np.sort(s.front_quad[:, 1])[[1, 2]].astype(int)
+        rows = slice(y0 + (y1 - y0) // 4, y1 - (y1 - y0) // 4)
+        a, b = s.depth[rows, x0], bare.depth[rows, x0]
+        ok = (a > 0) & (b > 0)
+        nearer += bool(np.median(a[ok]) < np.median(b[ok]) - 0.05)
+    assert "sink" in tops  # the kitchen units with a worktop
+    assert nearer >= 9  # far away, a thin panel is under a pixel wide
