@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import error_kinds  # noqa: E402
 from lib_runs import run_furniseg  # noqa: E402
 
+from furniseg.core.geometry import xywh_to_xyxy  # noqa: E402
 from furniseg.data.cache import cached_set  # noqa: E402
 from furniseg.data.coco import load_dataset  # noqa: E402
 from furniseg.data.params import GeneratorParams  # noqa: E402
@@ -60,8 +61,7 @@ def inside_share(cwd: Path, family: str, test_n: int) -> tuple[float, int]:
     inside = total = 0
     for line in pred_file.read_text().splitlines():
         rec = json.loads(line)
-        boxes = np.array([r["bbox"] for r in rec["results"]], dtype=np.float64).reshape(-1, 4)
-        boxes[:, 2:] += boxes[:, :2]
+        boxes = xywh_to_xyxy(np.array([r["bbox"] for r in rec["results"]], dtype=np.float64))
         fp, _, _, _ = error_kinds(boxes, truth[rec["image_id"]])
         inside += fp["fragment"]
         total += len(boxes)

@@ -24,6 +24,7 @@ import numpy as np
 
 from furniseg.app.visualize import (
     OVERLAY_KEYS,
+    ImageScore,
     draw_boxes,
     image_score,
     label_strip,
@@ -33,6 +34,7 @@ from furniseg.app.visualize import (
     save_png,
     side_by_side,
 )
+from furniseg.core.geometry import box_corners, xywh_to_xyxy
 from furniseg.core.types import LABELS
 from furniseg.data.coco import load_dataset
 
@@ -41,24 +43,24 @@ def _predictions(run: Path) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     out = {}
     for line in (run / "predictions.jsonl").read_text().splitlines():
         rec = json.loads(line)
-        boxes = np.array([r["bbox"] for r in rec["results"]], dtype=float).reshape(-1, 4)
-        boxes[:, 2:] += boxes[:, :2]
+        boxes = xywh_to_xyxy(np.array([r["bbox"] for r in rec["results"]], dtype=float))
         labels = np.array([LABELS.index(r["label"]) for r in rec["results"]], dtype=np.int64)
         out[rec["image_id"]] = (boxes, labels)
     return out
 
 
-def _panel(rgb: np.ndarray, gt, pred) -> tuple[np.ndarray, str]:  # noqa: ANN001
+def _panel(rgb: np.ndarray, gt, pred) -> tuple[np.ndarray, str, ImageScore]:  # noqa: ANN001
     boxes, labels = pred
     score = image_score(boxes, labels, gt.boxes, gt.labels)
-    quads = np.stack([boxes[:, [0, 1]], boxes[:, [2, 1]], boxes[:, [2, 3]], boxes[:, [0, 3]]], 1)
+    quads = box_corners(boxes)
     panel = draw_boxes(rgb, np.zeros((0, 4)), labels, quads=quads)
     mark_false_positives(panel, quads, score.false_pos)
     m = score.metrics
-    return panel, (
+    text = (
         f"P {100 * m['structure/precision']:.0f} R {100 * m['structure/recall']:.0f} "
         f"F1 {100 * m['structure/f1']:.0f}, missed {len(score.missed)}"
     )
+    return panel, text, score
 
 
 def main() -> None:
@@ -88,11 +90,10 @@ def main() -> None:
             gt_panel = draw_boxes(s.rgb, s.boxes, s.labels)
             panels, titles = [gt_panel], [f"{s.stem}, {want}: ground truth"]
             for title, p in zip(args.titles, preds, strict=True):
-                panel, text = _panel(s.rgb, s, p[s.id])
+                panel, text, score = _panel(s.rgb, s, p[s.id])
                 panels.append(panel)
                 titles.append(f"{title}: {text}")
-            score_b = image_score(*preds[1][s.id], s.boxes, s.labels)
-            mark_misses(gt_panel, s.boxes, score_b.missed)
+            mark_misses(gt_panel, s.boxes, score.missed)  # run B's misses
             rows.append(side_by_side(panels, titles, footer=None))
     if not rows:
         raise SystemExit("no image of the set has any of the styles asked for")

@@ -106,12 +106,10 @@ def front_urdf(
     lo, hi = local.min(axis=0), local.max(axis=0)
     size = np.array([hi[0] - lo[0], hi[1] - lo[1], lim.carcass_depth])
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + lim.carcass_depth / 2])
-    link = ET.SubElement(robot, "link", name="carcass")
     if elements:
-        for tag in ("visual", "collision"):
-            part = ET.SubElement(link, tag)
-            _origin(part, r @ centre, r)
-            ET.SubElement(ET.SubElement(part, "geometry"), "box", size=_f(np.maximum(size, 1e-4)))
+        _box_link(robot, "carcass", np.maximum(size, 1e-4), r @ centre, r)
+    else:
+        ET.SubElement(robot, "link", name="carcass")
     counts: dict[str, int] = {}
     for e in elements:
         k = counts.get(e.label, 0)

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from furniseg.core.errors import InputError
+from furniseg.core.geometry import box_corners
 
 #: intrinsics assumed when an image carries none: a Kinect-like 525 px focal length at
 #: 640 px width, scaled with the image, principal point at the centre
@@ -161,11 +162,7 @@ def element_corners(box_or_quad: np.ndarray, plane: Plane, intrinsics: Intrinsic
     the front's box mapped back into a photo at an angle): top-left, top-right,
     bottom-right, bottom-left as seen from the front."""
     a = np.asarray(box_or_quad, dtype=np.float64)
-    if a.shape == (4, 2):
-        uv = a
-    else:
-        x0, y0, x1, y1 = a.reshape(4)
-        uv = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    uv = a if a.shape == (4, 2) else box_corners(a)[0]
     return plane.intersect(intrinsics.rays(uv))
 
 
