@@ -22,7 +22,7 @@ import numpy as np
 
 from furniseg.app import visualize as vis
 from furniseg.app.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
-from furniseg.app.results import coco_results, element_records
+from furniseg.app.results import coco_results, element_records, plane_record
 from furniseg.app.signals import interrupt_in, terminated
 from furniseg.app.summary import run_note, summary_table
 from furniseg.app.tracking import Run, flatten, hydra_overrides, run_name, sweep_parent_id
@@ -92,6 +92,15 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
         oracle = pipe.plugins["weighting"].weigh(front, front.gt_boxes)
         c.oracle_confusion = ev.oracle_counts(front.gt_labels, oracle.probs.argmax(axis=1))
     c += ev.edge_counts(pred.edges.binary, front.gt_boxes)
+    c += ev.robot_counts(
+        ev.match(e.boxes, sample.boxes),
+        e.labels,
+        e.handles,
+        e.hinges,
+        sample.labels,
+        sample.attrs,
+        pred.geometry,
+    )
     return c
 
 
@@ -126,8 +135,9 @@ def image_record(
             "fold": fold,
             "image_id": sample.id,
             "file_name": sample.file_name,
-            "results": coco_results(e),
-            "elements": element_records(e),
+            "results": coco_results(e, pred.geometry),
+            "elements": element_records(e, pred.geometry),
+            **({"front_plane": plane_record(pred.geometry)} if pred.geometry else {}),
             "timings": pred.timings,
         }
     )
@@ -140,7 +150,16 @@ def image_record(
         stem = f"fold{fold}_{sample.stem}"
         vis.save_png(
             out / "overlays" / f"{stem}.png",
-            vis.overlay(sample.rgb, sample.boxes, sample.labels, e.quads, e.labels, e.boxes),
+            vis.overlay(
+                sample.rgb,
+                sample.boxes,
+                sample.labels,
+                e.quads,
+                e.labels,
+                e.boxes,
+                e.handles,
+                e.hinges,
+            ),
         )
         vis.save_png(
             out / "proposals" / f"{stem}.png",

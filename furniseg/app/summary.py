@@ -20,6 +20,15 @@ KEYS = (
     "label/acc_shelf",
     "segmentation/combined",
 )
+#: the robot-output line (where the data records handles, hinges and 3D corners)
+ROBOT_KEYS = (
+    "handles/f1",
+    "handles/center_hit",
+    "articulation/hinge_acc",
+    "articulation/motion_acc",
+    "geometry/corner_err_mm",
+    "geometry/axis_err_deg",
+)
 HEAD = ("precision", "recall", "F1", "door", "drawer", "shelf", "combined")
 
 
@@ -65,6 +74,13 @@ def summary_table(
         if k in m
     ]
     lines.append("  ".join(extra))
+    robot = [
+        f"{k}={m[k]:.1f}" if k.startswith("geometry/") else f"{k}={m[k]:.3f}"
+        for k in ROBOT_KEYS
+        if k in m
+    ]
+    if robot:
+        lines.append("  ".join(robot))
     lines.append(f"MLflow run: {run_id}")
     return "\n".join(lines)
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from furniseg.core.metric import Joint, Plane
+from furniseg.core.metric import FrontGeometry, Joint, Plane
 
 
 @dataclass(frozen=True)
@@ -137,3 +137,16 @@ def front_urdf(
         )  # fmt: skip
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def geometry_urdf(
+    name: str, labels: Sequence[str], g: FrontGeometry, limits: Limits | None = None
+) -> str:
+    """The URDF of one image's elements as ``Pipeline.predict`` describes them in 3D
+    (``Prediction.geometry``); a door without a hinge side is fixed."""
+    poses = []
+    for label, corners, j in zip(labels, g.corners, g.joints, strict=True):
+        if j is None:
+            j = Joint("none", np.asarray(corners).mean(axis=0), g.plane.normal)
+        poses.append(ElementPose(label, np.asarray(corners), j))
+    return front_urdf(name, poses, g.plane, limits)

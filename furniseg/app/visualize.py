@@ -256,6 +256,39 @@ def mark_false_positives(panel: np.ndarray, quads: np.ndarray, false_pos: np.nda
         cross(panel, quads[j], WRONG)
 
 
+#: handles (filled) and a door's hinge side (a thick bar along it) in the prediction panel
+HANDLE = (255, 200, 0)
+HINGE = (20, 20, 20)
+ROBOT_KEYS: tuple[Key, ...] = (("handle", HANDLE, "fill"), ("hinge side", HINGE, "fill"))
+_SIDE = {"left": (0, 3), "right": (1, 2), "top": (0, 1), "bottom": (3, 2)}
+
+
+def draw_articulation(
+    panel: np.ndarray,
+    quads: np.ndarray,
+    handles: Sequence[np.ndarray],
+    hinges: Sequence[str],
+    scale: float = 1.0,
+) -> None:
+    """Draw each element's handles (filled boxes, ``scale`` times their image pixels) and
+    a door's hinge side (a thick dark bar just inside that side of its quad) on ``panel``."""
+    quads = np.asarray(quads, dtype=float).reshape(-1, 4, 2) * scale
+    for q, side in zip(quads, hinges, strict=False):
+        if side not in _SIDE:
+            continue
+        a, b = _SIDE[side]
+        centre = q.mean(axis=0)
+        pa, pb = q[a] + 0.06 * (centre - q[a]), q[b] + 0.06 * (centre - q[b])
+        p0, p1 = tuple(map(int, np.round(pa))), tuple(map(int, np.round(pb)))
+        cv2.line(panel, p0, p1, HINGE, 5, cv2.LINE_AA)
+    for hb in handles:
+        for x0, y0, x1, y1 in np.asarray(hb, dtype=float).reshape(-1, 4) * scale:
+            p0 = (int(round(x0)), int(round(y0)))
+            p1 = (max(int(round(x1)) - 1, p0[0]), max(int(round(y1)) - 1, p0[1]))
+            cv2.rectangle(panel, p0, p1, HANDLE, -1)
+            cv2.rectangle(panel, p0, p1, (0, 0, 0), 1)
+
+
 def overlay(
     rgb: np.ndarray,
     gt_boxes: np.ndarray,
@@ -263,13 +296,16 @@ def overlay(
     pred_quads: np.ndarray,
     pred_labels: np.ndarray,
     pred_boxes: np.ndarray | None = None,
+    pred_handles: Sequence[np.ndarray] = (),
+    pred_hinges: Sequence[str] = (),
 ) -> np.ndarray:
     """Input | ground truth | prediction, in image pixels, under the image's score
     (:func:`image_score`: structure precision, recall, F1 and the labels right of the
     matched). True elements no prediction matches (misses) are outlined dashed red inside
     their box in the ground truth; predictions that match no true element (false
     positives) are crossed out red. ``pred_boxes``: the predictions' image boxes, which
-    are matched (default: their quads' bounding boxes)."""
+    are matched (default: their quads' bounding boxes). ``pred_handles`` and
+    ``pred_hinges`` (per prediction) are drawn in the prediction panel when given."""
     gt_boxes = np.asarray(gt_boxes, dtype=float).reshape(-1, 4)
     pred_quads = np.asarray(pred_quads, dtype=float).reshape(-1, 4, 2)
     boxes = _boxes_of(pred_quads) if pred_boxes is None else pred_boxes
@@ -278,10 +314,14 @@ def overlay(
     mark_misses(gt_panel, gt_boxes, score.missed)
     pred_panel = draw_boxes(rgb, np.zeros((0, 4)), pred_labels, quads=pred_quads)
     mark_false_positives(pred_panel, pred_quads, score.false_pos)
+    robot = any(len(h) for h in pred_handles) or any(pred_hinges)
+    if robot:
+        draw_articulation(pred_panel, pred_quads, pred_handles, pred_hinges)
+    keys = OVERLAY_KEYS + ROBOT_KEYS if robot else OVERLAY_KEYS
     pic = side_by_side(
         [rgb, gt_panel, pred_panel],
         ["input", f"ground truth ({len(gt_boxes)})", f"prediction ({len(pred_quads)})"],
-        footer=lambda w: legend(w, OVERLAY_KEYS),
+        footer=lambda w: legend(w, keys),
     )
     return np.vstack([label_strip(pic.shape[1], score.text), pic])
 

@@ -13,6 +13,8 @@ defaults:
   - objectness: learned
   - moves: default
   - optimizer: rjmcmc
+  - handles: none
+  - articulation: none
   - tracking: local
   - _self_
 

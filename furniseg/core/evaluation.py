@@ -18,7 +18,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from furniseg.core.geometry import box_iou
-from furniseg.core.types import LABELS, N_LABELS
+from furniseg.core.metric import FrontGeometry, joint, plane_of
+from furniseg.core.types import LABELS, MOTIONS, N_LABELS
 
 IOU_THRESHOLD = 0.65
 
@@ -74,6 +75,20 @@ class Counts:
     edge_pred: int = 0
     edge_tp_gt: int = 0  # true border pixels near a predicted edge
     edge_gt: int = 0
+    # robot output (docs/reference.md), over correctly found elements whose annotation
+    # records it: handles one to one at IoU > 0.5, true handles holding a predicted centre,
+    # hinge sides of found doors, motion types, corner and axis errors
+    handle_elements: int = 0
+    handle_pred: int = 0
+    handle_gt: int = 0
+    handle_tp: int = 0
+    handle_centre_hits: int = 0
+    hinge_n: int = 0
+    hinge_ok: int = 0
+    motion_n: int = 0
+    motion_ok: int = 0
+    corner_err_mm: list[float] = field(default_factory=list)
+    axis_err_deg: list[float] = field(default_factory=list)
 
     def __iadd__(self, other: Counts) -> Counts:
         for name in (
@@ -86,12 +101,23 @@ class Counts:
             "edge_pred",
             "edge_tp_gt",
             "edge_gt",
+            "handle_elements",
+            "handle_pred",
+            "handle_gt",
+            "handle_tp",
+            "handle_centre_hits",
+            "hinge_n",
+            "hinge_ok",
+            "motion_n",
+            "motion_ok",
         ):
             setattr(self, name, getattr(self, name) + getattr(other, name))
         self.confusion = self.confusion + other.confusion
         self.gt_per_class = self.gt_per_class + other.gt_per_class
         self.oracle_confusion = self.oracle_confusion + other.oracle_confusion
         self.pool_sizes = self.pool_sizes + other.pool_sizes
+        self.corner_err_mm = self.corner_err_mm + other.corner_err_mm
+        self.axis_err_deg = self.axis_err_deg + other.axis_err_deg
         return self
 
 
@@ -113,6 +139,74 @@ def evaluate_image(
         (np.asarray(gt_labels, dtype=np.int64)[gi], np.asarray(pred_labels, dtype=np.int64)[pi]),
         1,
     )
+    return c
+
+
+HANDLE_IOU = 0.5
+
+
+def robot_counts(
+    pairs: tuple[np.ndarray, np.ndarray],
+    pred_labels: np.ndarray,
+    pred_handles: list[np.ndarray],
+    pred_hinges: list[str],
+    gt_labels: np.ndarray,
+    gt_attrs: list[dict],
+    geometry: FrontGeometry | None = None,
+) -> Counts:
+    """Robot-output counts of one image over its correctly found elements ``pairs`` =
+    (predicted index, true index) from :func:`match`: handles (image boxes), hinge sides
+    of doors found as doors, motion types and, when ``geometry`` is metric and the truth has
+    ``corners`` (metres), corner errors and the angle between the predicted and true joint
+    axes (doors whose hinge side is right, drawers). Only what the annotations record is
+    counted, so a dataset without these fields gives no robot metrics rather than zeros."""
+    c = Counts()
+    if not gt_attrs:
+        return c
+    for p, g in zip(*pairs, strict=True):
+        a = gt_attrs[g]
+        if "handles" in a:
+            true = np.asarray(a["handles"], dtype=np.float64).reshape(-1, 4)
+            pred = (
+                np.asarray(pred_handles[p], dtype=np.float64).reshape(-1, 4)
+                if p < len(pred_handles)
+                else np.zeros((0, 4))
+            )
+            c.handle_elements += 1
+            c.handle_gt += len(true)
+            c.handle_pred += len(pred)
+            c.handle_tp += len(match(pred, true, HANDLE_IOU)[0])
+            if len(pred) and len(true):
+                cx, cy = (pred[:, 0] + pred[:, 2]) / 2, (pred[:, 1] + pred[:, 3]) / 2
+                inside = (
+                    (cx[None] >= true[:, :1])
+                    & (cx[None] <= true[:, 2:3])
+                    & (cy[None] >= true[:, 1:2])
+                    & (cy[None] <= true[:, 3:4])
+                )
+                c.handle_centre_hits += int(inside.any(axis=1).sum())
+        pl, gl = int(pred_labels[p]), int(gt_labels[g])
+        hinge_right = False
+        if a.get("hinge") and gl == 0 and pl == 0:
+            c.hinge_n += 1
+            hinge_right = p < len(pred_hinges) and pred_hinges[p] == a["hinge"]
+            c.hinge_ok += hinge_right
+        if a.get("motion"):
+            c.motion_n += 1
+            c.motion_ok += MOTIONS[pl] == a["motion"]
+        if geometry is None or not geometry.plane.metric or a.get("corners") is None:
+            continue
+        true_c = np.asarray(a["corners"], dtype=np.float64).reshape(4, 3)
+        err = np.linalg.norm(geometry.corners[p] - true_c, axis=1) * 1000.0
+        c.corner_err_mm += [float(v) for v in err]
+        j = geometry.joints[p]
+        if j is None or MOTIONS[pl] != a.get("motion") or (gl == 0 and not hinge_right):
+            continue
+        if j.kind not in ("revolute", "prismatic"):
+            continue
+        truth = joint(true_c, j.kind, plane_of(true_c), a.get("hinge"))
+        cos = float(np.clip(np.dot(truth.axis, j.axis), -1.0, 1.0))
+        c.axis_err_deg.append(float(np.degrees(np.arccos(cos))))
     return c
 
 
@@ -196,6 +290,21 @@ def metrics(c: Counts) -> dict[str, float]:
         out["proposals/pool_size"] = float(np.mean(c.pool_sizes))
     if c.edge_gt:
         out["edges/f1"] = _edge_f1(c)
+    if c.handle_elements:
+        hp = _ratio(c.handle_tp, c.handle_pred, 1.0 if c.handle_gt == 0 else 0.0)
+        hr = _ratio(c.handle_tp, c.handle_gt, 1.0 if c.handle_pred == 0 else 0.0)
+        out["handles/precision"] = hp
+        out["handles/recall"] = hr
+        out["handles/f1"] = 2 * hp * hr / (hp + hr) if hp + hr > 0 else 0.0
+        out["handles/center_hit"] = _ratio(c.handle_centre_hits, c.handle_gt, 1.0)
+    if c.hinge_n:
+        out["articulation/hinge_acc"] = c.hinge_ok / c.hinge_n
+    if c.motion_n:
+        out["articulation/motion_acc"] = c.motion_ok / c.motion_n
+    if c.corner_err_mm:
+        out["geometry/corner_err_mm"] = float(np.median(c.corner_err_mm))
+    if c.axis_err_deg:
+        out["geometry/axis_err_deg"] = float(np.median(c.axis_err_deg))
     return out
 
 

@@ -149,7 +149,16 @@ def rectify(sample: Sample, long_side: int = 500, use_depth: bool = False) -> Fr
         H=H,
         gt_boxes=gt,
         gt_labels=np.asarray(sample.labels, dtype=np.int64).copy(),
+        gt_attrs=[_front_attrs(a, H) for a in sample.attrs],
     )
+
+
+def _front_attrs(attrs: dict, H: np.ndarray) -> dict:
+    """An element's recorded attributes with its handle boxes in front pixels."""
+    out = dict(attrs)
+    if "handles" in attrs:
+        out["handles"] = boxes_from_image_bounds(np.asarray(attrs["handles"]).reshape(-1, 4), H)
+    return out
 
 
 def box_corners(boxes: np.ndarray) -> np.ndarray:

@@ -119,3 +119,32 @@ class Optimizer(Plugin):
         """Choose entries of ``pool`` minimising ``sum(term.weight * term.total(state))``.
         ``moves`` are built move kernels, each with a mixture ``.weight``."""
         raise NotImplementedError
+
+
+class HandleDetector(Plugin):
+    """Where to grasp: the handles, knobs or grips of each selected element."""
+
+    def detect(self, front: Front, boxes: np.ndarray, labels: np.ndarray) -> list[np.ndarray]:
+        """Per element box (front pixels) and label, a (k, 4) array of its handles' boxes in
+        front pixels (k = 0: none found, e.g. a push-to-open front or an open shelf)."""
+        raise NotImplementedError
+
+
+class Articulation(Plugin):
+    """Which way each door opens: the side its hinge axis is on."""
+
+    def fit_detected(
+        self, fronts: Sequence[Front], handles: Sequence[list[np.ndarray]]
+    ) -> Articulation:
+        """Learn from the training fronts, with ``handles[i]`` the fitted handle stage's
+        detections on front ``i``'s true boxes (what it will see at test time, not the
+        annotated handles). Default: ``fit(fronts)``."""
+        self.fit(fronts)
+        return self
+
+    def infer(
+        self, front: Front, boxes: np.ndarray, labels: np.ndarray, handles: list[np.ndarray]
+    ) -> list[str]:
+        """Per element, its hinge side (``HINGES``: left, right, top, bottom, seen from the
+        front) for a door and "" for a drawer or shelf."""
+        raise NotImplementedError

@@ -95,6 +95,16 @@ class Plane:
         return rays * (self.d / denom)[:, None]
 
 
+def plane_of(corners: np.ndarray) -> Plane:
+    """The plane through an element's (4, 3) corners (TL, TR, BR, BL), normal to the camera."""
+    c = np.asarray(corners, dtype=np.float64).reshape(4, 3)
+    n = np.cross(c[1] - c[0], c[3] - c[0]) + np.cross(c[3] - c[2], c[1] - c[2])
+    n /= np.linalg.norm(n)
+    if n[2] > 0:
+        n = -n
+    return Plane(n, float(n @ c.mean(axis=0)))
+
+
 def unit_plane() -> Plane:
     """The plane one unit in front of the camera, facing it (the non-metric stand-in)."""
     return Plane(np.array([0.0, 0.0, -1.0]), -1.0, metric=False)
@@ -202,3 +212,75 @@ def joint(corners: np.ndarray, motion: str, plane: Plane, hinge: str | None = No
     if np.cross(axis, free - origin) @ n < 0:
         axis = -axis
     return Joint("revolute", origin, axis)
+
+
+@dataclass
+class FrontGeometry:
+    """The 3D description of one image's elements (camera frame; metres when
+    ``plane.metric``): per element its corners, its handles' centres and its joint (None
+    for a door whose hinge side is unknown)."""
+
+    plane: Plane
+    intrinsics: Intrinsics
+    corners: list[np.ndarray]  # (4, 3) each
+    handle_centres: list[np.ndarray]  # (k, 3) each
+    joints: list[Joint | None]
+    note: str = ""  # why the plane is not metric, when depth was asked for
+
+
+def _handle_centre(
+    box: np.ndarray, plane: Plane, k: Intrinsics, depth: np.ndarray | None
+) -> np.ndarray:
+    """A handle's grasp point: the median depth reading in the middle of its box when there
+    is one near the front (a bar stands proud of it), else its centre on the plane."""
+    x0, y0, x1, y1 = np.asarray(box, dtype=np.float64)
+    centre = np.array([[(x0 + x1) / 2, (y0 + y1) / 2]])
+    on_plane = plane.intersect(k.rays(centre))[0]
+    if depth is None or not plane.metric:
+        return on_plane
+    h, w = depth.shape
+    cx, cy, rx, ry = centre[0, 0], centre[0, 1], max((x1 - x0) / 4, 1), max((y1 - y0) / 4, 1)
+    a, b = int(np.clip(cy - ry, 0, h - 1)), int(np.clip(cy + ry + 1, 1, h))
+    c, d = int(np.clip(cx - rx, 0, w - 1)), int(np.clip(cx + rx + 1, 1, w))
+    z = depth[a:b, c:d]
+    z = z[np.isfinite(z) & (z > 0)]
+    if not z.size:
+        return on_plane
+    zm = float(np.median(z))
+    if abs(zm - on_plane[2]) > 0.1:  # a reading past the front (a hole, a shelf) is no handle
+        return on_plane
+    return k.rays(centre)[0] * zm
+
+
+def describe(
+    elements_quads: np.ndarray,
+    motions: list[str],
+    hinges: list[str],
+    handles: list[np.ndarray],
+    intrinsics: Intrinsics,
+    depth: np.ndarray | None = None,
+    front_quad: np.ndarray | None = None,
+) -> FrontGeometry:
+    """Elements in 3D: the front plane fitted to ``depth`` inside ``front_quad`` (the unit
+    plane without depth, or when too few readings are there: then ``note`` says why), each
+    element's corners from its image quad, its handles' centres and its joint."""
+    plane, note = unit_plane(), ""
+    if depth is not None:
+        try:
+            plane = fit_plane(depth, intrinsics, front_quad)
+        except InputError as e:
+            note = str(e)
+    quads = np.asarray(elements_quads, dtype=np.float64).reshape(-1, 4, 2)
+    hinges = list(hinges) or [""] * len(quads)  # no articulation stage: no hinge sides
+    handles = list(handles) or [np.zeros((0, 4))] * len(quads)
+    corners = [element_corners(q, plane, intrinsics) for q in quads]
+    centres = [
+        np.array(
+            [_handle_centre(b, plane, intrinsics, depth) for b in np.reshape(h, (-1, 4))]
+        ).reshape(-1, 3)
+        for h in handles
+    ]
+    joints: list[Joint | None] = []
+    for c, m, h in zip(corners, motions, hinges, strict=True):
+        joints.append(None if m == "revolute" and not h else joint(c, m, plane, h or None))
+    return FrontGeometry(plane, intrinsics, corners, centres, joints, note)

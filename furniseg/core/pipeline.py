@@ -1,7 +1,7 @@
 """The pipeline: configured plugins run in order, ``fit(samples)`` / ``predict(sample)``.
 
 sample -> front (rectify) -> edges -> lines -> proposals -> augmentation -> weighting
--> selection -> elements (mapped back to image pixels).
+-> selection -> elements (mapped back to image pixels) -> their handles -> their hinge sides.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError, InputError
 from furniseg.core.geometry import front_to_image, rectify
 from furniseg.core.interfaces import EdgeDetector
+from furniseg.core.metric import FrontGeometry, Intrinsics, describe
 from furniseg.core.types import (
     N_LABELS,
     EdgeMap,
@@ -38,6 +39,8 @@ STAGES: tuple[tuple[str, R.Registry], ...] = (
     ("weighting", R.WEIGHTING),
     ("objectness", R.OBJECTNESS),
     ("optimizer", R.OPTIMIZER),
+    ("handles", R.HANDLES),
+    ("articulation", R.ARTICULATION),
 )
 
 
@@ -130,7 +133,9 @@ class Pipeline:
         propose = _Propose(self, fronts)
         for key, _ in STAGES:
             t0 = time.perf_counter()
-            if not (key == "edges" and self._edges_from_held_out(propose)):
+            if key == "articulation":
+                self._fit_articulation(fronts)
+            elif not (key == "edges" and self._edges_from_held_out(propose)):
                 self.plugins[key].fit(fronts)
             self.fit_seconds_[key] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -138,6 +143,13 @@ class Pipeline:
         self.fit_seconds_["objectness"] += time.perf_counter() - t0
         self.fitted_ = True
         return self
+
+    def _fit_articulation(self, fronts: Sequence[Front]) -> None:
+        """The articulation learns from the fitted handle stage's detections on the true
+        boxes (what it will be given on a new front), not from the annotated handles."""
+        detect = self.plugins["handles"].detect
+        found = [detect(f, f.gt_boxes, f.gt_labels) for f in fronts]
+        self.plugins["articulation"].fit_detected(fronts, found)
 
     def _edges_from_held_out(self, propose: _Propose) -> bool:
         if not getattr(self.plugins["objectness"], "held_out_edges", False):
@@ -211,7 +223,19 @@ class Pipeline:
         t: dict[str, float] = {}
         t0 = time.perf_counter()
         front = self.front(sample)
-        return self.predict_front(front, sample.id, seed=seed, timings=t, t0=t0)
+        pred = self.predict_front(front, sample.id, seed=seed, timings=t, t0=t0)
+        t1 = time.perf_counter()
+        pred.geometry = self.geometry(sample, pred.elements)
+        t["geometry"] = time.perf_counter() - t1
+        t["total"] += t["geometry"]
+        return pred
+
+    def geometry(self, sample: Sample, e: Elements) -> FrontGeometry:
+        """The elements of ``sample`` in 3D: on the front plane fitted to its depth (when
+        depth is on), with the image's intrinsics (``meta["intrinsics"]``, else the default)."""
+        k = Intrinsics.of(sample.meta, sample.width, sample.height)
+        depth = sample.depth if self.use_depth else None
+        return describe(e.quads, e.motions, e.hinges, e.handles, k, depth, sample.front_quad)
 
     def predict_front(
         self,
@@ -241,11 +265,23 @@ class Pipeline:
         seed = image_seed(self.seed, sample_id) if seed is None else seed
         selection = p["optimizer"].select(weighted, self.terms, self.moves, seed)
         lap("selection")
-        t["total"] = last[0] - t0
         rect = selection.entries // N_LABELS
         labels = (selection.entries % N_LABELS).astype(np.int64)
         fboxes = weighted.boxes[rect].reshape(-1, 4)
         probs = weighted.probs[rect].reshape(-1, N_LABELS)
+        front_handles = [
+            np.asarray(h, dtype=np.float64).reshape(-1, 4)
+            for h in p["handles"].detect(front, fboxes, labels)
+        ]
+        lap("handles")
+        hinges = [str(h) for h in p["articulation"].infer(front, fboxes, labels, front_handles)]
+        lap("articulation")
+        t["total"] = last[0] - t0
+        if len(front_handles) != len(fboxes) or len(hinges) != len(fboxes):
+            raise ValueError(
+                f"handles/articulation stages gave {len(front_handles)}/{len(hinges)} answers "
+                f"for {len(fboxes)} elements"
+            )
         quads, boxes = front_to_image(fboxes, front.H)
         elements = Elements(
             sample_id=sample_id,
@@ -256,6 +292,9 @@ class Pipeline:
             quads=quads,
             front_boxes=fboxes,
             confidence=selection.confidence,
+            front_handles=front_handles,
+            handles=[front_to_image(h, front.H)[1] for h in front_handles],
+            hinges=hinges,
         )
         return Prediction(
             elements=elements,

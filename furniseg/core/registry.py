@@ -14,7 +14,8 @@ Kinds and what a plugin of each kind provides (see ``furniseg.core.interfaces``)
 ``data`` (``load() -> list[Sample]``), ``edges`` (``fit``, ``detect``), ``lines``
 (``detect``), ``proposer`` (``propose``), ``augment`` (``augment``), ``weighting``
 (``fit``, ``weigh``), ``objectness`` (``fit``, ``score``), ``energy`` (a term: ``total``,
-``delta``), ``moves`` (``propose``), ``optimizer`` (``select``). Each kind's name is its
+``delta``), ``moves`` (``propose``), ``optimizer`` (``select``), ``handles`` (``fit``,
+``detect``), ``articulation`` (``fit_detected``, ``infer``). Each kind's name is its
 registry's, its folder's under ``furniseg/plugins/`` and its config group's.
 
 Third-party plugins arrive through the ``furniseg.plugins`` entry-point group: each entry
@@ -181,6 +182,8 @@ OBJECTNESS = Registry("objectness")
 ENERGY = Registry("energy")
 MOVES = Registry("moves")
 OPTIMIZER = Registry("optimizer")
+HANDLES = Registry("handles")
+ARTICULATION = Registry("articulation")
 
 REGISTRIES: dict[str, Registry] = {
     r.kind: r
@@ -195,5 +198,7 @@ REGISTRIES: dict[str, Registry] = {
         ENERGY,
         MOVES,
         OPTIMIZER,
+        HANDLES,
+        ARTICULATION,
     )
 }

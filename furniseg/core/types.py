@@ -77,6 +77,9 @@ class Front:
     H: np.ndarray  # (3, 3) image -> front homography
     gt_boxes: np.ndarray = field(default_factory=empty_boxes)
     gt_labels: np.ndarray = field(default_factory=empty_labels)
+    # per true box, as ``Sample.attrs`` with its "handles" mapped to front pixels (empty
+    # when the dataset records none)
+    gt_attrs: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def height(self) -> int:
@@ -203,6 +206,17 @@ class Elements:
     quads: np.ndarray  # (K, 4, 2) the element's corners in image pixels
     front_boxes: np.ndarray  # (K, 4) in the rectified front frame
     confidence: np.ndarray | None = None
+    # per element: its handles' boxes, (k, 4) in the front frame and in image pixels (the
+    # axis-aligned bounds of the mapped box), and for doors the hinge side (HINGES; "" for
+    # drawers and shelves); empty lists when the handles/articulation stages are off
+    front_handles: list[np.ndarray] = field(default_factory=list)
+    handles: list[np.ndarray] = field(default_factory=list)
+    hinges: list[str] = field(default_factory=list)
+
+    @property
+    def motions(self) -> list[str]:
+        """Each element's joint type (MOTIONS): a door turns, a drawer slides, a shelf is fixed."""
+        return [MOTIONS[int(k)] for k in self.labels]
 
     def __len__(self) -> int:
         return int(self.boxes.shape[0])
@@ -220,3 +234,6 @@ class Prediction:
     weighted: WeightedPool
     selection: Selection
     timings: dict[str, float] = field(default_factory=dict)
+    # the elements in 3D (camera frame; metres with depth), a
+    # ``furniseg.core.metric.FrontGeometry`` set by ``Pipeline.predict`` (types sit below metric)
+    geometry: Any = None

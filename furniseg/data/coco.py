@@ -37,10 +37,12 @@ def _attrs_out(attrs: dict[str, Any]) -> dict[str, Any]:
     for key in ("motion", "hinge"):
         if attrs.get(key):
             out[key] = str(attrs[key])
+    if "corners" in attrs:
+        out["corners_3d"] = np.round(np.asarray(attrs["corners"], dtype=np.float64), 5).tolist()
     return out
 
 
-def _attrs_in(a: dict[str, Any], where: str) -> dict[str, Any]:
+def annotation_attrs(a: dict[str, Any], where: str) -> dict[str, Any]:
     """The optional robot-ready fields of one annotation, checked (docs/reference.md)."""
     out: dict[str, Any] = {}
     if "handles" in a:
@@ -56,6 +58,14 @@ def _attrs_in(a: dict[str, Any], where: str) -> dict[str, Any]:
             if a[key] not in allowed:
                 raise InputError(f"{where}: {key} {a[key]!r} is not one of {', '.join(allowed)}")
             out[key] = str(a[key])
+    if a.get("corners_3d") is not None:
+        try:
+            corners = np.asarray(a["corners_3d"], dtype=np.float64).reshape(4, 3)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: corners_3d must be 4 [x, y, z] points in metres") from None
+        if not np.isfinite(corners).all() or (corners[:, 2] <= 0).any():
+            raise InputError(f"{where}: corners_3d must be finite, in front of the camera (z > 0)")
+        out["corners"] = corners
     return out
 
 
@@ -247,7 +257,7 @@ def _load_image(
             )
         boxes.append([max(x, 0.0), max(y, 0.0), min(x + bw, float(w)), min(y + bh, float(h))])
         labels.append(cat_map[cid])
-        attrs.append(_attrs_in(a, f"{ann_path}: annotation id={a.get('id')}"))
+        attrs.append(annotation_attrs(a, f"{ann_path}: annotation id={a.get('id')}"))
     return Sample(
         id=int(im["id"]),
         stem=Path(str(im["file_name"])).stem,

@@ -12,8 +12,9 @@ from furniseg.data.styles import Mix, resolve
 
 # Bump whenever the generator's output changes for the same parameters, so that a cached set
 # made by an older generator is never silently reused.
-# 1.4: handles, motion, hinge and intrinsics recorded; 1.5: end panels, sinks
-GENERATOR_VERSION = "1.5"
+# 1.4: handles, motion, hinge and intrinsics recorded; 1.5: end panels, sinks; 1.6: each
+# element's 3D corners recorded (images unchanged)
+GENERATOR_VERSION = "1.6"
 
 
 @dataclass(frozen=True)

@@ -499,9 +499,10 @@ def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[
     return [u0, v0, u1, v1]
 
 
-def _attrs(cam: Camera, c: Cell, X0: float, Y0: float, zf: float) -> dict:
+def _attrs(cam: Camera, c: Cell, X0: float, Y0: float, zf: float, rect: tuple) -> dict:
     """The element's robot-ready annotation: its handles' image boxes (each at the depth of
-    its own front face: a bar or knob stands proud, a grip is cut in), motion and hinge."""
+    its own front face: a bar or knob stands proud, a grip is cut in), motion, hinge and the
+    corners of its face (or opening) in the camera frame, metres: TL, TR, BR, BL."""
     hb = [
         _project_box(cam, h.rect, X0, Y0, zf if h.kind == "grip" else zf - h.proud)
         for h in c.handles
@@ -509,6 +510,17 @@ def _attrs(cam: Camera, c: Cell, X0: float, Y0: float, zf: float) -> dict:
     out: dict = {
         "handles": np.asarray(hb, dtype=np.float64).reshape(-1, 4),
         "motion": MOTION[c.kind],
+        "corners": np.array(
+            [
+                [X0 + x, Y0 + y, zf]
+                for x, y in (
+                    (rect[0], rect[1]),
+                    (rect[2], rect[1]),
+                    (rect[2], rect[3]),
+                    (rect[0], rect[3]),
+                )
+            ]
+        ),
     }
     if c.kind == "door":
         out["hinge"] = HINGE[c.hinge]
@@ -659,7 +671,7 @@ def build_scene(
             elif rng.random() < p_objects:
                 _objects(quads, rec, k, rng)
             boxes.append(_project_box(cam, c.rect, X0, Y0, Zc))
-            attrs.append(_attrs(cam, c, X0, Y0, Zc))
+            attrs.append(_attrs(cam, c, X0, Y0, Zc, c.rect))
         else:
             assert c.front is not None
             fx0, fy0, fx1, fy1 = X0 + c.front[0], Y0 + c.front[1], X0 + c.front[2], Y0 + c.front[3]
@@ -680,7 +692,7 @@ def build_scene(
                 if window is not None:  # the glass insert looks into the cabinet
                     gap_q.holes.append(window)
             boxes.append(_project_box(cam, c.front, X0, Y0, zf))
-            attrs.append(_attrs(cam, c, X0, Y0, zf))
+            attrs.append(_attrs(cam, c, X0, Y0, zf, c.front))
         labels.append(LABEL_INDEX[c.kind])
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     lab = np.asarray(labels, dtype=np.int64)

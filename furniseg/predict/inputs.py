@@ -18,7 +18,9 @@ import numpy as np
 
 from furniseg.core.errors import InputError
 from furniseg.core.geometry import check_quad, xywh_to_xyxy
+from furniseg.core.metric import Intrinsics
 from furniseg.core.types import LABELS, Sample
+from furniseg.data.coco import annotation_attrs
 from furniseg.predict.reading import DEPTH_EXTS, IMAGE_EXTS, WORK_MAX_SIDE, read_depth, read_image
 
 
@@ -34,6 +36,8 @@ class Item:
     front_quad: np.ndarray | None = None  # original image pixels
     boxes: np.ndarray | None = None  # ground truth (datasets only)
     labels: np.ndarray | None = None
+    attrs: list[dict[str, Any]] = field(default_factory=list)  # robot-ready truth (datasets)
+    intrinsics: dict[str, float] | None = None  # {fx, fy, cx, cy}, original image pixels
     file_name: str = ""
     error: str = ""  # a problem found while listing (reported when the item comes up)
 
@@ -161,6 +165,11 @@ def read_dataset(root: Path, depth_arg: Path | None = None) -> Inputs:
             boxes = np.asarray([a["bbox"] for a in mine], dtype=np.float64).reshape(-1, 4)
             item.boxes = xywh_to_xyxy(boxes)
             item.labels = np.asarray([cats[int(a["category_id"])] for a in mine], dtype=np.int64)
+            item.attrs = [
+                annotation_attrs(a, f"{where}: annotation id={a.get('id')}") for a in mine
+            ]
+            if im.get("intrinsics") is not None:
+                item.intrinsics = dict(im["intrinsics"])
         except (KeyError, TypeError, ValueError) as exc:
             item.error = f"{where}: entry of {name or f'images[{k}]'} is malformed ({type(exc).__name__}: {exc})"
         except InputError as exc:
@@ -206,6 +215,8 @@ def load(
         quad = check_quad(item.front_quad, w, h, where=f"{item.image}: front quad")
     boxes = item.boxes if item.boxes is not None else np.zeros((0, 4))
     labels = item.labels if item.labels is not None else np.zeros(0, dtype=np.int64)
+    attrs = [dict(a) for a in item.attrs]
+    k = Intrinsics.of({"intrinsics": item.intrinsics}, w, h)  # checked, else the default
     s = min(1.0, WORK_MAX_SIDE / max(h, w))
     work, scale = rgb, (1.0, 1.0)
     if s < 1.0:
@@ -216,6 +227,12 @@ def load(
             depth = cv2.resize(depth, size, interpolation=cv2.INTER_NEAREST)  # keeps 0 = no reading
         quad = quad * np.array(scale) if quad is not None else None
         boxes = boxes * np.array(scale * 2)
+        for a in attrs:
+            if "handles" in a:
+                a["handles"] = np.asarray(a["handles"]) * np.array(scale * 2)
+    # the camera of the image the pipeline sees: intrinsics scale with the pixels
+    sx, sy = scale
+    intrinsics = {"fx": k.fx * sx, "fy": k.fy * sy, "cx": k.cx * sx, "cy": k.cy * sy}
     sample = Sample(
         id=item.image_id,
         stem=item.stem,
@@ -225,5 +242,7 @@ def load(
         boxes=boxes,
         labels=labels,
         file_name=item.file_name,
+        meta={"intrinsics": intrinsics},
+        attrs=attrs if len(attrs) == len(boxes) else [],
     )
     return Loaded(sample=sample, rgb=rgb, scale=scale)

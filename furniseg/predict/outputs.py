@@ -2,7 +2,12 @@
 
 ``OUT/elements/<stem>.json``  one record per image: elements (image box, label, the three
                               label probabilities, confidence where the optimizer gives it,
-                              quad in the original image, box in the rectified frame)
+                              quad in the original image, box in the rectified frame,
+                              motion, handles, hinge side, corners, handle centres and
+                              joint in the camera frame) and the front plane
+``OUT/urdf/<stem>.urdf``      the front as an articulated model: doors on revolute joints about
+                              their hinge axes, drawers on prismatic joints, in the camera frame
+                              (metres with depth; ``urdf=false`` skips it)
 ``OUT/overlays/<stem>.png``   input (with the front quad) | [ground truth] | prediction |
                               rectified front
 ``OUT/predictions_coco.json`` COCO results of every finished image (rewritten each time)
@@ -25,7 +30,8 @@ import cv2
 import numpy as np
 
 from furniseg.app import visualize as vis
-from furniseg.app.results import coco_results, element_records
+from furniseg.app.results import coco_results, element_records, plane_record
+from furniseg.app.urdf import geometry_urdf
 from furniseg.core import evaluation as ev
 from furniseg.core.types import CATEGORY_IDS, LABELS, Elements, Prediction
 from furniseg.predict.inputs import Item, Loaded
@@ -70,8 +76,12 @@ def rescale_elements(e: Elements, scale: tuple[float, float]) -> Elements:
     if scale == (1.0, 1.0):
         return e
     sx, sy = scale
+    per = np.array([sx, sy, sx, sy])
     return dataclasses.replace(
-        e, boxes=e.boxes / np.array([sx, sy, sx, sy]), quads=e.quads / np.array([sx, sy])
+        e,
+        boxes=e.boxes / per,
+        quads=e.quads / np.array([sx, sy]),
+        handles=[h / per for h in e.handles],
     )
 
 
@@ -79,6 +89,11 @@ def _quad_list(q: np.ndarray | None) -> list[list[float]] | None:
     return (
         None if q is None else [[round(float(x), 3), round(float(y), 3)] for x, y in np.asarray(q)]
     )
+
+
+def _urdf_name(stem: str) -> str:
+    """A robot name from an image stem (URDF names are XML attribute values: keep them plain)."""
+    return "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in stem) or "front"
 
 
 def overlay_picture(
@@ -97,6 +112,9 @@ def overlay_picture(
         cv2.polylines(inp, [pts], True, (230, 30, 200), 2, cv2.LINE_AA)
     panels, titles = [inp], ["input" + (" + front quad" if quad is not None else "")]
     prediction = vis.draw_boxes(small, np.zeros((0, 4)), e.labels, quads=e.quads * s)
+    robot = any(len(h) for h in e.handles) or any(e.hinges)
+    if robot:
+        vis.draw_articulation(prediction, e.quads, e.handles, e.hinges, scale=s)
     score = None
     if gt_boxes is not None and len(gt_boxes):
         # a dataset's image: scored as the run's overlays are, misses and false positives marked
@@ -112,17 +130,21 @@ def overlay_picture(
     titles.append("rectified front")
     if score is None:
         return vis.side_by_side(panels, titles)
-    pic = vis.side_by_side(panels, titles, footer=lambda w: vis.legend(w, vis.OVERLAY_KEYS))
+    keys = vis.OVERLAY_KEYS + (vis.ROBOT_KEYS if robot else ())
+    pic = vis.side_by_side(panels, titles, footer=lambda w: vis.legend(w, keys))
     return np.vstack([vis.label_strip(pic.shape[1], score.text), pic])
 
 
 class Writer:
     """The output folder of one predict batch."""
 
-    def __init__(self, out: Path, model_id: str, overwrite: bool = False) -> None:
+    def __init__(
+        self, out: Path, model_id: str, overwrite: bool = False, urdf: bool = True
+    ) -> None:
         self.out = out
         self.model_id = model_id
         self.overwrite = overwrite
+        self.urdf = urdf
         out.mkdir(parents=True, exist_ok=True)
         self.remove_partial()
         self.records: dict[str, dict[str, Any]] = {}
@@ -165,8 +187,9 @@ class Writer:
             "front_quad": _quad_list(item.front_quad),
             "rectified_size": [pred.front.height, pred.front.width],
             "n_elements": len(e),
-            "elements": element_records(e),
-            "results": coco_results(e),
+            "elements": element_records(e, pred.geometry),
+            "results": coco_results(e, pred.geometry),
+            **({"front_plane": plane_record(pred.geometry)} if pred.geometry else {}),
             "timings": {k: round(float(v), 4) for k, v in pred.timings.items()},
         }
         if counts is not None:
@@ -175,6 +198,10 @@ class Writer:
         ok, png = cv2.imencode(".png", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
         if ok:
             write_atomic(self.out / "overlays" / f"{item.stem}.png", png.tobytes())
+        if self.urdf and pred.geometry is not None:
+            labels = [LABELS[int(k)] for k in e.labels]
+            text = geometry_urdf(_urdf_name(item.stem), labels, pred.geometry)
+            write_atomic(self.out / "urdf" / f"{item.stem}.urdf", text)
         # the record last: its presence marks the image as done
         write_atomic(self.record_path(item), json.dumps(rec, indent=1))
         return rec

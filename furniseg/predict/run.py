@@ -24,6 +24,8 @@ KEYS: dict[str, Any] = {
     "depth": "",  # a depth folder (or file, for one image); default: the input's ../depth
     "out": "",  # output folder; default predictions/<input name>
     "front": "",  # x1,y1,...,x4,y4: the front quad (TL TR BR BL) in image pixels
+    "intrinsics": "",  # fx,fy,cx,cy of the camera in image pixels (default: the dataset's, else 525 px at 640 px width)
+    "urdf": "true",  # write OUT/urdf/<stem>.urdf, one articulated model per image
     "overwrite": "false",  # redo images an earlier run already finished
     "depth_scale": "",  # units per metre of integer depth files (default 1000 = mm)
     "depth_nan": "error",  # error | zero: NaN/inf in float depth files
@@ -61,6 +63,19 @@ def _n_jobs(text: str) -> int:
     if n < 1 and n != -1:
         raise InputError(f"n_jobs={text}: expected a whole number >= 1, or -1 for all cores")
     return n
+
+
+def _intrinsics(text: str) -> dict[str, float]:
+    parts = [t for t in str(text).replace(" ", ",").split(",") if t]
+    try:
+        fx, fy, cx, cy = (float(t) for t in parts)
+    except ValueError:
+        raise InputError(
+            f"intrinsics={text}: expected fx,fy,cx,cy (four numbers, pixels)"
+        ) from None
+    if not (fx > 0 and fy > 0):
+        raise InputError(f"intrinsics={text}: fx and fy must be > 0")
+    return {"fx": fx, "fy": fy, "cx": cx, "cy": cy}
 
 
 def _internal(item: Any, exc: BaseException) -> str:
@@ -117,8 +132,14 @@ def predict_batch(
         scale = _float("depth_scale", args["depth_scale"])
         for it in inputs.items:
             it.depth_scale = scale
+    if args["intrinsics"]:
+        k = _intrinsics(args["intrinsics"])
+        for it in inputs.items:
+            it.intrinsics = dict(k)
     folder = Path(args["out"]).expanduser() if args["out"] else default_out(args["input"])
-    writer = Writer(folder, getattr(pipe, "model_id_", "unknown"), overwrite)
+    writer = Writer(
+        folder, getattr(pipe, "model_id_", "unknown"), overwrite, urdf=_bool("urdf", args["urdf"])
+    )
     if not pipe.use_depth and any(it.depth is not None for it in inputs.items):
         print("note: the model was trained without depth; depth files are not read", file=out)
     items = inputs.items

@@ -103,6 +103,8 @@ def oracle_cfg():
         "weighting": {"name": "oracle_test_labels"},
         "objectness": {"name": "none"},
         "optimizer": {"name": "oracle_test_select"},
+        "handles": {"name": "none"},
+        "articulation": {"name": "none"},
         "energy": {"terms": {"oracle_test_term": {"weight": 1.0}}},
         "moves": {"kernels": {"oracle_test_move": {"weight": 1.0}}},
         "tracking": {"uri": None, "experiment": "oracle"},

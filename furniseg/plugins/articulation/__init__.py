@@ -1,0 +1,1 @@
+"""Articulation plugins: the hinge side of each selected door (robot output)."""

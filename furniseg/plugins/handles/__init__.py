@@ -1,0 +1,1 @@
+"""Handle plugins: the handles, knobs and grips of each selected element (robot output)."""
