@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import replace
 
 import numpy as np
 
@@ -11,7 +12,7 @@ from furniseg.data.layout import make_layout
 from furniseg.data.params import GeneratorParams
 from furniseg.data.parts import Layout
 from furniseg.data.render import Camera, render
-from furniseg.data.scene import Scene, build_scene
+from furniseg.data.scene import Scene, ViewRange, build_scene
 from furniseg.data.sensor import camera_rgb, kinect_depth
 
 
@@ -30,9 +31,23 @@ def generate_sample(params: GeneratorParams, index: int) -> Sample:
     can be regenerated on its own."""
     layout, rng = layout_for(params, index)
     cam = Camera(params.focal, params.width, params.height)
+    view, view_rng = None, None
+    if params.angled > 0.0:  # its own random state: the head-on images stay those of angled=0
+        view_rng = np.random.default_rng([params.seed, index, 0x7E3A])
+        if view_rng.random() < params.angled:
+            view = ViewRange(params.yaw_max, params.pitch_max, params.height_min, params.height_max)
     scene = build_scene(
-        layout, cam, rng, params.distance_min, params.distance_max, params.p_objects, params.mix
+        layout,
+        cam,
+        rng,
+        params.distance_min,
+        params.distance_max,
+        params.p_objects,
+        params.mix,
+        view,
+        view_rng,
     )
+    cam = scene.cam  # turned for an angled view; the intrinsics are the same
     out = _render(scene, cam, params.supersample)
     rgb = camera_rgb(out["rgb"], rng, params.noise, params.p_jpeg)
     if params.depth_noise:
@@ -53,9 +68,11 @@ def generate_sample(params: GeneratorParams, index: int) -> Sample:
             "archetype": layout.archetype,
             "distance_m": round(scene.distance, 4),
             "intrinsics": {"fx": cam.f, "fy": cam.f, "cx": cam.cx, "cy": cam.cy},
+            "view": {k: round(float(v), 4) for k, v in scene.view.items()},
+            "front_corners": np.round(cam.to_camera(scene.front_corners), 5).tolist(),
             **({"styles": dict(layout.styles)} if params.mix is not None else {}),
         },
-        attrs=scene.attrs,
+        attrs=[a | {"corners": cam.to_camera(a["corners"])} for a in scene.attrs],
     )
 
 
@@ -70,7 +87,9 @@ def _render(scene: Scene, cam: Camera, s: int) -> dict[str, np.ndarray]:
     rest = (scene.light, scene.recesses, scene.occluder)
     if s == 1:
         return render(*args, cam, *rest)
-    fine = render(*args, Camera(cam.f * s, cam.width * s, cam.height * s), *rest)
+    fine = render(
+        *args, replace(cam, f=cam.f * s, width=cam.width * s, height=cam.height * s), *rest
+    )
     H, W = cam.height, cam.width
     rgb = fine["rgb"].reshape(H, s, W, s, 3).mean(axis=(1, 3), dtype=np.float64)
     c = s // 2

@@ -13,8 +13,9 @@ from furniseg.data.styles import Mix, resolve
 # Bump whenever the generator's output changes for the same parameters, so that a cached set
 # made by an older generator is never silently reused.
 # 1.4: handles, motion, hinge and intrinsics recorded; 1.5: end panels, sinks; 1.6: each
-# element's 3D corners recorded (images unchanged)
-GENERATOR_VERSION = "1.6"
+# element's 3D corners recorded (images unchanged); 1.7: angled views (angled, yaw_max,
+# pitch_max, height_min/max), the view and front corners recorded (head-on images unchanged)
+GENERATOR_VERSION = "1.7"
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,14 @@ class GeneratorParams:
     styles: str = "real"
     leave_out: str = ""
     only: str = ""
+    # views at an angle: the share of images seen by a camera turned by a yaw and a pitch
+    # drawn uniformly up to +-yaw_max, +-pitch_max degrees, from height_min to height_max
+    # metres above the floor, aimed at the piece (0: every image head-on)
+    angled: float = 0.0
+    yaw_max: float = 35.0
+    pitch_max: float = 35.0
+    height_min: float = 0.5
+    height_max: float = 1.8
 
     def __post_init__(self) -> None:
         checks = [
@@ -60,6 +69,14 @@ class GeneratorParams:
                 isinstance(self.supersample, int) and 1 <= self.supersample <= 8,
                 "supersample",
                 "must be an integer in 1..8",
+            ),
+            (0.0 <= self.angled <= 1.0, "angled", "must be in [0, 1]"),
+            (0.0 <= self.yaw_max <= 45.0, "yaw_max", "must be in [0, 45] degrees"),
+            (0.0 <= self.pitch_max <= 45.0, "pitch_max", "must be in [0, 45] degrees"),
+            (
+                0.3 <= self.height_min <= self.height_max <= 2.5,
+                "height_min",
+                "need 0.3 <= min <= max <= 2.5 metres",
             ),
         ]
         for ok, key, msg in checks:

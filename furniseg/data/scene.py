@@ -1,5 +1,10 @@
 """A layout placed in front of the camera as 3D surfaces with materials, plus its ground
-truth (boxes in image pixels and the front face) computed from the same geometry."""
+truth (boxes in image pixels and the front face) computed from the same geometry.
+
+The scene's world frame has the camera at its origin, x right, y down (the floor at
+y = the camera's height) and the furniture's front facing -z; a head-on camera looks along
++z, so world and camera frame coincide; an angled view turns the camera (``Camera.rot``)
+and places the piece where it looks."""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ import numpy as np
 
 from furniseg.data.materials import WOODS, Material, finish_material, make_material
 from furniseg.data.parts import Cell, Layout
-from furniseg.data.render import Camera, Light, Quad, Recess, add_box
+from furniseg.data.render import Camera, Light, Quad, Recess, add_box, view_rotation
 from furniseg.data.styles import Mix
 
 LABEL_INDEX = {"door": 0, "drawer": 1, "shelf": 2}
@@ -30,8 +35,23 @@ class Scene:
     boxes: np.ndarray  # (n, 4) image pixels
     labels: np.ndarray
     front_quad: np.ndarray  # (4, 2) TL TR BR BL
-    distance: float
+    distance: float  # camera to the front plane (world z), metres
     attrs: list[dict] = field(default_factory=list)  # per box: handles, motion, hinge
+    # yaw_deg, pitch_deg (0 head-on) and height_m, the camera's height above the floor
+    view: dict = field(default_factory=dict)
+    # the front face's corners TL TR BR BL (4, 3) in the world frame, metres
+    front_corners: np.ndarray = field(default_factory=lambda: np.zeros((4, 3)))
+
+
+@dataclass(frozen=True)
+class ViewRange:
+    """The angled views to draw from: yaw and pitch up to these (degrees, either sign), the
+    camera's height above the floor in [height_min, height_max] (metres)."""
+
+    yaw_max: float = 35.0
+    pitch_max: float = 35.0
+    height_min: float = 0.5
+    height_max: float = 1.8
 
 
 def _muted(rng: np.random.Generator, lo: float, hi: float, saturation: float) -> tuple:
@@ -79,6 +99,66 @@ def _place_camera(layout: Layout, cam: Camera, rng: np.random.Generator, dmin: f
     hi = min(cam.height - margin - h_px, cam.cy + cam.f * (2.0 - htot) / z)
     v_top = rng.uniform(lo, hi) if hi > lo else min(lo, cam.height - margin - h_px)
     return z, (u_left - cam.cx) * z / cam.f, (v_top - cam.cy) * z / cam.f
+
+
+def _place_view(
+    layout: Layout,
+    cam: Camera,
+    rng: np.random.Generator,
+    dmin: float,
+    dmax: float,
+    view: ViewRange,
+) -> tuple[float, float, float, float, float] | None:
+    """An angled view of the piece: yaw and pitch drawn uniformly within ``view``'s bounds,
+    the camera aimed at a point of the piece's front (it lands at the image centre) from a
+    distance that gives 30-90 % fill, at a height in ``view``'s range, the whole front at
+    least ``margin`` px inside the frame (when no aim point on the piece allows that, one
+    beside it). Returns (Zc, X0, Y0, yaw_deg, pitch_deg), or None when no such view was
+    found (then the view is head-on)."""
+    htot, W = layout.H + layout.base_h, layout.W
+    margin = 8.0
+    yaw = pitch = 0.0
+    for attempt in range(150):
+        if attempt % 10 == 0:  # fresh angles now and then: some pieces cannot be seen so
+            yaw = float(rng.uniform(-view.yaw_max, view.yaw_max))
+            pitch = float(rng.uniform(-view.pitch_max, view.pitch_max))
+        a, b = np.deg2rad(yaw), np.deg2rad(pitch)
+        ca, cb = np.cos(a) * np.cos(b), np.cos(b)
+        fill = rng.uniform(0.3, 0.9) if rng.random() < 0.3 else rng.uniform(0.45, 0.9)
+        size = max(W * np.cos(a) / cam.width, htot * cb / cam.height)
+        d = float(np.clip(cam.f * size / fill, dmin / ca, dmax / ca))  # to the aim point
+        fw = cam.f * W * np.cos(a) / (d * cam.width)  # the front's share of the frame
+        fh = cam.f * htot * cb / (d * cam.height)
+        e = 0.5 - (margin + 4.0) / min(cam.width, cam.height)
+        # the aim point (the image centre), from the piece's left and from the floor: the
+        # front must fit on both sides of it, the camera stand in its height range; on the
+        # piece, or failing that anywhere the piece stays in the frame
+        lo, hi = (0.0, 1.0) if attempt < 100 else (-np.inf, np.inf)
+        u_lo, u_hi = max(lo, 1.0 - e / fw), min(hi, e / fw)
+        lift = d * np.sin(b)  # the camera's height above the aim point
+        h_lo = max(htot * max(lo, 1.0 - e / fh), view.height_min - lift)
+        h_hi = min(htot * min(hi, e / fh), view.height_max - lift)
+        if u_lo > u_hi or h_lo > h_hi:
+            continue
+        aim_w, aim_h = rng.uniform(u_lo, u_hi) * W, rng.uniform(h_lo, h_hi)
+        axis = d * np.array([np.sin(a) * cb, np.sin(b), np.cos(a) * cb])
+        Zc, X0 = float(axis[2]), float(axis[0] - aim_w)
+        y_floor = float(axis[1] + aim_h)
+        Y0 = y_floor - htot
+        # the front (proud parts included) inside the frame, its fill in range
+        turned = Camera(cam.f, cam.width, cam.height, view_rotation(yaw, pitch))
+        box = [(X0 - 0.03, X0 + W + 0.03), (Y0 - 0.1, y_floor), (Zc - layout.front_t - 0.06, Zc)]
+        P = np.array([[x, y, z] for x in box[0] for y in box[1] for z in box[2]])
+        if (turned.to_camera(P)[:, 2] < 0.2).any():
+            continue
+        uv = turned.project_points(P)
+        inside = (uv[:, 0] >= margin) & (uv[:, 0] <= cam.width - margin)
+        inside &= (uv[:, 1] >= margin) & (uv[:, 1] <= cam.height - margin)
+        ext = uv.max(axis=0) - uv.min(axis=0)
+        share = max(ext[0] / cam.width, ext[1] / cam.height)
+        if inside.all() and 0.3 <= share <= 0.95:
+            return Zc, X0, Y0, yaw, pitch
+    return None
 
 
 def _front(
@@ -494,6 +574,13 @@ def _sink(
 
 
 def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[float]:
+    """The image box of the rectangle ``r`` (x0, y0, x1, y1, offset by X0, Y0) at depth z:
+    the axis-aligned bounds of its projected corners."""
+    if cam.rot is not None:
+        x0, y0, x1, y1 = X0 + r[0], Y0 + r[1], X0 + r[2], Y0 + r[3]
+        P = np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]])
+        uv = cam.project_points(P)
+        return [*(float(v) for v in uv.min(axis=0)), *(float(v) for v in uv.max(axis=0))]
     u0, v0 = cam.project(X0 + r[0], Y0 + r[1], z)
     u1, v1 = cam.project(X0 + r[2], Y0 + r[3], z)
     return [u0, v0, u1, v1]
@@ -502,7 +589,8 @@ def _project_box(cam: Camera, r: tuple, X0: float, Y0: float, z: float) -> list[
 def _attrs(cam: Camera, c: Cell, X0: float, Y0: float, zf: float, rect: tuple) -> dict:
     """The element's robot-ready annotation: its handles' image boxes (each at the depth of
     its own front face: a bar or knob stands proud, a grip is cut in), motion, hinge and the
-    corners of its face (or opening) in the camera frame, metres: TL, TR, BR, BL."""
+    corners of its face (or opening) in the world frame, metres: TL, TR, BR, BL (the
+    generator moves them to the camera frame)."""
     hb = [
         _project_box(cam, h.rect, X0, Y0, zf if h.kind == "grip" else zf - h.proud)
         for h in c.handles
@@ -557,12 +645,22 @@ def build_scene(
     dmax: float,
     p_objects: float,
     mix: Mix | None = None,
+    view: ViewRange | None = None,
+    view_rng: np.random.Generator | None = None,
 ) -> Scene:
     """The scene of a layout; with a style ``mix`` its fronts are built in their styles
     (``_styled_front``), open compartments filled by its share, and its pieces get
-    cornices and visible hinges by theirs."""
+    cornices and visible hinges by theirs. With a ``view``, the camera is turned and
+    placed by ``_place_view`` from ``view_rng`` (everything else draws what the head-on
+    scene draws, so it is the same piece in the same room)."""
     mats = _materials(rng)
     Zc, X0, Y0 = _place_camera(layout, cam, rng, dmin, dmax)
+    yaw = pitch = 0.0
+    if view is not None:
+        placed = _place_view(layout, cam, view_rng or rng, dmin, dmax, view)
+        if placed is not None:
+            Zc, X0, Y0, yaw, pitch = placed
+            cam = replace(cam, rot=view_rotation(yaw, pitch))
     W, H, D = layout.W, layout.H, layout.D
     y_floor = Y0 + H + layout.base_h
     z_wall = Zc + D + rng.uniform(0.01, 0.3)
@@ -579,8 +677,9 @@ def build_scene(
         )
     )
     if floor_visible:
+        z_near = 0.2 if cam.rot is None else 0.0  # a turned camera may look down by its feet
         quads.append(
-            Quad(1, y_floor, (-50.0, 50.0), (0.2, z_wall), FLOOR, receiver=True, grain_t=False)
+            Quad(1, y_floor, (-50.0, 50.0), (z_near, z_wall), FLOOR, receiver=True, grain_t=False)
         )
         _room(quads, rng, layout, X0, Zc, y_floor, z_wall)
     for s in layout.strips:
@@ -696,13 +795,30 @@ def build_scene(
         labels.append(LABEL_INDEX[c.kind])
     b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     lab = np.asarray(labels, dtype=np.int64)
-    b = _clip_shelves(b, lab)
-    u0, v0 = cam.project(X0, Y0, Zc)
-    u1, v1 = cam.project(X0 + W, Y0 + H, Zc)
-    if len(b):
-        u0, v0 = min(u0, b[:, 0].min()), min(v0, b[:, 1].min())
-        u1, v1 = max(u1, b[:, 2].max()), max(v1, b[:, 3].max())
-    quad = np.array([[u0, v0], [u1, v0], [u1, v1], [u0, v1]], dtype=np.float64)
+    # the front face: the carcass's front and every element's face or opening, in the plane
+    # of the doors and drawers (of the openings when there are none)
+    rects = [(0.0, 0.0, W, H)] + [c.front or c.rect for c in layout.cells]
+    r = np.asarray(rects, dtype=np.float64)
+    fx0, fy0, fx1, fy1 = (
+        X0 + r[:, 0].min(),
+        Y0 + r[:, 1].min(),
+        X0 + r[:, 2].max(),
+        Y0 + r[:, 3].max(),
+    )
+    z_face = zf if any(c.kind != "shelf" for c in layout.cells) else Zc
+    front_corners = np.array(
+        [[fx0, fy0, z_face], [fx1, fy0, z_face], [fx1, fy1, z_face], [fx0, fy1, z_face]]
+    )
+    if cam.rot is None:  # head-on: shelves give way to proud fronts; the front bounds all boxes
+        b = _clip_shelves(b, lab)
+        u0, v0 = cam.project(X0, Y0, Zc)
+        u1, v1 = cam.project(X0 + W, Y0 + H, Zc)
+        if len(b):
+            u0, v0 = min(u0, b[:, 0].min()), min(v0, b[:, 1].min())
+            u1, v1 = max(u1, b[:, 2].max()), max(v1, b[:, 3].max())
+        quad = np.array([[u0, v0], [u1, v0], [u1, v1], [u0, v1]], dtype=np.float64)
+    else:  # as an annotator draws it: the front face's projected corners
+        quad = cam.project_points(front_corners)
     Ld = np.array([rng.uniform(-0.7, 0.7), rng.uniform(0.15, 1.0), rng.uniform(0.35, 1.0)])
     light = Light(
         Ld / np.linalg.norm(Ld),
@@ -711,4 +827,19 @@ def build_scene(
         rng.uniform(0.92, 1.08, 3).astype(np.float32),
     )
     occluder = (X0, X0 + W, Y0, y_floor, Zc - t, Zc + D)
-    return Scene(quads, mats, cam, light, recesses, occluder, b, lab, quad, Zc, attrs)
+    view_rec = {"yaw_deg": yaw, "pitch_deg": pitch, "height_m": y_floor}
+    return Scene(
+        quads,
+        mats,
+        cam,
+        light,
+        recesses,
+        occluder,
+        b,
+        lab,
+        quad,
+        Zc,
+        attrs,
+        view_rec,
+        front_corners,
+    )

@@ -36,6 +36,11 @@ class SyntheticDataset(Dataset):
         styles: str = "real",
         leave_out: str = "",
         only: str = "",
+        angled: float = 0.0,
+        yaw_max: float = 35.0,
+        pitch_max: float = 35.0,
+        height_min: float = 0.5,
+        height_max: float = 1.8,
     ) -> None:
         self.n = n
         self.seed = seed
@@ -53,6 +58,11 @@ class SyntheticDataset(Dataset):
         self.styles = styles
         self.leave_out = leave_out
         self.only = only
+        self.angled = angled
+        self.yaw_max = yaw_max
+        self.pitch_max = pitch_max
+        self.height_min = height_min
+        self.height_max = height_max
 
     def params(self) -> GeneratorParams:
         keys = set(asdict(GeneratorParams()))
