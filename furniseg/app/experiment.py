@@ -22,13 +22,14 @@ import numpy as np
 
 from furniseg.app import visualize as vis
 from furniseg.app.parallel import WorkerDied, ordered_map, resolve_n_jobs, worker_death
-from furniseg.app.results import coco_results, element_records, plane_record
+from furniseg.app.results import coco_results, element_records, front_record, plane_record
 from furniseg.app.signals import interrupt_in, terminated
 from furniseg.app.summary import run_note, summary_table
 from furniseg.app.tracking import Run, flatten, hydra_overrides, run_name, sweep_parent_id
 from furniseg.core import evaluation as ev
 from furniseg.core import registry as R
 from furniseg.core.errors import ConfigError
+from furniseg.core.geometry import quad_iou, whole_image_quad
 from furniseg.core.pipeline import Pipeline
 from furniseg.core.types import Prediction, Sample
 
@@ -92,6 +93,13 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
         oracle = pipe.plugins["weighting"].weigh(front, front.gt_boxes)
         c.oracle_confusion = ev.oracle_counts(front.gt_labels, oracle.probs.argmax(axis=1))
     c += ev.edge_counts(pred.edges.binary, front.gt_boxes)
+    if (
+        sample.front_quad is not None
+        and getattr(pipe.plugins["front"], "plugin_name", "") != "given"
+    ):
+        whole = whole_image_quad(sample.width, sample.height)
+        found = [whole if q is None else q for q in (pred.front_quads or [None])]
+        c.front_iou = [max(quad_iou(q, sample.front_quad) for q in found)]
     c += ev.robot_counts(
         ev.match(e.boxes, sample.boxes),
         e.labels,
@@ -138,6 +146,7 @@ def image_record(
             "results": coco_results(e, pred.geometry),
             "elements": element_records(e, pred.geometry),
             **({"front_plane": plane_record(pred.geometry)} if pred.geometry else {}),
+            **front_record(pred),
             "timings": pred.timings,
         }
     )
@@ -159,6 +168,7 @@ def image_record(
                 e.boxes,
                 e.handles,
                 e.hinges,
+                pred.front_quads,
             ),
         )
         vis.save_png(

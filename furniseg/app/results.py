@@ -8,7 +8,7 @@ import numpy as np
 
 from furniseg.core.geometry import xyxy_to_xywh
 from furniseg.core.metric import FrontGeometry
-from furniseg.core.types import CATEGORY_IDS, LABELS, Elements
+from furniseg.core.types import CATEGORY_IDS, LABELS, Elements, Prediction
 
 
 def _vec(v: np.ndarray, nd: int = 4) -> list[Any]:
@@ -28,6 +28,17 @@ def plane_record(g: FrontGeometry) -> dict[str, Any]:
     return rec
 
 
+def front_record(pred: Prediction) -> dict[str, Any]:
+    """The fronts an image was segmented on: their quads (image pixels; None = the whole
+    image) and the finder's note, when it has one."""
+    rec: dict[str, Any] = {
+        "front_quads": [None if q is None else _vec(q, 2) for q in pred.front_quads]
+    }
+    if pred.front_note:
+        rec["front_note"] = pred.front_note
+    return rec
+
+
 def element_records(e: Elements, g: FrontGeometry | None = None) -> list[dict[str, Any]]:
     """One dict per element: image box, label, the three label probabilities, quad,
     rectified-frame box and, where the optimizer gives it, the confidence; its motion, its
@@ -44,6 +55,8 @@ def element_records(e: Elements, g: FrontGeometry | None = None) -> list[dict[st
         }
         if e.confidence is not None:
             rec["confidence"] = round(float(e.confidence[i]), 4)
+        if e.front_index is not None:
+            rec["front"] = int(e.front_index[i])
         rec["motion"] = e.motions[i]
         if i < len(e.handles):
             rec["handles_xyxy"] = _vec(e.handles[i], 2)

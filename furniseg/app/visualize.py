@@ -289,6 +289,20 @@ def draw_articulation(
             cv2.rectangle(panel, p0, p1, (0, 0, 0), 1)
 
 
+#: the front quads an image was segmented on
+FRONT = (230, 30, 200)
+
+
+def draw_quads(panel: np.ndarray, quads: Sequence[np.ndarray], scale: float = 1.0) -> None:
+    """Outline front quads (image pixels times ``scale``), numbered when there are several."""
+    for k, q in enumerate(quads):
+        pts = np.round(np.asarray(q, dtype=float) * scale).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(panel, [pts], True, FRONT, 2, cv2.LINE_AA)
+        if len(quads) > 1:
+            x, y = pts[0, 0]
+            cv2.putText(panel, str(k), (int(x) + 4, int(y) + 16), FONT, 0.5, FRONT, 1, cv2.LINE_AA)
+
+
 def overlay(
     rgb: np.ndarray,
     gt_boxes: np.ndarray,
@@ -298,6 +312,7 @@ def overlay(
     pred_boxes: np.ndarray | None = None,
     pred_handles: Sequence[np.ndarray] = (),
     pred_hinges: Sequence[str] = (),
+    front_quads: Sequence[np.ndarray | None] = (),
 ) -> np.ndarray:
     """Input | ground truth | prediction, in image pixels, under the image's score
     (:func:`image_score`: structure precision, recall, F1 and the labels right of the
@@ -305,7 +320,8 @@ def overlay(
     their box in the ground truth; predictions that match no true element (false
     positives) are crossed out red. ``pred_boxes``: the predictions' image boxes, which
     are matched (default: their quads' bounding boxes). ``pred_handles`` and
-    ``pred_hinges`` (per prediction) are drawn in the prediction panel when given."""
+    ``pred_hinges`` (per prediction) are drawn in the prediction panel when given, the
+    ``front_quads`` segmented (None: the whole image) on the input."""
     gt_boxes = np.asarray(gt_boxes, dtype=float).reshape(-1, 4)
     pred_quads = np.asarray(pred_quads, dtype=float).reshape(-1, 4, 2)
     boxes = _boxes_of(pred_quads) if pred_boxes is None else pred_boxes
@@ -314,13 +330,22 @@ def overlay(
     mark_misses(gt_panel, gt_boxes, score.missed)
     pred_panel = draw_boxes(rgb, np.zeros((0, 4)), pred_labels, quads=pred_quads)
     mark_false_positives(pred_panel, pred_quads, score.false_pos)
+    shown = rgb
+    quads = [q for q in front_quads if q is not None]
+    if quads:
+        shown = np.ascontiguousarray(rgb.copy())
+        draw_quads(shown, quads)
     robot = any(len(h) for h in pred_handles) or any(pred_hinges)
     if robot:
         draw_articulation(pred_panel, pred_quads, pred_handles, pred_hinges)
     keys = OVERLAY_KEYS + ROBOT_KEYS if robot else OVERLAY_KEYS
     pic = side_by_side(
-        [rgb, gt_panel, pred_panel],
-        ["input", f"ground truth ({len(gt_boxes)})", f"prediction ({len(pred_quads)})"],
+        [shown, gt_panel, pred_panel],
+        [
+            "input" + (" + front" if quads else ""),
+            f"ground truth ({len(gt_boxes)})",
+            f"prediction ({len(pred_quads)})",
+        ],
         footer=lambda w: legend(w, keys),
     )
     return np.vstack([label_strip(pic.shape[1], score.text), pic])

@@ -13,6 +13,7 @@ defaults:
   - objectness: learned
   - moves: default
   - optimizer: rjmcmc
+  - front: given         # where the front is: the dataset's quad (given), found (auto), whole image
   - handles: none
   - articulation: none
   - tracking: local
@@ -24,8 +25,6 @@ n_jobs: -1              # cores for one run (-1: all available, 1: this process 
                         # parts of training; the result does not change (docs/experiments.md).
                         # In a sweep whose launcher runs jobs side by side, -1 is the job's
                         # share of the cores.
-front:
-  long_side: 500        # the rectified front is resized so that its longer side has this many px
 artifacts:
   overlays: 6           # how many test images per fold get overlay/edge/pool pictures
   traces: 3             # how many energy traces per fold are plotted

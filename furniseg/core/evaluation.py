@@ -89,6 +89,9 @@ class Counts:
     motion_ok: int = 0
     corner_err_mm: list[float] = field(default_factory=list)
     axis_err_deg: list[float] = field(default_factory=list)
+    # per image whose front was found (not given) and whose dataset has a front quad: the
+    # best IoU of a found quad with it
+    front_iou: list[float] = field(default_factory=list)
 
     def __iadd__(self, other: Counts) -> Counts:
         for name in (
@@ -118,6 +121,7 @@ class Counts:
         self.pool_sizes = self.pool_sizes + other.pool_sizes
         self.corner_err_mm = self.corner_err_mm + other.corner_err_mm
         self.axis_err_deg = self.axis_err_deg + other.axis_err_deg
+        self.front_iou = self.front_iou + other.front_iou
         return self
 
 
@@ -305,6 +309,8 @@ def metrics(c: Counts) -> dict[str, float]:
         out["geometry/corner_err_mm"] = float(np.median(c.corner_err_mm))
     if c.axis_err_deg:
         out["geometry/axis_err_deg"] = float(np.median(c.axis_err_deg))
+    if c.front_iou:
+        out["front/iou"] = float(np.mean(c.front_iou))
     return out
 
 

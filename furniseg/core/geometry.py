@@ -236,3 +236,14 @@ def front_to_image(front_boxes: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, 
     if len(quads) == 0:
         return np.zeros((0, 4, 2)), np.zeros((0, 4))
     return quads, np.concatenate([quads.min(axis=1), quads.max(axis=1)], axis=1)
+
+
+def quad_iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two convex quads ((4, 2) each, any orientation)."""
+    pa = np.asarray(a, dtype=np.float32).reshape(-1, 2)
+    pb = np.asarray(b, dtype=np.float32).reshape(-1, 2)
+    area_a = abs(float(cv2.contourArea(pa)))
+    area_b = abs(float(cv2.contourArea(pb)))
+    inter, _ = cv2.intersectConvexConvex(pa, pb)
+    union = area_a + area_b - float(inter)
+    return float(inter) / union if union > 0 else 0.0

@@ -11,7 +11,16 @@ from typing import Any
 
 import numpy as np
 
-from furniseg.core.types import EdgeMap, Front, Lines, ProposalPool, Sample, Selection, WeightedPool
+from furniseg.core.types import (
+    EdgeMap,
+    Found,
+    Front,
+    Lines,
+    ProposalPool,
+    Sample,
+    Selection,
+    WeightedPool,
+)
 
 
 class Plugin:
@@ -42,6 +51,24 @@ class Dataset(Plugin):
     def check(self) -> None:
         """Optional: raise ConfigError (naming the parameter) for a value ``load`` would
         refuse, without reading or generating anything; run before any run starts."""
+
+
+class FrontFinder(Plugin):
+    """Where the furniture's front faces are in an image (before anything is rectified).
+    Every finder has ``long_side``, the rectified front's longer side in pixels."""
+
+    long_side: int = 500
+
+    def fit_samples(self, samples: Sequence[Sample]) -> FrontFinder:
+        """Learn from the training images and their ``front_quad``. Default: nothing."""
+        return self
+
+    def find(self, sample: Sample) -> Found:
+        """The front quads of ``sample`` (image pixels, TL TR BR BL), largest first; none:
+        the whole image is the front (with ``Found.note`` saying why, when that is not the
+        finder's choice). A finder that works from the image alone is given the sample
+        without its annotations (``front_quad``, boxes, labels)."""
+        raise NotImplementedError
 
 
 class EdgeDetector(Plugin):

@@ -7,6 +7,7 @@ sample -> front (rectify) -> edges -> lines -> proposals -> augmentation -> weig
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 import zlib
 from collections.abc import Callable, Mapping, Sequence
@@ -23,6 +24,7 @@ from furniseg.core.types import (
     N_LABELS,
     EdgeMap,
     Elements,
+    Found,
     Front,
     Lines,
     Prediction,
@@ -79,10 +81,14 @@ class Pipeline:
         if "energy" not in cfg or cfg["energy"] is None:
             raise ConfigError("energy: no preset chosen; add +energy=PRESET (e.g. +energy=full)")
         self.use_depth = bool(cfg.get("depth", {}).get("enabled", False))
-        self.long_side = int(cfg.get("front", {}).get("long_side", 500))
         self.seed = int(cfg.get("seed", 0))
         self.n_jobs = int(cfg.get("n_jobs", 1))
         self.plugins: dict[str, Any] = {}
+        if "front" not in cfg:
+            raise ConfigError(
+                f"front: missing config group; choose one of: {', '.join(R.FRONT.names())}"
+            )
+        self.plugins["front"] = R.FRONT.build(cfg["front"], where="front", use_depth=self.use_depth)
         for key, reg in STAGES:
             if key not in cfg:
                 raise ConfigError(
@@ -116,10 +122,34 @@ class Pipeline:
             return plugins[name]
         raise AttributeError(name)
 
+    @property
+    def long_side(self) -> int:
+        return int(self.plugins["front"].long_side)
+
     def front(self, sample: Sample) -> Front:
+        """The sample's front rectified from its own ``front_quad`` (whole image without
+        one): how training fronts are made, whatever the front finder."""
         return rectify(sample, self.long_side, use_depth=self.use_depth)
 
+    def find_fronts(self, sample: Sample) -> Found:
+        """The front quads the front stage finds in ``sample``. A finder other than
+        ``given`` sees the sample without its annotations (quad, boxes, labels, attributes),
+        so a test image's truth can never steer it."""
+        finder = self.plugins["front"]
+        if getattr(finder, "plugin_name", "") != "given":
+            sample = dataclasses.replace(
+                sample,
+                front_quad=None,
+                boxes=np.zeros((0, 4)),
+                labels=np.zeros(0, dtype=np.int64),
+                attrs=[],
+            )
+        found = finder.find(sample)
+        quads = [np.asarray(q, dtype=np.float64).reshape(4, 2) for q in found.quads]
+        return Found(quads, found.note)
+
     def fit(self, samples: Sequence[Sample]) -> Pipeline:
+        self.plugins["front"].fit_samples(samples)
         fronts = [self.front(s) for s in samples]
         return self.fit_fronts(fronts)
 
@@ -220,22 +250,51 @@ class Pipeline:
         return weighted
 
     def predict(self, sample: Sample, seed: int | None = None) -> Prediction:
-        t: dict[str, float] = {}
+        """Segment every front the front stage finds in ``sample`` (the whole image when it
+        finds none) and describe the elements in 3D. With several fronts, the elements of
+        all are returned (``Elements.front_index`` says whose); the other outputs
+        (``front``, pool, selection) are the first front's, ``fronts`` has them all."""
         t0 = time.perf_counter()
-        front = self.front(sample)
-        pred = self.predict_front(front, sample.id, seed=seed, timings=t, t0=t0)
+        found = self.find_fronts(sample)
+        t_find = time.perf_counter() - t0
+        quads: list[np.ndarray | None] = list(found.quads) or [None]
+        preds = []
+        for k, quad in enumerate(quads):
+            t: dict[str, float] = {}
+            t1 = time.perf_counter()
+            front = rectify(
+                dataclasses.replace(sample, front_quad=quad), self.long_side, self.use_depth
+            )
+            s = seed if seed is not None else image_seed(self.seed, sample.id) if k == 0 else (
+                image_seed(self.seed, sample.id * 1009 + k)
+            )  # fmt: skip
+            preds.append(self.predict_front(front, sample.id, seed=s, timings=t, t0=t1))
+        pred = preds[0]
+        if len(preds) > 1:
+            pred.elements = _merge_elements([p.elements for p in preds])
+            for p in preds[1:]:
+                for key, v in p.timings.items():
+                    pred.timings[key] = pred.timings.get(key, 0.0) + v
+        pred.timings["front"] = t_find
+        pred.timings["total"] += t_find
+        pred.front_quads = quads
+        pred.fronts = [p.front for p in preds]
+        pred.front_note = found.note
         t1 = time.perf_counter()
-        pred.geometry = self.geometry(sample, pred.elements)
-        t["geometry"] = time.perf_counter() - t1
-        t["total"] += t["geometry"]
+        pred.geometry = self.geometry(sample, pred.elements, quads[0])
+        pred.timings["geometry"] = time.perf_counter() - t1
+        pred.timings["total"] += pred.timings["geometry"]
         return pred
 
-    def geometry(self, sample: Sample, e: Elements) -> FrontGeometry:
-        """The elements of ``sample`` in 3D: on the front plane fitted to its depth (when
-        depth is on), with the image's intrinsics (``meta["intrinsics"]``, else the default)."""
+    def geometry(
+        self, sample: Sample, e: Elements, quad: np.ndarray | None = None
+    ) -> FrontGeometry:
+        """The elements of ``sample`` in 3D: on the front plane fitted to its depth inside
+        ``quad`` (the front used; None: the whole image) when depth is on, with the
+        image's intrinsics (``meta["intrinsics"]``, else the default)."""
         k = Intrinsics.of(sample.meta, sample.width, sample.height)
         depth = sample.depth if self.use_depth else None
-        return describe(e.quads, e.motions, e.hinges, e.handles, k, depth, sample.front_quad)
+        return describe(e.quads, e.motions, e.hinges, e.handles, k, depth, quad)
 
     def predict_front(
         self,
@@ -306,6 +365,26 @@ class Pipeline:
             selection=selection,
             timings=t,
         )
+
+
+def _merge_elements(parts: Sequence[Elements]) -> Elements:
+    """The elements of several fronts of one image as one set, ``front_index`` saying whose."""
+    cat = np.concatenate
+    conf = [p.confidence for p in parts]
+    return Elements(
+        sample_id=parts[0].sample_id,
+        boxes=cat([p.boxes for p in parts]).reshape(-1, 4),
+        labels=cat([p.labels for p in parts]).astype(np.int64),
+        probs=cat([p.probs for p in parts]).reshape(-1, N_LABELS),
+        scores=cat([p.scores for p in parts]),
+        quads=cat([p.quads for p in parts]).reshape(-1, 4, 2),
+        front_boxes=cat([p.front_boxes for p in parts]).reshape(-1, 4),
+        confidence=None if any(c is None for c in conf) else cat(conf),
+        front_handles=[h for p in parts for h in p.front_handles],
+        handles=[h for p in parts for h in p.handles],
+        hinges=[h for p in parts for h in p.hinges],
+        front_index=cat([np.full(len(p), k, dtype=np.int64) for k, p in enumerate(parts)]),
+    )
 
 
 def _pools_of(

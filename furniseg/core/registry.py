@@ -14,7 +14,7 @@ Kinds and what a plugin of each kind provides (see ``furniseg.core.interfaces``)
 ``data`` (``load() -> list[Sample]``), ``edges`` (``fit``, ``detect``), ``lines``
 (``detect``), ``proposer`` (``propose``), ``augment`` (``augment``), ``weighting``
 (``fit``, ``weigh``), ``objectness`` (``fit``, ``score``), ``energy`` (a term: ``total``,
-``delta``), ``moves`` (``propose``), ``optimizer`` (``select``), ``handles`` (``fit``,
+``delta``), ``moves`` (``propose``), ``optimizer`` (``select``), ``front`` (``fit_samples``, ``find``), ``handles`` (``fit``,
 ``detect``), ``articulation`` (``fit_detected``, ``infer``). Each kind's name is its
 registry's, its folder's under ``furniseg/plugins/`` and its config group's.
 
@@ -182,6 +182,7 @@ OBJECTNESS = Registry("objectness")
 ENERGY = Registry("energy")
 MOVES = Registry("moves")
 OPTIMIZER = Registry("optimizer")
+FRONT = Registry("front")
 HANDLES = Registry("handles")
 ARTICULATION = Registry("articulation")
 
@@ -198,6 +199,7 @@ REGISTRIES: dict[str, Registry] = {
         ENERGY,
         MOVES,
         OPTIMIZER,
+        FRONT,
         HANDLES,
         ARTICULATION,
     )

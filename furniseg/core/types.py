@@ -64,6 +64,16 @@ class Sample:
 
 
 @dataclass
+class Found:
+    """What a front finder found in an image: the front quads (each (4, 2) image pixels,
+    TL TR BR BL; largest first) and, when it found none it could trust, why (the whole
+    image is then the front)."""
+
+    quads: list[np.ndarray] = field(default_factory=list)
+    note: str = ""
+
+
+@dataclass
 class Front:
     """The furniture's front face, rectified to an upright rectangle.
 
@@ -212,6 +222,9 @@ class Elements:
     front_handles: list[np.ndarray] = field(default_factory=list)
     handles: list[np.ndarray] = field(default_factory=list)
     hinges: list[str] = field(default_factory=list)
+    # (K,) which of the image's fronts (``Prediction.front_quads``) each element is on;
+    # None: all on the one front
+    front_index: np.ndarray | None = None
 
     @property
     def motions(self) -> list[str]:
@@ -234,6 +247,11 @@ class Prediction:
     weighted: WeightedPool
     selection: Selection
     timings: dict[str, float] = field(default_factory=dict)
+    # every front segmented in the image: its quad (image pixels; None = the whole image)
+    # and its rectified front (``front`` is the first); the finder's note, if any
+    front_quads: list[np.ndarray | None] = field(default_factory=list)
+    fronts: list[Front] = field(default_factory=list)
+    front_note: str = ""
     # the elements in 3D (camera frame; metres with depth), a
     # ``furniseg.core.metric.FrontGeometry`` set by ``Pipeline.predict`` (types sit below metric)
     geometry: Any = None

@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from furniseg.app import visualize as vis
-from furniseg.app.results import coco_results, element_records, plane_record
+from furniseg.app.results import coco_results, element_records, front_record, plane_record
 from furniseg.app.urdf import geometry_urdf
 from furniseg.core import evaluation as ev
 from furniseg.core.types import CATEGORY_IDS, LABELS, Elements, Prediction
@@ -91,6 +91,15 @@ def _quad_list(q: np.ndarray | None) -> list[list[float]] | None:
     )
 
 
+def _front_record(pred: Prediction, scale: tuple[float, float]) -> dict[str, Any]:
+    """The fronts segmented, in the original image's pixels."""
+    rec = front_record(pred)
+    rec["front_quads"] = [
+        None if q is None else _quad_list(np.asarray(q) / np.array(scale)) for q in pred.front_quads
+    ]
+    return rec
+
+
 def _urdf_name(stem: str) -> str:
     """A robot name from an image stem (URDF names are XML attribute values: keep them plain)."""
     return "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in stem) or "front"
@@ -103,14 +112,15 @@ def overlay_picture(
     quad: np.ndarray | None,
     gt_boxes: np.ndarray | None,
     gt_labels: np.ndarray | None,
+    loaded_scale: tuple[float, float] = (1.0, 1.0),
 ) -> np.ndarray:
     s = min(1.0, OVERLAY_MAX_SIDE / max(rgb.shape[:2]))
     small = rgb if s == 1.0 else cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
     inp = np.ascontiguousarray(small.copy())
-    if quad is not None:
-        pts = np.round(np.asarray(quad) * s).astype(np.int32).reshape(-1, 1, 2)
-        cv2.polylines(inp, [pts], True, (230, 30, 200), 2, cv2.LINE_AA)
-    panels, titles = [inp], ["input" + (" + front quad" if quad is not None else "")]
+    quads = [q for q in pred.front_quads if q is not None] or ([quad] if quad is not None else [])
+    if quads:  # the fronts segmented, in the original image's pixels
+        vis.draw_quads(inp, [np.asarray(q) / np.array(loaded_scale) for q in quads], s)
+    panels, titles = [inp], ["input" + (" + front quad" if quads else "")]
     prediction = vis.draw_boxes(small, np.zeros((0, 4)), e.labels, quads=e.quads * s)
     robot = any(len(h) for h in e.handles) or any(e.hinges)
     if robot:
@@ -190,11 +200,14 @@ class Writer:
             "elements": element_records(e, pred.geometry),
             "results": coco_results(e, pred.geometry),
             **({"front_plane": plane_record(pred.geometry)} if pred.geometry else {}),
+            **_front_record(pred, loaded.scale),
             "timings": {k: round(float(v), 4) for k, v in pred.timings.items()},
         }
         if counts is not None:
             rec["eval"] = counts_to_json(counts)
-        picture = overlay_picture(loaded.rgb, e, pred, item.front_quad, item.boxes, item.labels)
+        picture = overlay_picture(
+            loaded.rgb, e, pred, item.front_quad, item.boxes, item.labels, loaded.scale
+        )
         ok, png = cv2.imencode(".png", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
         if ok:
             write_atomic(self.out / "overlays" / f"{item.stem}.png", png.tobytes())

@@ -23,7 +23,7 @@ KEYS: dict[str, Any] = {
     "input": None,  # an image, a folder of images, or a dataset (folder with annotations.json)
     "depth": "",  # a depth folder (or file, for one image); default: the input's ../depth
     "out": "",  # output folder; default predictions/<input name>
-    "front": "",  # x1,y1,...,x4,y4: the front quad (TL TR BR BL) in image pixels
+    "front": "",  # x1,y1,...,x4,y4: the front quad (TL TR BR BL) in image pixels; or auto (find it), image (whole image), given (the dataset's); default: the model's front stage
     "intrinsics": "",  # fx,fy,cx,cy of the camera in image pixels (default: the dataset's, else 525 px at 640 px width)
     "urdf": "true",  # write OUT/urdf/<stem>.urdf, one articulated model per image
     "overwrite": "false",  # redo images an earlier run already finished
@@ -125,8 +125,17 @@ def predict_batch(
         raise InputError(f"depth_nan={args['depth_nan']}: expected error or zero")
     overwrite = _bool("overwrite", args["overwrite"])
     max_pixels = int(_float("max_mp", args["max_mp"]) * 1_000_000)
-    front = parse_quad(args["front"]) if args["front"] else None
+    finder = args["front"].strip().lower() if args["front"] else ""
+    front = None
+    if finder not in ("", "auto", "image", "given"):
+        front, finder = parse_quad(args["front"]), "given"
     pipe = load_model(args["model"])
+    if finder and finder != getattr(pipe.plugins["front"], "plugin_name", ""):
+        from furniseg.core.registry import FRONT
+
+        pipe.plugins["front"] = FRONT.build(
+            {"name": finder, "long_side": pipe.long_side}, where="front", use_depth=pipe.use_depth
+        )
     inputs: Inputs = discover(args["input"], args["depth"] or None, front)
     if args["depth_scale"]:
         scale = _float("depth_scale", args["depth_scale"])

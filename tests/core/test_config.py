@@ -117,7 +117,7 @@ def _run(*args, cwd=None):
         ),
         (("+energy=full", "seedd=1"), r"seedd: no such key; allowed: .*\bseed\b"),
         # a section given a plain value, a value given a section
-        (("+energy=full", "front=auto"), r"front='auto': front is a section.*long_side"),
+        (("+energy=full", "artifacts=many"), r"artifacts='many': artifacts is a section.*overlays"),
         (("+energy=full", "+seed.x=1"), r"seed: expected a value like 0, got a section"),
         # a dataset's own check, named in full, before any run exists
         (("+energy=full", "data.n=-3"), r"^error: data\.n: must be >= 1 \(got -3\)$"),

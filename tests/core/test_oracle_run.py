@@ -110,7 +110,7 @@ def oracle_cfg():
         "tracking": {"uri": None, "experiment": "oracle"},
         "seed": 0,
         "n_jobs": 1,
-        "front": {"long_side": 200},
+        "front": {"name": "given", "long_side": 200},
         "artifacts": {"overlays": 1, "traces": 1},
     }
 

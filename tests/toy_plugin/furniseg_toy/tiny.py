@@ -226,7 +226,7 @@ class TinyGreedy(Optimizer):
 def tiny_cfg(use_depth: bool = False, long_side: int = 160, seed: int = 0) -> dict[str, Any]:
     return {
         "depth": {"enabled": use_depth},
-        "front": {"long_side": long_side},
+        "front": {"name": "given", "long_side": long_side},
         "seed": seed,
         "edges": {"name": "tiny_grad"},
         "lines": {"name": "tiny_proj"},

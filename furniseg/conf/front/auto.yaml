@@ -1,0 +1,17 @@
+# The front found from the image itself (docs/front.md): with depth, the nearest large
+# vertical plane facing the camera and the extent of the furniture on it; several fronts
+# when the plane holds several separate pieces. The dataset's front_quad is not read.
+name: auto
+long_side: 500          # the rectified front is resized so that its longer side has this many px
+step: 2                 # depth readings used: every step-th pixel along rows and columns
+band_m: 0.025           # a reading within this distance of a plane belongs to it (metres)
+max_planes: 5           # planes peeled off by RANSAC, one after another
+iterations: 200         # RANSAC hypotheses per plane
+max_tilt_deg: 65.0      # a front's normal is within this angle of the optical axis
+max_up: 0.7             # ... and has less than this along the image's vertical (not a floor)
+min_share: 0.03         # a candidate covers at least this share of the image
+min_fill: 0.5           # ... and fills at least this share of its own rectangle (not the wall)
+min_side_m: 0.2         # ... and is at least this wide and high (metres)
+second_share: 0.25      # another part of the same plane this share of the front's size is a front too
+close_m: 0.1            # gaps, handles and seams narrower than this are closed (metres)
+seed: 0                 # RANSAC's random draws
