@@ -4,10 +4,12 @@
 name: auto
 long_side: 500          # the rectified front is resized so that its longer side has this many px
 step: 2                 # depth readings used: every step-th pixel along rows and columns
-band_m: 0.025           # a reading within this distance of a plane belongs to it (metres)
+band_m: 0.02            # a reading within this distance of a plane belongs to it (metres) ...
+noise_k: 1.5            # ... plus this many times the sensor's noise at its depth (2.85 mm z^2)
 max_planes: 5           # planes peeled off by RANSAC, one after another
 iterations: 200         # RANSAC hypotheses per plane
-max_tilt_deg: 65.0      # a front's normal is within this angle of the optical axis
+max_tilt_deg: 52.0      # a front's normal is within this angle of the optical axis (a side panel
+                        # seen past a 35-degree turn is at 55 or more)
 max_up: 0.7             # ... and has less than this along the image's vertical (not a floor)
 min_share: 0.03         # a candidate covers at least this share of the image
 min_fill: 0.5           # ... and fills at least this share of its own rectangle (not the wall)

@@ -39,10 +39,11 @@ class AutoFront(FrontFinder):
         long_side: int = 500,
         use_depth: bool = False,
         step: int = 2,
-        band_m: float = 0.025,
+        band_m: float = 0.02,
+        noise_k: float = 1.5,
         max_planes: int = 5,
         iterations: int = 200,
-        max_tilt_deg: float = 65.0,
+        max_tilt_deg: float = 52.0,
         max_up: float = 0.7,
         min_share: float = 0.03,
         min_fill: float = 0.5,
@@ -55,6 +56,7 @@ class AutoFront(FrontFinder):
         self.use_depth = use_depth
         self.step = step
         self.band_m = band_m
+        self.noise_k = noise_k
         self.max_planes = max_planes
         self.iterations = iterations
         self.max_tilt_deg = max_tilt_deg
@@ -73,18 +75,22 @@ class AutoFront(FrontFinder):
 
     # --- depth ------------------------------------------------------------------------
 
-    def _planes(self, pts: np.ndarray, valid: np.ndarray, rng: np.random.Generator) -> list:
-        """(normal, offset, inlier mask over all points) of the vertical planes facing the
-        camera, peeled off one after another."""
-        cos_tilt = np.cos(np.radians(self.max_tilt_deg))
+    def _planes(
+        self, pts: np.ndarray, valid: np.ndarray, band: np.ndarray, rng: np.random.Generator
+    ) -> list:
+        """(normal, offset, inlier mask) of the planes peeled off one after another, the
+        vertical ones facing the camera only; every reading belongs to the plane it lies
+        nearest to (in units of its band), so the floor's line at the foot of a front
+        stays the floor's."""
         remaining = valid.copy()
         n_valid = int(valid.sum())
-        out = []
+        found = []
         for _ in range(self.max_planes):
             idx = np.flatnonzero(remaining)
             if idx.size < max(50, self.min_share * n_valid):
                 break
-            sub = pts[rng.choice(idx, min(idx.size, 3000), replace=False)]
+            pick = rng.choice(idx, min(idx.size, 3000), replace=False)
+            sub, sub_band = pts[pick], band[pick]
             best, best_n = None, 0
             for _ in range(self.iterations):
                 a, b, c = sub[rng.choice(len(sub), 3, replace=False)]
@@ -93,28 +99,32 @@ class AutoFront(FrontFinder):
                 if norm < 1e-12:
                     continue
                 n = n / norm
-                if n[2] > 0:
-                    n = -n
-                if -n[2] < cos_tilt or abs(n[1]) > self.max_up:
-                    continue
-                count = int(np.sum(np.abs(sub @ n - a @ n) < self.band_m))
+                count = int(np.sum(np.abs(sub @ n - a @ n) < sub_band))
                 if count > best_n:
                     best, best_n = (n, float(a @ n)), count
             if best is None:
                 break
             n, off = best
-            near = remaining & (np.abs(pts @ n - off) < self.band_m)
+            near = remaining & (np.abs(pts @ n - off) < band)
             if near.sum() < 50:
                 break
             centre = pts[near].mean(axis=0)
             _, _, vt = np.linalg.svd(pts[near] - centre, full_matrices=False)
             n = vt[-1] if vt[-1][2] < 0 else -vt[-1]
             off = float(n @ centre)
-            inl = valid & (np.abs(pts @ n - off) < self.band_m)
-            remaining &= ~inl
-            if -n[2] >= cos_tilt and abs(n[1]) <= self.max_up:
-                out.append((n, off, inl))
-        return out
+            resid = np.abs(pts @ n - off) / band
+            remaining &= ~(resid < 1.0)
+            found.append((n, off, resid))
+        if not found:
+            return []
+        resid = np.stack([r for _, _, r in found])
+        owner = np.where(valid & (resid.min(axis=0) < 1.0), resid.argmin(axis=0), -1)
+        cos_tilt = np.cos(np.radians(self.max_tilt_deg))
+        return [
+            (n, off, owner == i)
+            for i, (n, off, _) in enumerate(found)
+            if -n[2] >= cos_tilt and abs(n[1]) <= self.max_up
+        ]
 
     def _from_depth(self, sample: Sample) -> Found:
         h, w = sample.height, sample.width
@@ -129,16 +139,18 @@ class AutoFront(FrontFinder):
         valid = np.isfinite(z) & (z > 0)
         pts = rays * np.where(valid, z, 0.0)[:, None]
         rng = np.random.default_rng(self.seed)
-        planes = self._planes(pts, valid, rng)
+        # the band grows with the sensor's noise, about 2.85 mm x z^2 for a Kinect-like camera
+        band = self.band_m + self.noise_k * 0.00285 * np.where(valid, z, 0.0) ** 2
+        planes = self._planes(pts, valid, band, rng)
         cands = []
         for p, (n, off, inl) in enumerate(planes):
             zm = float(np.median(z[inl]))
             cell_m = s * zm / k.fx
             kk = max(3, int(round(self.close_m / max(cell_m, 1e-6))) | 1)
-            # stray readings that cross the band (noise, the floor's line) go first
-            mask = cv2.morphologyEx(inl.reshape(gh, gw).astype(np.uint8), cv2.MORPH_OPEN, _K3)
             mask = cv2.morphologyEx(
-                mask, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (kk, kk))
+                inl.reshape(gh, gw).astype(np.uint8),
+                cv2.MORPH_CLOSE,
+                cv2.getStructuringElement(cv2.MORPH_RECT, (kk, kk)),
             )
             mask = _fill_holes(mask)
             n_lab, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
@@ -147,6 +159,8 @@ class AutoFront(FrontFinder):
                 if area < self.min_share * gh * gw:
                     continue
                 part = (lab == c).ravel()
+                x, y, bw, bh = stats[c, :4]
+                border = x <= 1 or y <= 1 or x + bw >= gw - 1 or y + bh >= gh - 1
                 # the filled part: open shelves and glass enclosed by the front count
                 rect, fill = self._rectangle(part, rays, n, off, k, cell_m)
                 if rect is None:
@@ -156,14 +170,21 @@ class AutoFront(FrontFinder):
                         "plane": p,
                         "area": area,
                         "fill": fill,
+                        "border": bool(border),
                         "z": float(np.median(z[part & inl])),
                         "quad": rect,
                     }
                 )
         cands = [c for c in cands if c["fill"] >= self.min_fill]
-        if not cands:
+        # the background: a candidate whose quad holds a nearer candidate's centre (the
+        # wall behind the furniture, the floor-standing piece behind a small one)
+        fore = [c for c in cands if not any(_behind(c, o) for o in cands if o is not c)]
+        if not fore:
             return Found([], "front=auto: no vertical plane facing the camera in the depth")
-        pick = min(cands, key=lambda c: c["z"])
+        # a part running off the image is the wall or floor around the furniture, unless
+        # nothing else is there (then the furniture itself is cut by the frame)
+        inside = [c for c in fore if not c["border"]] or fore
+        pick = max(inside, key=lambda c: c["area"])
         same = [
             c
             for c in cands
@@ -213,7 +234,16 @@ class AutoFront(FrontFinder):
         return np.c_[np.clip(uv[:, 0], 0, w), np.clip(uv[:, 1], 0, h)], fill
 
 
-_K3 = np.ones((3, 3), np.uint8)
+def _behind(c: dict, other: dict) -> bool:
+    """Whether candidate ``c`` lies behind ``other``: farther, and its quad holds the
+    other's centre."""
+    if c["z"] <= other["z"] + 0.05:
+        return False
+    centre = other["quad"].mean(axis=0).astype(np.float32)
+    inside = cv2.pointPolygonTest(
+        c["quad"].astype(np.float32).reshape(-1, 1, 2), tuple(map(float, centre)), False
+    )
+    return inside >= 0
 
 
 def _extent(x: np.ndarray, cell: float, share: float = 0.3) -> tuple[float, float] | None:
