@@ -14,8 +14,8 @@ defaults:
   - moves: default
   - optimizer: rjmcmc
   - front: given         # where the front is: the dataset's quad (given), found (auto), whole image
-  - handles: none
-  - articulation: none
+  - handles: learned     # where to grasp each door and drawer (docs/robot.md)
+  - articulation: learned  # which side each door is hinged on
   - tracking: local
   - _self_
 
