@@ -201,6 +201,8 @@ def predict_batch(
                 file=out,
                 flush=True,
             )
+            if rec.get("front_note"):
+                print(f"warning: {item.file_name}: {rec['front_note']}", file=err, flush=True)
             keep(item, rec)
     except WorkerDied as exc:
         writer.flush(items)

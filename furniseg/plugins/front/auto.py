@@ -160,7 +160,9 @@ class AutoFront(FrontFinder):
                     continue
                 part = (lab == c).ravel()
                 x, y, bw, bh = stats[c, :4]
-                border = x <= 1 or y <= 1 or x + bw >= gw - 1 or y + bh >= gh - 1
+                sides = sum(bool(b) for b in (x <= 1, y <= 1, x + bw >= gw - 1, y + bh >= gh - 1))
+                if sides >= 3:  # a wall or floor filling the view, not a piece of furniture
+                    continue
                 # the filled part: open shelves and glass enclosed by the front count
                 rect, fill = self._rectangle(part, rays, n, off, k, cell_m)
                 if rect is None:
@@ -170,7 +172,7 @@ class AutoFront(FrontFinder):
                         "plane": p,
                         "area": area,
                         "fill": fill,
-                        "border": bool(border),
+                        "border": bool(sides),
                         "z": float(np.median(z[part & inl])),
                         "quad": rect,
                     }
@@ -216,11 +218,17 @@ class AutoFront(FrontFinder):
         if yp[1] < 0:
             yp = -yp
         a, b = on @ xp, on @ yp
-        ext_a, ext_b = _extent(a, cell_m), _extent(b, cell_m)
+        # bins as wide as the farthest readings' cells, twice over: a front seen at an
+        # angle is sampled more sparsely on its far side
+        z_far = float(np.percentile(on[:, 2], 98))
+        bin_m = 2.0 * cell_m * max(z_far / max(float(np.median(on[:, 2])), 1e-6), 1.0)
+        ext_a, ext_b = _extent(a, bin_m), _extent(b, bin_m)
         if ext_a is None or ext_b is None:
             return None, 0.0
         (a0, a1), (b0, b1) = ext_a, ext_b
-        fill = min(1.0, len(r) * cell_m**2 / ((a1 - a0) * (b1 - b0)))
+        # cells of the part over the rectangle's area, in cells at the part's own distances
+        cells = np.sum((on[:, 2] * cell_m / max(float(np.median(on[:, 2])), 1e-6)) ** 2)
+        fill = min(1.0, float(cells) / ((a1 - a0) * (b1 - b0)))
         base = off * n
         corners = np.array(
             [base + u * xp + v * yp for u, v in ((a0, b0), (a1, b0), (a1, b1), (a0, b1))]

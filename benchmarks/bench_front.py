@@ -1,0 +1,104 @@
+"""Finding the front: ``front=auto`` against the built-in set's true front quads.
+
+    python benchmarks/bench_front.py [--n 40] [--seed 1] [--depth on off]
+                                     [--end-to-end] [--out DIR] [-- more overrides]
+
+For head-on views (``data.angled=0``) and views at an angle (``angled=1``: yaw and pitch up
+to 35 degrees), generated with ``--seed``, prints the front finder's quad IoU with the true
+front (mean, and the share of images at 0.90 or more; no front found counts 0), how many
+images it found no front in, and its time per image on one core (median). Without depth,
+``front=auto`` takes the whole image (and says so), which is what the RGB row measures.
+
+``--end-to-end`` also runs the real main job on each view (4-fold) with ``front=given`` and
+``front=auto`` and prints structure F1 of both and the drop (the issue's target: at most
+0.02 with depth, 0.04 without); each run has its own folder under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from lib_runs import run_furniseg  # noqa: E402
+
+from furniseg.core.geometry import quad_iou, whole_image_quad  # noqa: E402
+from furniseg.core.registry import FRONT  # noqa: E402
+from furniseg.data.generator import generate_sample  # noqa: E402
+from furniseg.data.params import GeneratorParams  # noqa: E402
+
+VIEWS = {"head-on": 0.0, "angled": 1.0}
+
+
+def finder_figures(n: int, seed: int, angled: float, depth: bool) -> dict[str, float]:
+    finder = FRONT.build({"name": "auto"}, use_depth=depth)
+    params = GeneratorParams(n=n, seed=seed, angled=angled)
+    ious, secs, none = [], [], 0
+    for i in range(n):
+        s = generate_sample(params, i)
+        blank = type(s)(id=s.id, stem=s.stem, rgb=s.rgb, depth=s.depth, meta=s.meta)
+        t0 = time.process_time()
+        found = finder.find(blank)
+        secs.append(time.process_time() - t0)
+        quads = found.quads or [whole_image_quad(s.width, s.height)]
+        none += not found.quads
+        ious.append(max(quad_iou(q, s.front_quad) for q in quads))
+    a = np.asarray(ious)
+    return {
+        "iou": float(a.mean()),
+        "at_0.9": float((a >= 0.9).mean()),
+        "none": none,
+        "s": float(np.median(secs)),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--depth", nargs="+", default=["on", "off"], choices=["on", "off"])
+    ap.add_argument("--end-to-end", action="store_true")
+    ap.add_argument("--out", default="")
+    ap.add_argument("overrides", nargs="*")
+    args = ap.parse_args()
+    print(f"front=auto on {args.n} images of generator seed {args.seed}")
+    print("| view | depth | front/iou | share >= 0.90 | no front | s/image (CPU, one core) |")
+    print("|---|---|---|---|---|---|")
+    for view, angled in VIEWS.items():
+        for depth in args.depth:
+            m = finder_figures(args.n, args.seed, angled, depth == "on")
+            print(
+                f"| {view} | {depth} | {m['iou']:.3f} | {m['at_0.9']:.2f} | {m['none']} | "
+                f"{m['s']:.3f} |",
+                flush=True,
+            )
+    if not args.end_to_end:
+        return
+    work = Path(args.out or tempfile.mkdtemp(prefix="furniseg-front-")).resolve()
+    print("\n| view | depth | F1 given | F1 auto | drop | front/iou |")
+    print("|---|---|---|---|---|---|")
+    for view, angled in VIEWS.items():
+        for depth in args.depth:
+            f1 = {}
+            for finder in ("given", "auto"):
+                cwd = work / f"{view}_{depth}_{finder}"
+                over = [
+                    "+energy=full", f"depth={depth}", f"front={finder}",
+                    f"data.angled={angled}", *args.overrides,
+                ]  # fmt: skip
+                f1[finder] = run_furniseg(cwd, over)
+            g, a = f1["given"]["structure/f1"], f1["auto"]["structure/f1"]
+            iou = f1["auto"].get("front/iou", float("nan"))
+            print(
+                f"| {view} | {depth} | {g:.3f} | {a:.3f} | {g - a:+.3f} | {iou:.3f} |", flush=True
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,146 @@
+"""front=auto on depth maps of known scenes: the quad head-on and turned, two units on one
+plane, a bare wall, no depth; a finder never sees a test image's annotations."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from furniseg_toy import tiny as T
+
+from furniseg.core import registry as R
+from furniseg.core.geometry import quad_iou
+from furniseg.core.interfaces import FrontFinder
+from furniseg.core.pipeline import Pipeline
+from furniseg.core.types import Found, Sample
+from furniseg.plugins.front.auto import AutoFront
+
+W, H, F = 640, 480, 525.0
+
+
+def _rot(yaw_deg: float) -> np.ndarray:
+    a = np.radians(yaw_deg)  # camera turned about its vertical (y) axis
+    return np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+
+
+def scene(
+    units: list[tuple[float, float, float, float]], yaw: float = 0.0, z_front: float = 2.0
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Depth (z along the camera's axis) of a wall at 2.6 m, a floor 1 m below the camera and
+    box fronts ``(x0, x1, y0, y1)`` (metres, world frame) on the plane z = ``z_front`` (each
+    a 0.5 m deep box: its sides are there too), seen by a camera turned by ``yaw``; and each
+    front's true image quad."""
+    r = _rot(yaw)  # world -> camera
+    u, v = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
+    cam = np.stack([(u - W / 2) / F, (v - H / 2) / F, np.ones_like(u)], axis=-1)
+    d = cam @ r  # world directions of the rays (r.T @ cam per pixel)
+    best = np.full((H, W), np.inf)
+
+    def hit(axis: int, at: float, lo: np.ndarray, hi: np.ndarray) -> None:
+        nonlocal best
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = at / d[..., axis]
+        p = d * t[..., None]
+        ok = (t > 0) & np.isfinite(t)
+        for k, (a, b) in enumerate(zip(lo, hi, strict=True)):
+            if k != axis:
+                ok &= (p[..., k] >= a) & (p[..., k] <= b)
+        best = np.where(ok & (t < best), t, best)
+
+    big = 50.0
+    hit(2, 2.6, np.array([-big, -big, 0]), np.array([big, 1.0, 0]))  # wall
+    hit(1, 1.0, np.array([-big, 0, 0]), np.array([big, 0, 2.6]))  # floor
+    quads = []
+    for x0, x1, y0, y1 in units:
+        hit(2, z_front, np.array([x0, y0, 0]), np.array([x1, y1, 0]))
+        for x in (x0, x1):  # the box's sides
+            hit(0, x, np.array([0, y0, z_front]), np.array([0, y1, z_front + 0.5]))
+        world = np.array(
+            [[x0, y0, z_front], [x1, y0, z_front], [x1, y1, z_front], [x0, y1, z_front]]
+        )
+        c = world @ r.T
+        quads.append(np.c_[F * c[:, 0] / c[:, 2] + W / 2, F * c[:, 1] / c[:, 2] + H / 2])
+    # ray parameter t multiplies a camera ray with z = 1 after rotating back: z_cam = t
+    depth = np.where(np.isfinite(best), best, 0.0).astype(np.float32)
+    rng = np.random.default_rng(0)
+    noisy = depth + rng.normal(0, 0.003, depth.shape).astype(np.float32) * (depth > 0)
+    noisy[rng.random(depth.shape) < 0.05] = 0.0  # missing readings
+    return noisy, quads
+
+
+def _sample(depth: np.ndarray, quad: np.ndarray | None = None) -> Sample:
+    return Sample(id=1, stem="s", rgb=np.zeros((H, W, 3), np.uint8), depth=depth, front_quad=quad)
+
+
+def _corner_err(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(np.asarray(a) - np.asarray(b)).max())
+
+
+@pytest.mark.parametrize("yaw", [0.0, 25.0, -20.0])
+def test_the_front_comes_back_within_a_few_pixels(yaw):
+    cx = -2.0 * np.tan(np.radians(yaw))  # where the turned camera looks at z = 2 m
+    depth, (truth,) = scene([(cx - 0.55, cx + 0.5, -0.4, 0.8)], yaw=yaw)
+    assert (truth >= 0).all() and (truth[:, 0] <= W).all() and (truth[:, 1] <= H).all()
+    found = AutoFront(use_depth=True).find(_sample(depth))
+    assert found.quads and not found.note
+    assert _corner_err(found.quads[0], truth) < 6.0
+    assert quad_iou(found.quads[0], truth) > 0.95
+
+
+def test_two_units_with_a_gap_give_two_fronts():
+    depth, truths = scene([(-1.0, -0.2, -0.3, 0.9), (0.2, 0.9, -0.3, 0.9)])
+    found = AutoFront(use_depth=True).find(_sample(depth))
+    assert len(found.quads) == 2
+    for t in truths:
+        assert max(quad_iou(q, t) for q in found.quads) > 0.93
+
+
+def test_a_bare_wall_gives_no_front_and_says_why():
+    depth, _ = scene([])
+    found = AutoFront(use_depth=True).find(_sample(depth))
+    assert found.quads == [] and "no vertical plane" in found.note
+
+
+def test_without_depth_the_whole_image_with_a_note():
+    depth, _ = scene([(-0.6, 0.5, -0.4, 0.9)])
+    found = AutoFront(use_depth=False).find(_sample(depth))
+    assert found.quads == [] and "no depth" in found.note
+
+
+@R.FRONT.register("test_spy")
+class _Spy(FrontFinder):
+    seen: list[Sample] = []
+
+    def __init__(self, long_side: int = 500) -> None:
+        self.long_side = long_side
+
+    def find(self, sample: Sample) -> Found:
+        _Spy.seen.append(sample)
+        return Found([])
+
+
+def test_a_finder_never_sees_the_annotations():
+    s = T.furniture(3)
+    assert s.front_quad is not None and len(s.boxes)
+    cfg = T.tiny_cfg()
+    cfg["front"] = {"name": "test_spy", "long_side": 160}
+    pipe = Pipeline(cfg)
+    pipe.find_fronts(s)
+    (seen,) = _Spy.seen
+    assert seen.front_quad is None and len(seen.boxes) == 0 and len(seen.labels) == 0
+    assert seen.attrs == [] and seen.rgb is s.rgb
+
+
+def test_auto_gives_the_same_quads_with_the_annotations_blanked():
+    depth, (truth,) = scene([(-0.6, 0.5, -0.4, 0.9)], yaw=15.0)
+    cfg = T.tiny_cfg(use_depth=True)
+    cfg["front"] = {"name": "auto", "long_side": 160}
+    pipe = Pipeline(cfg)
+    with_truth = _sample(depth, truth)
+    with_truth.boxes = np.array([[300.0, 200.0, 350.0, 260.0]])
+    with_truth.labels = np.array([0])
+    a = pipe.find_fronts(with_truth)
+    b = pipe.find_fronts(dataclasses.replace(with_truth, front_quad=None, boxes=np.zeros((0, 4))))
+    assert len(a.quads) == len(b.quads) == 1
+    np.testing.assert_array_equal(a.quads[0], b.quads[0])
