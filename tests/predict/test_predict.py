@@ -7,6 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 from furniseg_toy import tiny as T
 
 from furniseg.app.experiment import score_prediction
@@ -162,3 +163,30 @@ def test_front_quad_rectifies_and_maps_back(tmp_path, tiny_model, predict):
             >= 0
         )
     assert (tmp_path / "o" / "overlays" / "angled.png").is_file()
+
+
+def test_every_image_gets_its_3d_elements_and_a_urdf_that_loads(
+    tmp_path, tiny_depth_model, predict
+):
+    yourdfpy = pytest.importorskip("yourdfpy")
+    root = T.write_dataset(tmp_path / "set", [T.furniture(i) for i in range(30, 33)])
+    code, out, err = predict(model=tiny_depth_model, input=root, out=tmp_path / "out")
+    assert code == 0, err
+    for stem, rec in _recs(tmp_path / "out").items():
+        assert rec["front_plane"]["metric"] and rec["front_quads"] == [rec["front_quad"]]
+        urdf = yourdfpy.URDF.load(
+            str(tmp_path / "out" / "urdf" / f"{stem}.urdf"),
+            load_meshes=False,
+            build_collision_scene_graph=False,
+        )
+        moving = {j.name: j.type for j in urdf.robot.joints if j.type != "fixed"}
+        drawers = [e for e in rec["elements"] if e["label"] == "drawer"]
+        assert len([t for t in moving.values() if t == "prismatic"]) == len(drawers)
+        for e in rec["elements"]:
+            assert e["units"] == "m" and np.asarray(e["corners_3d"]).shape == (4, 3)
+            assert (
+                e["motion"]
+                == {"door": "revolute", "drawer": "prismatic", "shelf": "none"}[e["label"]]
+            )
+            if e["label"] == "drawer":  # slides out along the normal, towards the camera
+                assert e["joint"]["type"] == "prismatic" and e["joint"]["axis"][2] < -0.9
