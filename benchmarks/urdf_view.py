@@ -7,7 +7,7 @@ The URDF is loaded with yourdfpy (the test extra: ``pip install -e '.[test]'``),
 revolute joint set to ``--door-deg`` and every prismatic joint to ``--drawer-m``, and each
 link's box visual drawn in the camera frame (x right, y down, z forward), seen from above
 and to the side of the camera. With ``--overlay`` the predict overlay it came from is put
-on the left. This is how ``docs/images/robot.png`` is made.
+above it. This is how ``docs/images/robot.png`` is made.
 """
 
 from __future__ import annotations
@@ -90,11 +90,12 @@ def main() -> None:
         import cv2
 
         img = cv2.cvtColor(cv2.imread(str(args.overlay)), cv2.COLOR_BGR2RGB)
-        fig = plt.figure(figsize=(13, 5))
-        a0 = fig.add_subplot(1, 2, 1)
+        fig = plt.figure(figsize=(11, 9))
+        grid = fig.add_gridspec(2, 1, height_ratios=(1, 1.6))
+        a0 = fig.add_subplot(grid[0])
         a0.imshow(img)
         a0.set_axis_off()
-        ax = fig.add_subplot(1, 2, 2, projection="3d")
+        ax = fig.add_subplot(grid[1], projection="3d")
     else:
         fig = plt.figure(figsize=(6, 5))
         ax = fig.add_subplot(1, 1, 1, projection="3d")
