@@ -144,20 +144,20 @@ def fit_plane(
     v, u = np.divmod(idx, d.shape[1])
     z = d.ravel()[idx]
     pts = intrinsics.rays(np.c_[u, v]) * z[:, None]
-    best, best_n = None, -1
-    for _ in range(200):
-        a, b, c = pts[rng.choice(len(pts), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        norm = np.linalg.norm(n)
-        if norm < 1e-12:
-            continue
-        n /= norm
-        count = int(np.sum(np.abs(pts @ n - a @ n) < band_m))
-        if count > best_n:
-            best, best_n = (n, float(a @ n)), count
-    if best is None:
+    # 200 hypotheses at once, each counted on a few thousand readings (as good a vote,
+    # far cheaper); the refit below uses them all
+    sub = pts[rng.choice(len(pts), min(len(pts), 3000), replace=False)]
+    tri = sub[rng.integers(0, len(sub), size=(200, 3))]  # 200 hypotheses at once
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norms = np.linalg.norm(normals, axis=1)
+    ok = norms > 1e-12
+    if not ok.any():
         raise InputError("front plane: the depth readings are collinear")
-    n, off = best
+    normals = normals[ok] / norms[ok, None]
+    offsets = np.einsum("ij,ij->i", normals, tri[ok, 0])
+    counts = (np.abs(sub @ normals.T - offsets[None, :]) < band_m).sum(axis=0)
+    k = int(np.argmax(counts))
+    n, off = normals[k], float(offsets[k])
     keep = np.abs(pts @ n - off) < band_m
     centre = pts[keep].mean(axis=0)
     _, _, vt = np.linalg.svd(pts[keep] - centre, full_matrices=False)
