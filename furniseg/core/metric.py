@@ -26,12 +26,11 @@ import numpy as np
 
 from furniseg.core.errors import InputError
 from furniseg.core.geometry import box_corners
+from furniseg.core.types import HINGES
 
 #: intrinsics assumed when an image carries none: a Kinect-like 525 px focal length at
 #: 640 px width, scaled with the image, principal point at the centre
 DEFAULT_FOCAL_AT_640 = 525.0
-#: sides of a door's box its hinge can be on, as seen from the front
-HINGES = ("left", "right", "top", "bottom")
 
 
 @dataclass(frozen=True)
