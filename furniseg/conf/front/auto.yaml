@@ -3,7 +3,7 @@
 # when the plane holds several separate pieces. The dataset's front_quad is not read.
 name: auto
 long_side: 500          # the rectified front is resized so that its longer side has this many px
-step: 2                 # depth readings used: every step-th pixel along rows and columns
+step: 3                 # depth readings used: every step-th pixel along rows and columns
 band_m: 0.02            # a reading within this distance of a plane belongs to it (metres) ...
 noise_k: 1.5            # ... plus this many times the sensor's noise at its depth (2.85 mm z^2)
 max_planes: 5           # planes peeled off by RANSAC, one after another

@@ -38,7 +38,7 @@ class AutoFront(FrontFinder):
         self,
         long_side: int = 500,
         use_depth: bool = False,
-        step: int = 2,
+        step: int = 3,
         band_m: float = 0.02,
         noise_k: float = 1.5,
         max_planes: int = 5,
