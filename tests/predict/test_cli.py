@@ -257,7 +257,9 @@ def test_a_worker_killed_ends_the_batch_with_exit_1_and_keeps_its_images(
     listed in the folder's index, and the same command run again finishes the rest."""
     from procs import SPAWNED, ended_failed, kill_a_worker, start
 
-    n = 8
+    # records are written in input order: with few images, a worker slow on the first one
+    # can let the other finish the rest before the first record (the kill's cue) appears
+    n = 16
     d = picture_folder(tmp_path / "imgs", n)
     out = tmp_path / "out"
     args = [f"model={real_model}", f"input={d}", f"out={out}"]
