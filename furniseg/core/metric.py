@@ -158,12 +158,19 @@ def fit_plane(
     k = int(np.argmax(counts))
     n, off = normals[k], float(offsets[k])
     keep = np.abs(pts @ n - off) < band_m
-    centre = pts[keep].mean(axis=0)
-    _, _, vt = np.linalg.svd(pts[keep] - centre, full_matrices=False)
+    n, off = refit_plane(pts[keep])
+    return Plane(n, off, metric=True, inliers=float(keep.mean()))
+
+
+def refit_plane(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The least-squares plane n . X = off through (N, 3) points, n a unit normal towards
+    the camera (n_z <= 0)."""
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
     n = vt[-1]
-    if n[2] > 0:  # towards the camera
+    if n[2] > 0:
         n = -n
-    return Plane(n, float(n @ centre), metric=True, inliers=float(keep.mean()))
+    return n, float(n @ centre)
 
 
 def element_corners(box_or_quad: np.ndarray, plane: Plane, intrinsics: Intrinsics) -> np.ndarray:

@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 
 from furniseg.core.interfaces import FrontFinder
-from furniseg.core.metric import Intrinsics
+from furniseg.core.metric import Intrinsics, refit_plane
 from furniseg.core.registry import FRONT
 from furniseg.core.types import Found, Sample
 
@@ -108,10 +108,7 @@ class AutoFront(FrontFinder):
             near = remaining & (np.abs(pts @ n - off) < band)
             if near.sum() < 50:
                 break
-            centre = pts[near].mean(axis=0)
-            _, _, vt = np.linalg.svd(pts[near] - centre, full_matrices=False)
-            n = vt[-1] if vt[-1][2] < 0 else -vt[-1]
-            off = float(n @ centre)
+            n, off = refit_plane(pts[near])
             resid = np.abs(pts @ n - off) / band
             remaining &= ~(resid < 1.0)
             found.append((n, off, resid))
