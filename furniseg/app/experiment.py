@@ -93,10 +93,7 @@ def score_prediction(sample: Sample, pred: Prediction, pipe: Pipeline) -> ev.Cou
         oracle = pipe.plugins["weighting"].weigh(front, front.gt_boxes)
         c.oracle_confusion = ev.oracle_counts(front.gt_labels, oracle.probs.argmax(axis=1))
     c += ev.edge_counts(pred.edges.binary, front.gt_boxes)
-    if (
-        sample.front_quad is not None
-        and getattr(pipe.plugins["front"], "plugin_name", "") != "given"
-    ):
+    if sample.front_quad is not None and pipe.finds_front:
         whole = whole_image_quad(sample.width, sample.height)
         found = [whole if q is None else q for q in (pred.front_quads or [None])]
         c.front_iou = [max(quad_iou(q, sample.front_quad) for q in found)]

@@ -131,12 +131,16 @@ class Pipeline:
         one): how training fronts are made, whatever the front finder."""
         return rectify(sample, self.long_side, use_depth=self.use_depth)
 
+    @property
+    def finds_front(self) -> bool:
+        """Whether the front stage finds the front itself (any finder but ``given``)."""
+        return getattr(self.plugins["front"], "plugin_name", "") != "given"
+
     def find_fronts(self, sample: Sample) -> Found:
         """The front quads the front stage finds in ``sample``. A finder other than
         ``given`` sees the sample without its annotations (quad, boxes, labels, attributes),
         so a test image's truth can never steer it."""
-        finder = self.plugins["front"]
-        if getattr(finder, "plugin_name", "") != "given":
+        if self.finds_front:
             sample = dataclasses.replace(
                 sample,
                 front_quad=None,
@@ -144,7 +148,7 @@ class Pipeline:
                 labels=np.zeros(0, dtype=np.int64),
                 attrs=[],
             )
-        found = finder.find(sample)
+        found = self.plugins["front"].find(sample)
         quads = [np.asarray(q, dtype=np.float64).reshape(4, 2) for q in found.quads]
         return Found(quads, found.note)
 
@@ -265,9 +269,9 @@ class Pipeline:
             front = rectify(
                 dataclasses.replace(sample, front_quad=quad), self.long_side, self.use_depth
             )
-            s = seed if seed is not None else image_seed(self.seed, sample.id) if k == 0 else (
-                image_seed(self.seed, sample.id * 1009 + k)
-            )  # fmt: skip
+            s = seed
+            if s is None:  # the first front keeps the image's own seed
+                s = image_seed(self.seed, sample.id if k == 0 else sample.id * 1009 + k)
             preds.append(self.predict_front(front, sample.id, seed=s, timings=t, t0=t1))
         pred = preds[0]
         if len(preds) > 1:
