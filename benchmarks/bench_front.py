@@ -1,13 +1,14 @@
 """Finding the front: ``front=auto`` against the built-in set's true front quads.
 
-    python benchmarks/bench_front.py [--n 40] [--seed 1] [--depth on off]
+    python benchmarks/bench_front.py [--n 40] [--seed 1] [--n-train 120] [--depth on off]
                                      [--end-to-end] [--out DIR] [-- more overrides]
 
 For head-on views (``data.angled=0``) and views at an angle (``angled=1``: yaw and pitch up
 to 35 degrees), generated with ``--seed``, prints the front finder's quad IoU with the true
 front (mean, and the share of images at 0.90 or more; no front found counts 0), how many
 images it found no front in, and its time per image on one core (median). Without depth,
-``front=auto`` takes the whole image (and says so), which is what the RGB row measures.
+the colour finder's scorer is first fitted on ``--n-train`` images of generator seed
+``--seed + 1000`` (the same kind of view).
 
 ``--end-to-end`` also runs the real main job on each view (4-fold) with ``front=given`` and
 ``front=auto`` and prints structure F1 of both and the drop (the issue's target: at most
@@ -36,8 +37,11 @@ from furniseg.data.params import GeneratorParams  # noqa: E402
 VIEWS = {"head-on": 0.0, "angled": 1.0}
 
 
-def finder_figures(n: int, seed: int, angled: float, depth: bool) -> dict[str, float]:
-    finder = FRONT.build({"name": "auto"}, use_depth=depth)
+def finder_figures(n: int, seed: int, angled: float, depth: bool, n_train: int) -> dict[str, float]:
+    finder = FRONT.build(_auto_config(), use_depth=depth)
+    if True:  # the line scorer learns from the training fronts (another seed's images)
+        train = GeneratorParams(n=n_train, seed=seed + 1000, angled=angled)
+        finder.fit_samples([generate_sample(train, i) for i in range(n_train)])
     params = GeneratorParams(n=n, seed=seed, angled=angled)
     ious, secs, none = [], [], 0
     for i in range(n):
@@ -58,10 +62,23 @@ def finder_figures(n: int, seed: int, angled: float, depth: bool) -> dict[str, f
     }
 
 
+def _auto_config() -> dict:
+    """``front=auto`` as its YAML sets it."""
+    from importlib.resources import files
+
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.load(str(files("furniseg") / "conf" / "front" / "auto.yaml"))
+    cfg = OmegaConf.to_container(node, resolve=True)
+    assert isinstance(cfg, dict)
+    return cfg
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=40)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--n-train", type=int, default=120)
     ap.add_argument("--depth", nargs="+", default=["on", "off"], choices=["on", "off"])
     ap.add_argument("--end-to-end", action="store_true")
     ap.add_argument("--out", default="")
@@ -72,7 +89,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for view, angled in VIEWS.items():
         for depth in args.depth:
-            m = finder_figures(args.n, args.seed, angled, depth == "on")
+            m = finder_figures(args.n, args.seed, angled, depth == "on", args.n_train)
             print(
                 f"| {view} | {depth} | {m['iou']:.3f} | {m['at_0.9']:.2f} | {m['none']} | "
                 f"{m['s']:.3f} |",

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 import pytest
 from furniseg_toy import tiny as T
@@ -102,10 +103,46 @@ def test_a_bare_wall_gives_no_front_and_says_why():
     assert found.quads == [] and "no vertical plane" in found.note
 
 
-def test_without_depth_the_whole_image_with_a_note():
+def test_without_depth_and_unfitted_the_whole_image_with_a_note():
     depth, _ = scene([(-0.6, 0.5, -0.4, 0.9)])
     found = AutoFront(use_depth=False).find(_sample(depth))
-    assert found.quads == [] and "no depth" in found.note
+    assert found.quads == [] and "not fitted" in found.note
+
+
+def photo(seed: int, w: int = 320, h: int = 240) -> Sample:
+    """A colour image (no depth) of a wall, a floor, a picture on the wall and a piece of
+    furniture seen at a slant: its front a quad with doors drawn on it; ``front_quad`` set."""
+    rng = np.random.default_rng(seed)
+    rgb = np.zeros((h, w, 3), np.uint8)
+    horizon = int(h * rng.uniform(0.6, 0.8))
+    rgb[:horizon] = rng.integers(120, 230, 3)
+    rgb[horizon:] = rng.integers(40, 140, 3)
+    px, py = rng.uniform(0.05, 0.2) * w, rng.uniform(0.05, 0.2) * h  # a picture
+    cv2.rectangle(rgb, (int(px), int(py)), (int(px + 40), int(py + 30)), (60, 50, 40), 3)
+    x0, x1 = rng.uniform(0.3, 0.45) * w, rng.uniform(0.75, 0.92) * w
+    y0, y1 = rng.uniform(0.15, 0.35) * h, horizon + rng.uniform(0.02, 0.1) * h
+    slant = rng.uniform(-0.08, 0.08) * (y1 - y0)  # the far side shorter: a turned view
+    quad = np.array([[x0, y0], [x1, y0 + slant], [x1, y1 - slant], [x0, y1]])
+    body = tuple(int(v) for v in rng.integers(20, 110, 3))
+    cv2.fillConvexPoly(rgb, np.round(quad).astype(np.int32), body)
+    for t in np.linspace(0, 1, int(rng.integers(2, 4)) + 1)[1:-1]:  # door gaps
+        top, bot = quad[0] + t * (quad[1] - quad[0]), quad[3] + t * (quad[2] - quad[3])
+        cv2.line(rgb, tuple(map(int, top)), tuple(map(int, bot)), (10, 10, 10), 2)
+    noise = rng.normal(0, 4, rgb.shape)
+    rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
+    return Sample(id=seed, stem=f"p{seed}", rgb=rgb, depth=None, front_quad=quad)
+
+
+def test_without_depth_the_fitted_colour_finder_finds_the_front():
+    finder = AutoFront(use_depth=False).fit_samples([photo(i) for i in range(24)])
+    assert finder.scorer_ is not None
+    ious = []
+    for i in range(100, 106):
+        s = photo(i)
+        found = finder.find(dataclasses.replace(s, front_quad=None))
+        (quad,) = found.quads
+        ious.append(quad_iou(quad, s.front_quad))
+    assert np.median(ious) > 0.93 and min(ious) > 0.6, ious
 
 
 @R.FRONT.register("test_spy")

@@ -17,19 +17,24 @@ parts of the same plane at least ``second_share`` of its size are further fronts
 units with a gap between them). The rectangle's corners
 are projected into the image: the quad, as a given one would be.
 
-Without depth the whole image is the front, with a note saying so; an image in which no
-plane qualifies gets the whole image and a note too.
+Without depth the front is found in the colour image (:mod:`furniseg.plugins.front.rgb`:
+line quads ranked by a scorer learned in ``fit_samples`` on the training fronts). An image
+in which nothing qualifies gets the whole image and a note saying why.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import cv2
 import numpy as np
 
+from furniseg.core.geometry import quad_iou
 from furniseg.core.interfaces import FrontFinder
 from furniseg.core.metric import Intrinsics, refit_plane
 from furniseg.core.registry import FRONT
 from furniseg.core.types import Found, Sample
+from furniseg.plugins.front.rgb import LineQuads
 
 
 @FRONT.register("auto")
@@ -51,8 +56,14 @@ class AutoFront(FrontFinder):
         second_share: float = 0.25,
         close_m: float = 0.1,
         seed: int = 0,
+        rgb: dict | None = None,
+        lines_with_depth: bool = True,
     ) -> None:
+        self.lines_with_depth = lines_with_depth
         self.long_side = long_side
+        self.rgb = dict(rgb or {})
+        self._lines = LineQuads(**self.rgb)
+        self.scorer_: object | None = None
         self.use_depth = use_depth
         self.step = step
         self.band_m = band_m
@@ -68,10 +79,39 @@ class AutoFront(FrontFinder):
         self.close_m = close_m
         self.seed = seed
 
+    def fit_samples(self, samples: Sequence[Sample]) -> AutoFront:
+        """Learn the line quads' scorer on the training images' fronts: from colour alone
+        without depth; with depth (``lines_with_depth``) from the sides' depth steps and
+        the depth finder's quads too. With depth and ``lines_with_depth=false``: nothing."""
+        if not self.use_depth:
+            self.scorer_ = self._lines.fit(samples)
+        elif self.lines_with_depth:
+            self.scorer_ = self._lines.fit(samples, depth=True, prior=self._depth_quads)
+        else:
+            self.scorer_ = None
+        return self
+
+    def _depth_quads(self, sample: Sample) -> list[np.ndarray]:
+        if sample.depth is None:
+            return []
+        return self._from_depth(sample).quads
+
     def find(self, sample: Sample) -> Found:
-        if not self.use_depth or sample.depth is None:
-            return Found([], "front=auto: no depth, the whole image is the front")
-        return self._from_depth(sample)
+        if self.use_depth and sample.depth is not None:
+            found = self._from_depth(sample)
+            if not self.lines_with_depth or self.scorer_ is None:
+                return found
+            quad = self._lines.find(sample.rgb, self.scorer_, sample.depth, found.quads)
+            if quad is None:
+                return found
+            # the line quad stands for the depth quad it overlaps most; the others stay
+            rest = sorted(found.quads, key=lambda q: -quad_iou(q, quad))[1:]
+            return Found([quad, *rest])
+        quad = self._lines.find(sample.rgb, self.scorer_)
+        if quad is None:
+            why = "not fitted" if self.scorer_ is None else "no quad in the image's lines"
+            return Found([], f"front=auto: {why}, the whole image is the front")
+        return Found([quad])
 
     # --- depth ------------------------------------------------------------------------
 
