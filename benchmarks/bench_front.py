@@ -6,9 +6,10 @@
 For head-on views (``data.angled=0``) and views at an angle (``angled=1``: yaw and pitch up
 to 35 degrees), generated with ``--seed``, prints the front finder's quad IoU with the true
 front (mean, and the share of images at 0.90 or more; no front found counts 0), how many
-images it found no front in, and its time per image on one core (median). Without depth,
-the colour finder's scorer is first fitted on ``--n-train`` images of generator seed
-``--seed + 1000`` (the same kind of view).
+images it found no front in, and its time per image on one core (median CPU seconds, BLAS
+and OpenMP held to one thread). The line quads' scorer is first fitted on ``--n-train``
+images of generator seed ``--seed + 1000`` (the same kind of view), as the main job fits it
+on the training fold.
 
 ``--end-to-end`` also runs the real main job on each view (4-fold) with ``front=given`` and
 ``front=auto`` and prints structure F1 of both and the drop (the issue's target: at most
@@ -24,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -39,17 +41,18 @@ VIEWS = {"head-on": 0.0, "angled": 1.0}
 
 def finder_figures(n: int, seed: int, angled: float, depth: bool, n_train: int) -> dict[str, float]:
     finder = FRONT.build(_auto_config(), use_depth=depth)
-    if True:  # the line scorer learns from the training fronts (another seed's images)
-        train = GeneratorParams(n=n_train, seed=seed + 1000, angled=angled)
-        finder.fit_samples([generate_sample(train, i) for i in range(n_train)])
+    # the line quads' scorer learns from the training fronts (another seed's images)
+    train = GeneratorParams(n=n_train, seed=seed + 1000, angled=angled)
+    finder.fit_samples([generate_sample(train, i) for i in range(n_train)])
     params = GeneratorParams(n=n, seed=seed, angled=angled)
     ious, secs, none = [], [], 0
     for i in range(n):
         s = generate_sample(params, i)
         blank = type(s)(id=s.id, stem=s.stem, rgb=s.rgb, depth=s.depth, meta=s.meta)
-        t0 = time.process_time()
-        found = finder.find(blank)
-        secs.append(time.process_time() - t0)
+        with threadpool_limits(1):  # one core: no BLAS or OpenMP threads beside it
+            t0 = time.process_time()
+            found = finder.find(blank)
+            secs.append(time.process_time() - t0)
         quads = found.quads or [whole_image_quad(s.width, s.height)]
         none += not found.quads
         ious.append(max(quad_iou(q, s.front_quad) for q in quads))

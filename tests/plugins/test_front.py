@@ -181,3 +181,22 @@ def test_auto_gives_the_same_quads_with_the_annotations_blanked():
     b = pipe.find_fronts(dataclasses.replace(with_truth, front_quad=None, boxes=np.zeros((0, 4))))
     assert len(a.quads) == len(b.quads) == 1
     np.testing.assert_array_equal(a.quads[0], b.quads[0])
+
+
+def test_the_colour_finders_scorer_is_saved_with_the_model(tmp_path):
+    from furniseg.app.model import load_folder, save_model
+
+    cfg = T.tiny_cfg()
+    cfg["front"] = {"name": "auto", "long_side": 160}
+    train = [photo(i) for i in range(12)]
+    for s in train:  # the tiny stages learn from boxes: one door over the whole front
+        x, y = s.front_quad[:, 0], s.front_quad[:, 1]
+        s.boxes = np.array([[x.min(), y.min(), x.max() - x.min(), y.max() - y.min()]])
+        s.labels = np.array([0])
+    pipe = Pipeline(cfg).fit(train)
+    loaded = load_folder(save_model(pipe, tmp_path / "m"))
+    test = photo(200)
+    a, b = pipe.find_fronts(test), loaded.find_fronts(test)
+    assert len(a.quads) == 1 and a.note == ""
+    np.testing.assert_array_equal(a.quads[0], b.quads[0])
+    assert quad_iou(a.quads[0], test.front_quad) > 0.8

@@ -17,11 +17,14 @@ min_side_m: 0.2         # ... and is at least this wide and high (metres)
 second_share: 0.25      # another part of the same plane this share of the front's size is a front too
 close_m: 0.1            # gaps, handles and seams narrower than this are closed (metres)
 seed: 0                 # RANSAC's random draws
-rgb:                    # without depth: line quads ranked by a learned scorer (docs/front.md)
+lines_with_depth: true  # with depth, the line quads' scorer (below) also picks among the image's lines
+rgb:                    # line quads ranked by a scorer learned on the training fronts (docs/front.md)
   work_side: 320        # lines are found on the image scaled to this longer side (px)
   lines: 12             # the longest this many near-vertical and near-horizontal lines are kept
   min_len: 0.05         # a line segment is at least this share of the longer side
   min_score: 0.3        # below this predicted IoU with the front, the whole image is the front
   power: 6.0            # the scorer learns IoU to this power: near-right quads stand out
   negatives: 400        # candidates below IoU 0.5 learned from, per training image
+  screen: 40            # the scorer's first this many trees screen the candidates ...
+  keep: 300             # ... and its whole forest scores the best this many
   seed: 0

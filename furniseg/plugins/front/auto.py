@@ -63,7 +63,7 @@ class AutoFront(FrontFinder):
         self.long_side = long_side
         self.rgb = dict(rgb or {})
         self._lines = LineQuads(**self.rgb)
-        self.scorer_: object | None = None
+        self.scorer_: dict[str, np.ndarray] | None = None
         self.use_depth = use_depth
         self.step = step
         self.band_m = band_m
@@ -131,20 +131,18 @@ class AutoFront(FrontFinder):
                 break
             pick = rng.choice(idx, min(idx.size, 3000), replace=False)
             sub, sub_band = pts[pick], band[pick]
-            best, best_n = None, 0
-            for _ in range(self.iterations):
-                a, b, c = sub[rng.choice(len(sub), 3, replace=False)]
-                n = np.cross(b - a, c - a)
-                norm = np.linalg.norm(n)
-                if norm < 1e-12:
-                    continue
-                n = n / norm
-                count = int(np.sum(np.abs(sub @ n - a @ n) < sub_band))
-                if count > best_n:
-                    best, best_n = (n, float(a @ n)), count
-            if best is None:
+            # every hypothesis at once: three readings each, their plane, its inliers
+            tri = sub[rng.integers(0, len(sub), (self.iterations, 3))]
+            nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+            norm = np.linalg.norm(nrm, axis=1)
+            ok = norm > 1e-12
+            if not ok.any():
                 break
-            n, off = best
+            nrm = nrm[ok] / norm[ok, None]
+            offs = np.einsum("ij,ij->i", nrm, tri[ok, 0])
+            counts = (np.abs(sub @ nrm.T - offs[None, :]) < sub_band[:, None]).sum(axis=0)
+            b = int(np.argmax(counts))
+            n, off = nrm[b], float(offs[b])
             near = remaining & (np.abs(pts @ n - off) < band)
             if near.sum() < 50:
                 break

@@ -25,6 +25,7 @@ import numpy as np
 
 from furniseg.core.geometry import quad_iou
 from furniseg.core.types import Sample
+from furniseg.ops.trees import fit_boosting, flatten_boosting, raw_predict
 
 N_ALONG = 24  # points sampled along each side
 
@@ -41,8 +42,12 @@ class LineQuads:
         min_score: float = 0.3,
         power: float = 6.0,
         negatives: int = 400,
+        screen: int = 40,
+        keep: int = 300,
         seed: int = 0,
     ) -> None:
+        self.screen = screen
+        self.keep = keep
         self.work_side = work_side
         self.lines = lines
         self.min_len = min_len
@@ -86,15 +91,13 @@ class LineQuads:
         samples: Sequence[Sample],
         depth: bool = False,
         prior: Callable[[Sample], Sequence[np.ndarray]] | None = None,
-    ) -> object | None:
+    ) -> dict[str, np.ndarray] | None:
         """The scorer: a gradient-boosted regressor of a candidate's IoU with the true front
         (raised to ``power``, so that the near-right candidates stand out from the roughly
         right ones), learned on every candidate above IoU 0.5 and ``negatives`` others per
         training image; with ``depth``, from the depth steps too, and with ``prior`` (a
         sample's depth-finder quads) from the overlap with them. None without training
         images that have a ``front_quad``."""
-        from sklearn.ensemble import HistGradientBoostingRegressor
-
         rng = np.random.default_rng(self.seed)
         xs, ys = [], []
         for s in samples:
@@ -114,14 +117,21 @@ class LineQuads:
             ys.append(iou[pick] ** self.power)
         if not xs:
             return None
-        return HistGradientBoostingRegressor(
-            max_iter=250, learning_rate=0.08, max_leaf_nodes=31, random_state=self.seed
-        ).fit(np.concatenate(xs), np.concatenate(ys))
+        model = fit_boosting(
+            np.concatenate(xs),
+            np.concatenate(ys),
+            regressor=True,
+            max_iter=250,
+            learning_rate=0.08,
+            max_leaf_nodes=31,
+            random_state=self.seed,
+        )
+        return flatten_boosting(model)
 
     def find(
         self,
         rgb: np.ndarray,
-        scorer: object | None,
+        scorer: dict[str, np.ndarray] | None,
         depth: np.ndarray | None = None,
         prior: Sequence[np.ndarray] | None = None,
     ) -> np.ndarray | None:
@@ -133,7 +143,11 @@ class LineQuads:
         quads, feats = self.candidates(rgb, depth, prior)
         if not len(quads):
             return None
-        score = scorer.predict(feats)  # type: ignore[attr-defined]
+        # the first ``screen`` trees pick the ``keep`` most promising, all trees the best
+        part = dict(scorer, roots=scorer["roots"][: self.screen])
+        top = np.argsort(-raw_predict(part, feats)[:, 0])[: self.keep]
+        score = np.full(len(quads), -np.inf)
+        score[top] = raw_predict(scorer, feats[top])[:, 0]
         best = int(np.argmax(score))
         if score[best] < self.min_score**self.power:
             return None
