@@ -191,7 +191,7 @@ def test_the_colour_finders_scorer_is_saved_with_the_model(tmp_path):
     train = [photo(i) for i in range(12)]
     for s in train:  # the tiny stages learn from boxes: one door over the whole front
         x, y = s.front_quad[:, 0], s.front_quad[:, 1]
-        s.boxes = np.array([[x.min(), y.min(), x.max() - x.min(), y.max() - y.min()]])
+        s.boxes = np.array([[x.min(), y.min(), x.max(), y.max()]])
         s.labels = np.array([0])
     pipe = Pipeline(cfg).fit(train)
     loaded = load_folder(save_model(pipe, tmp_path / "m"))
