@@ -1,7 +1,7 @@
 """Finding the front: ``front=auto`` against the built-in set's true front quads.
 
     python benchmarks/bench_front.py [--n 40] [--seed 1] [--n-train 120] [--depth on off]
-                                     [--end-to-end] [--out DIR] [-- more overrides]
+                                     [--end-to-end] [--out DIR] [-- overrides]
 
 For head-on views (``data.angled=0``) and views at an angle (``angled=1``: yaw and pitch up
 to 35 degrees), generated with ``--seed``, prints the front finder's quad IoU with the true
@@ -13,7 +13,8 @@ on the training fold.
 
 ``--end-to-end`` also runs the real main job on each view (4-fold) with ``front=given`` and
 ``front=auto`` and prints structure F1 of both and the drop (the issue's target: at most
-0.02 with depth, 0.04 without); each run has its own folder under ``--out``.
+0.02 with depth, 0.04 without); each run has its own folder under ``--out``. The overrides
+go to those runs; the ``front.`` ones (``front.rgb.lines=16``) to the finder's table too.
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ from furniseg.data.params import GeneratorParams  # noqa: E402
 VIEWS = {"head-on": 0.0, "angled": 1.0}
 
 
-def finder_figures(n: int, seed: int, angled: float, depth: bool, n_train: int) -> dict[str, float]:
-    finder = FRONT.build(_auto_config(), use_depth=depth)
+def finder_figures(
+    n: int, seed: int, angled: float, depth: bool, n_train: int, overrides: list[str]
+) -> dict[str, float]:
+    finder = FRONT.build(_auto_config(overrides), use_depth=depth)
     # the line quads' scorer learns from the training fronts (another seed's images)
     train = GeneratorParams(n=n_train, seed=seed + 1000, angled=angled)
     finder.fit_samples([generate_sample(train, i) for i in range(n_train)])
@@ -65,13 +68,15 @@ def finder_figures(n: int, seed: int, angled: float, depth: bool, n_train: int) 
     }
 
 
-def _auto_config() -> dict:
-    """``front=auto`` as its YAML sets it."""
+def _auto_config(overrides: list[str]) -> dict:
+    """``front=auto`` as its YAML sets it, with the overrides of ``front.`` keys."""
     from importlib.resources import files
 
     from omegaconf import OmegaConf
 
     node = OmegaConf.load(str(files("furniseg") / "conf" / "front" / "auto.yaml"))
+    ours = [o.removeprefix("front.") for o in overrides if o.startswith("front.")]
+    node = OmegaConf.merge(node, OmegaConf.from_dotlist(ours))
     cfg = OmegaConf.to_container(node, resolve=True)
     assert isinstance(cfg, dict)
     return cfg
@@ -92,7 +97,9 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for view, angled in VIEWS.items():
         for depth in args.depth:
-            m = finder_figures(args.n, args.seed, angled, depth == "on", args.n_train)
+            m = finder_figures(
+                args.n, args.seed, angled, depth == "on", args.n_train, args.overrides
+            )
             print(
                 f"| {view} | {depth} | {m['iou']:.3f} | {m['at_0.9']:.2f} | {m['none']} | "
                 f"{m['s']:.3f} |",

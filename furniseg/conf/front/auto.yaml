@@ -25,6 +25,7 @@ rgb:                    # line quads ranked by a scorer learned on the training 
   min_score: 0.3        # below this predicted IoU with the front, the whole image is the front
   power: 6.0            # the scorer learns IoU to this power: near-right quads stand out
   negatives: 400        # candidates below IoU 0.5 learned from, per training image
+  mirror: true          # ... and per its mirror image (twice the training views)
   screen: 40            # the scorer's first this many trees screen the candidates ...
   keep: 300             # ... and its whole forest scores the best this many
   seed: 0

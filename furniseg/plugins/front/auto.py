@@ -91,17 +91,18 @@ class AutoFront(FrontFinder):
             self.scorer_ = None
         return self
 
-    def _depth_quads(self, sample: Sample) -> list[np.ndarray]:
+    def _depth_quads(self, sample: Sample) -> tuple[list[np.ndarray], np.ndarray | None]:
         if sample.depth is None:
-            return []
-        return self._from_depth(sample).quads
+            return [], None
+        found, plane = self._from_depth(sample)
+        return found.quads, plane
 
     def find(self, sample: Sample) -> Found:
         if self.use_depth and sample.depth is not None:
-            found = self._from_depth(sample)
+            found, plane = self._from_depth(sample)
             if not self.lines_with_depth or self.scorer_ is None:
                 return found
-            quad = self._lines.find(sample.rgb, self.scorer_, sample.depth, found.quads)
+            quad = self._lines.find(sample.rgb, self.scorer_, sample.depth, (found.quads, plane))
             if quad is None:
                 return found
             # the line quad stands for the depth quad it overlaps most; the others stay
@@ -161,7 +162,9 @@ class AutoFront(FrontFinder):
             if -n[2] >= cos_tilt and abs(n[1]) <= self.max_up
         ]
 
-    def _from_depth(self, sample: Sample) -> Found:
+    def _from_depth(self, sample: Sample) -> tuple[Found, np.ndarray | None]:
+        """The fronts found in the depth, and the readings on the first front's plane (a
+        mask the image's size; None without a front)."""
         h, w = sample.height, sample.width
         self._size = (h, w)
         s = max(1, int(self.step))
@@ -217,7 +220,7 @@ class AutoFront(FrontFinder):
         # wall behind the furniture, the floor-standing piece behind a small one)
         fore = [c for c in cands if not any(_behind(c, o) for o in cands if o is not c)]
         if not fore:
-            return Found([], "front=auto: no vertical plane facing the camera in the depth")
+            return Found([], "front=auto: no vertical plane facing the camera in the depth"), None
         # a part running off the image is the wall or floor around the furniture, unless
         # nothing else is there (then the furniture itself is cut by the frame)
         inside = [c for c in fore if not c["border"]] or fore
@@ -230,7 +233,10 @@ class AutoFront(FrontFinder):
             and c["area"] >= self.second_share * pick["area"]
         ]
         same.sort(key=lambda c: -c["area"])
-        return Found([pick["quad"]] + [c["quad"] for c in same])
+        on = planes[pick["plane"]][2].reshape(gh, gw).astype(np.uint8)
+        on = cv2.resize(on, (gw * s, gh * s), interpolation=cv2.INTER_NEAREST)[:h, :w]
+        on = np.pad(on, ((0, h - on.shape[0]), (0, w - on.shape[1])), mode="edge")
+        return Found([pick["quad"]] + [c["quad"] for c in same]), on
 
     def _rectangle(
         self,

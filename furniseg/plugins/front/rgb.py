@@ -28,6 +28,9 @@ from furniseg.core.types import Sample
 from furniseg.ops.trees import fit_boosting, flatten_boosting, raw_predict
 
 N_ALONG = 24  # points sampled along each side
+# what the depth finder gives the line quads: its quads, and the mask of the readings on the
+# first front's plane (None without one)
+Prior = tuple[Sequence[np.ndarray], np.ndarray | None]
 
 
 class LineQuads:
@@ -44,8 +47,10 @@ class LineQuads:
         negatives: int = 400,
         screen: int = 40,
         keep: int = 300,
+        mirror: bool = True,
         seed: int = 0,
     ) -> None:
+        self.mirror = mirror
         self.screen = screen
         self.keep = keep
         self.work_side = work_side
@@ -60,11 +65,13 @@ class LineQuads:
         self,
         rgb: np.ndarray,
         depth: np.ndarray | None = None,
-        prior: Sequence[np.ndarray] | None = None,
+        prior: Prior | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(quads (M, 4, 2) in image pixels, features (M, F)) of an image; with ``depth``
         (metres) the sides' depth steps are described too, and with ``prior`` (the depth
-        finder's quads, image pixels) each candidate's overlap with them."""
+        finder's quads, image pixels, and the mask of the readings on its front's plane)
+        each candidate's overlap with the quads and how much of the plane lies just inside
+        and just outside each side."""
         h, w = rgb.shape[:2]
         scale = self.work_side / max(h, w)
         small = cv2.resize(rgb, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
@@ -76,31 +83,38 @@ class LineQuads:
         quads, idx = _quads(vert, horiz, sw, sh)
         if not len(quads):
             return np.zeros((0, 4, 2)), np.zeros((0, 1))
-        z = None
+        z = on = None
         if depth is not None:
             z = cv2.resize(
                 np.nan_to_num(np.asarray(depth, np.float32)),
                 (sw, sh),
                 interpolation=cv2.INTER_NEAREST,
             )
-        feats = _features(quads, idx, vert, horiz, small, gray, z, prior, scale)
+        quads_prior = None
+        if prior is not None:
+            quads_prior, plane = prior
+            on = np.zeros((sh, sw), np.float32)
+            if plane is not None:
+                on = cv2.resize(plane.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
+        feats = _features(quads, idx, vert, horiz, small, gray, z, quads_prior, scale, on)
         return quads / scale, feats
 
     def fit(
         self,
         samples: Sequence[Sample],
         depth: bool = False,
-        prior: Callable[[Sample], Sequence[np.ndarray]] | None = None,
+        prior: Callable[[Sample], Prior] | None = None,
     ) -> dict[str, np.ndarray] | None:
         """The scorer: a gradient-boosted regressor of a candidate's IoU with the true front
         (raised to ``power``, so that the near-right candidates stand out from the roughly
         right ones), learned on every candidate above IoU 0.5 and ``negatives`` others per
-        training image; with ``depth``, from the depth steps too, and with ``prior`` (a
+        training image and, with ``mirror``, per its mirror image; with ``depth``, from the depth steps too, and with ``prior`` (a
         sample's depth-finder quads) from the overlap with them. None without training
         images that have a ``front_quad``."""
         rng = np.random.default_rng(self.seed)
         xs, ys = [], []
-        for s in samples:
+        views = [m for s in samples for m in ((s, mirrored(s)) if self.mirror else (s,))]
+        for s in views:
             if s.front_quad is None:
                 continue
             z = s.depth if depth else None
@@ -133,7 +147,7 @@ class LineQuads:
         rgb: np.ndarray,
         scorer: dict[str, np.ndarray] | None,
         depth: np.ndarray | None = None,
-        prior: Sequence[np.ndarray] | None = None,
+        prior: Prior | None = None,
     ) -> np.ndarray | None:
         """The best-scoring candidate quad (image pixels, TL TR BR BL, clipped to the
         image); None without a scorer or when no candidate's predicted IoU reaches
@@ -154,6 +168,30 @@ class LineQuads:
         h, w = rgb.shape[:2]
         q = quads[best]
         return np.c_[np.clip(q[:, 0], 0, w), np.clip(q[:, 1], 0, h)]
+
+
+def mirrored(s: Sample) -> Sample:
+    """The sample mirrored left to right: image, depth, front quad (still TL TR BR BL) and
+    the intrinsics' principal point (the annotations the finder does not read are dropped)."""
+    w = s.width
+    quad = None
+    if s.front_quad is not None:
+        q = np.asarray(s.front_quad, dtype=np.float64).copy()
+        q[:, 0] = w - q[:, 0]
+        quad = q[[1, 0, 3, 2]]
+    meta = dict(s.meta)
+    k = meta.get("intrinsics")
+    if isinstance(k, dict) and "cx" in k:
+        meta["intrinsics"] = dict(k, cx=w - float(k["cx"]))
+    depth = None if s.depth is None else np.ascontiguousarray(s.depth[:, ::-1])
+    return Sample(
+        id=s.id,
+        stem=f"{s.stem}~mirror",
+        rgb=np.ascontiguousarray(s.rgb[:, ::-1]),
+        depth=depth,
+        front_quad=quad,
+        meta=meta,
+    )
 
 
 # --- lines ------------------------------------------------------------------------------
@@ -259,12 +297,14 @@ def _side_features(
     gy: np.ndarray,
     lab: np.ndarray,
     z: np.ndarray | None,
+    on: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(S, 4) per side from ``p0`` to ``p1`` ((S, 2) each): the mean gradient across it,
+    """(S, F) per side from ``p0`` to ``p1`` ((S, 2) each): the mean gradient across it,
     the share of its points on a strong edge across it, the median colour step across it
     and the share of it on the image's border (where nothing lies outside). With depth
     ``z``, two more: the median relative depth step across it (outside farther is
-    positive) and the share of its points where the outside lies 3 cm or more behind."""
+    positive) and the share of its points where the outside lies 3 cm or more behind; with
+    the front plane's mask ``on``, the share of the plane just inside and just outside."""
     h, w = gx.shape
     t = (np.arange(N_ALONG) + 0.5) / N_ALONG
     d = p1 - p0
@@ -288,6 +328,8 @@ def _side_features(
         with np.errstate(all="ignore"):
             med = np.nan_to_num(np.nanmedian(np.where(ok.any(1, keepdims=True), rel, 0.0), axis=1))
         cols += [np.clip(med, -1, 1), (ok & (za - zb > 0.03)).sum(1) / max(N_ALONG, 1)]
+    if on is not None:
+        cols += [_sample(on, pts - 5.0 * nrm).mean(1), _sample(on, pts + 5.0 * nrm).mean(1)]
     return np.stack(cols, axis=1)
 
 
@@ -301,6 +343,7 @@ def _features(
     z: np.ndarray | None = None,
     prior: Sequence[np.ndarray] | None = None,
     scale_prior: float = 1.0,
+    on: np.ndarray | None = None,
 ) -> np.ndarray:
     """(M, N_FEATURES): per side (left, right, top, bottom) its four side features, their
     minima and means, the quad's size, shape and place, and the edge density inside it
@@ -328,11 +371,11 @@ def _features(
     used_h = np.zeros((nh, nv, nv), bool)
     used_h[idx[:, 2], idx[:, 0], idx[:, 1]] = True
     used_h[idx[:, 3], idx[:, 0], idx[:, 1]] = True
-    nf = 4 if z is None else 6
+    nf = 4 + 2 * (z is not None) + 2 * (on is not None)
     fv = np.zeros((nv, nh, nh, nf))
-    fv[used_v] = _side_features(vp0[used_v], vp1[used_v], gx, gy, lab, z)
+    fv[used_v] = _side_features(vp0[used_v], vp1[used_v], gx, gy, lab, z, on)
     fh = np.zeros((nh, nv, nv, nf))
-    fh[used_h] = _side_features(hp0[used_h], hp1[used_h], gx, gy, lab, z)
+    fh[used_h] = _side_features(hp0[used_h], hp1[used_h], gx, gy, lab, z, on)
     left = fv[idx[:, 0], idx[:, 2], idx[:, 3]]
     right = fv[idx[:, 1], idx[:, 2], idx[:, 3]]
     top = fh[idx[:, 2], idx[:, 0], idx[:, 1]]
@@ -375,6 +418,8 @@ def _features(
         extra = [sides[:, :, 4].min(1), sides[:, :, 5].min(1)]
     if prior is not None:  # the best overlap with the depth finder's quads (their boxes)
         extra.append(_box_iou_max(np.c_[x0, y0, x1, y1], [q * scale_prior for q in prior]))
+    if on is not None:  # the side least on the plane inside, and most on it outside
+        extra += [sides[:, :, -2].min(1), sides[:, :, -1].max(1)]
     head = np.column_stack(extra) if extra else np.zeros((len(quads), 0))
     return np.c_[
         head, outside, rel,
