@@ -83,7 +83,7 @@ def test_the_front_comes_back_within_a_few_pixels(yaw):
     cx = -2.0 * np.tan(np.radians(yaw))  # where the turned camera looks at z = 2 m
     depth, (truth,) = scene([(cx - 0.55, cx + 0.5, -0.4, 0.8)], yaw=yaw)
     assert (truth >= 0).all() and (truth[:, 0] <= W).all() and (truth[:, 1] <= H).all()
-    found = AutoFront(use_depth=True).find(_sample(depth))
+    found = AutoFront(use_depth=True, pretrained=False).find(_sample(depth))
     assert found.quads and not found.note
     assert _corner_err(found.quads[0], truth) < 6.0
     assert quad_iou(found.quads[0], truth) > 0.95
@@ -91,7 +91,7 @@ def test_the_front_comes_back_within_a_few_pixels(yaw):
 
 def test_two_units_with_a_gap_give_two_fronts():
     depth, truths = scene([(-1.0, -0.2, -0.3, 0.9), (0.2, 0.9, -0.3, 0.9)])
-    found = AutoFront(use_depth=True).find(_sample(depth))
+    found = AutoFront(use_depth=True, pretrained=False).find(_sample(depth))
     assert len(found.quads) == 2
     for t in truths:
         assert max(quad_iou(q, t) for q in found.quads) > 0.93
@@ -99,13 +99,13 @@ def test_two_units_with_a_gap_give_two_fronts():
 
 def test_a_bare_wall_gives_no_front_and_says_why():
     depth, _ = scene([])
-    found = AutoFront(use_depth=True).find(_sample(depth))
+    found = AutoFront(use_depth=True, pretrained=False).find(_sample(depth))
     assert found.quads == [] and "no vertical plane" in found.note
 
 
 def test_without_depth_and_unfitted_the_whole_image_with_a_note():
     depth, _ = scene([(-0.6, 0.5, -0.4, 0.9)])
-    found = AutoFront(use_depth=False).find(_sample(depth))
+    found = AutoFront(use_depth=False, pretrained=False).find(_sample(depth))
     assert found.quads == [] and "not fitted" in found.note
 
 
@@ -200,3 +200,20 @@ def test_the_colour_finders_scorer_is_saved_with_the_model(tmp_path):
     assert len(a.quads) == 1 and a.note == ""
     np.testing.assert_array_equal(a.quads[0], b.quads[0])
     assert quad_iou(a.quads[0], test.front_quad) > 0.8
+
+
+@pytest.mark.parametrize("use_depth", [False, True])
+def test_the_shipped_scorer_finds_generated_fronts_for_an_unfitted_finder(use_depth):
+    from furniseg.data.generator import generate_sample
+    from furniseg.data.params import GeneratorParams
+    from furniseg.plugins.front import pretrained
+
+    assert pretrained.load(use_depth) is not None  # packaged with furniseg
+    finder = AutoFront(use_depth=use_depth)  # not fitted: a model trained with front=given
+    params = GeneratorParams(n=6, seed=3, angled=0.5)
+    ious = []
+    for i in range(6):
+        s = generate_sample(params, i)
+        found = finder.find(dataclasses.replace(s, front_quad=None, boxes=np.zeros((0, 4))))
+        ious.append(max([quad_iou(q, s.front_quad) for q in found.quads] or [0.0]))
+    assert np.median(ious) > 0.8, ious

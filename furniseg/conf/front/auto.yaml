@@ -18,6 +18,7 @@ second_share: 0.25      # another part of the same plane this share of the front
 close_m: 0.1            # gaps, handles and seams narrower than this are closed (metres)
 seed: 0                 # RANSAC's random draws
 lines_with_depth: true  # with depth, the line quads' scorer (below) also picks among the image's lines
+pretrained: true        # a model trained without front=auto uses the scorer shipped with furniseg
 rgb:                    # line quads ranked by a scorer learned on the training fronts (docs/front.md)
   work_side: 320        # lines are found on the image scaled to this longer side (px)
   lines: 12             # the longest this many near-vertical and near-horizontal lines are kept

@@ -58,8 +58,10 @@ class AutoFront(FrontFinder):
         seed: int = 0,
         rgb: dict | None = None,
         lines_with_depth: bool = True,
+        pretrained: bool = True,
     ) -> None:
         self.lines_with_depth = lines_with_depth
+        self.pretrained = pretrained
         self.long_side = long_side
         self.rgb = dict(rgb or {})
         self._lines = LineQuads(**self.rgb)
@@ -97,20 +99,34 @@ class AutoFront(FrontFinder):
         found, plane = self._from_depth(sample)
         return found.quads, plane
 
+    def _scorer(self, depth: bool) -> dict[str, np.ndarray] | None:
+        """The fitted scorer, else (``pretrained``) the one shipped with furniseg."""
+        if self.scorer_ is not None:
+            return self.scorer_
+        if not self.pretrained:
+            return None
+        from furniseg.plugins.front import pretrained
+
+        return pretrained.load(depth)
+
     def find(self, sample: Sample) -> Found:
         if self.use_depth and sample.depth is not None:
             found, plane = self._from_depth(sample)
-            if not self.lines_with_depth or self.scorer_ is None:
+            scorer = self._scorer(depth=True) if self.lines_with_depth else None
+            if scorer is None:
                 return found
-            quad = self._lines.find(sample.rgb, self.scorer_, sample.depth, (found.quads, plane))
+            quad = self._lines.find(sample.rgb, scorer, sample.depth, (found.quads, plane))
             if quad is None:
                 return found
-            # the line quad stands for the depth quad it overlaps most; the others stay
-            rest = sorted(found.quads, key=lambda q: -quad_iou(q, quad))[1:]
+            # the line quad stands for the depth quad it overlaps most; the others stay (it
+            # may overlap none: the depth finder took a neighbour or a fragment)
+            overlap = [quad_iou(q, quad) for q in found.quads]
+            rest = [found.quads[i] for i in np.argsort(overlap)[::-1][1:]]
             return Found([quad, *rest])
-        quad = self._lines.find(sample.rgb, self.scorer_)
+        scorer = self._scorer(depth=False)
+        quad = self._lines.find(sample.rgb, scorer)
         if quad is None:
-            why = "not fitted" if self.scorer_ is None else "no quad in the image's lines"
+            why = "not fitted" if scorer is None else "no quad in the image's lines"
             return Found([], f"front=auto: {why}, the whole image is the front")
         return Found([quad])
 

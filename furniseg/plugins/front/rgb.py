@@ -23,6 +23,7 @@ from collections.abc import Callable, Sequence
 import cv2
 import numpy as np
 
+from furniseg.core.errors import ConfigError
 from furniseg.core.geometry import quad_iou
 from furniseg.core.types import Sample
 from furniseg.ops.trees import fit_boosting, flatten_boosting, raw_predict
@@ -140,7 +141,9 @@ class LineQuads:
             max_leaf_nodes=31,
             random_state=self.seed,
         )
-        return flatten_boosting(model)
+        flat = flatten_boosting(model)
+        flat["n_features"] = np.array(xs[0].shape[1])
+        return flat
 
     def find(
         self,
@@ -157,6 +160,13 @@ class LineQuads:
         quads, feats = self.candidates(rgb, depth, prior)
         if not len(quads):
             return None
+        want = int(scorer.get("n_features", feats.shape[1]))
+        if want != feats.shape[1]:
+            raise ConfigError(
+                f"front=auto: the line quads' scorer reads {want} features, these "
+                f"candidates have {feats.shape[1]} (a scorer fitted with depth used without, "
+                "or by another furniseg: refit it)"
+            )
         # the first ``screen`` trees pick the ``keep`` most promising, all trees the best
         part = dict(scorer, roots=scorer["roots"][: self.screen])
         top = np.argsort(-raw_predict(part, feats)[:, 0])[: self.keep]
