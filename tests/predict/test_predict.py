@@ -190,3 +190,22 @@ def test_every_image_gets_its_3d_elements_and_a_urdf_that_loads(
             )
             if e["label"] == "drawer":  # slides out along the normal, towards the camera
                 assert e["joint"]["type"] == "prismatic" and e["joint"]["axis"][2] < -0.9
+
+
+def test_front_auto_finds_the_front_of_a_photo_with_a_model_trained_on_given_fronts(
+    tmp_path, tiny_model, predict
+):
+    from furniseg.core.geometry import quad_iou
+    from furniseg.data.generator import generate_sample
+    from furniseg.data.params import GeneratorParams
+
+    s = generate_sample(GeneratorParams(n=4, seed=3, angled=1.0), 1)
+    p = tmp_path / "photo.png"
+    cv2.imwrite(str(p), s.rgb[..., ::-1])
+    code, out, err = predict(model=tiny_model, input=p, out=tmp_path / "o", front="auto")
+    assert code == 0, err
+    assert "warning" not in err  # a front was found: no "whole image" note
+    rec = _recs(tmp_path / "o")["photo"]
+    (quad,) = rec["front_quads"]
+    assert quad_iou(np.array(quad), s.front_quad) > 0.8
+    assert rec["n_elements"] > 0 and (tmp_path / "o" / "overlays" / "photo.png").is_file()
