@@ -206,9 +206,9 @@ def test_the_colour_finders_scorer_is_saved_with_the_model(tmp_path):
 def test_the_shipped_scorer_finds_generated_fronts_for_an_unfitted_finder(use_depth):
     from furniseg.data.generator import generate_sample
     from furniseg.data.params import GeneratorParams
-    from furniseg.plugins.front import pretrained
+    from furniseg.plugins.front import shipped
 
-    assert pretrained.load(use_depth) is not None  # packaged with furniseg
+    assert shipped.load(use_depth) is not None  # packaged with furniseg
     finder = AutoFront(use_depth=use_depth)  # not fitted: a model trained with front=given
     params = GeneratorParams(n=6, seed=3, angled=0.5)
     ious = []

@@ -34,6 +34,7 @@ from furniseg.core.interfaces import FrontFinder
 from furniseg.core.metric import Intrinsics, refit_plane
 from furniseg.core.registry import FRONT
 from furniseg.core.types import Found, Sample
+from furniseg.plugins.front import shipped
 from furniseg.plugins.front.rgb import LineQuads
 
 
@@ -105,9 +106,7 @@ class AutoFront(FrontFinder):
             return self.scorer_
         if not self.pretrained:
             return None
-        from furniseg.plugins.front import pretrained
-
-        return pretrained.load(depth)
+        return shipped.load(depth)
 
     def find(self, sample: Sample) -> Found:
         if self.use_depth and sample.depth is not None:
