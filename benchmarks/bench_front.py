@@ -32,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from lib_runs import run_furniseg  # noqa: E402
 
+from furniseg.app.config import compose  # noqa: E402
 from furniseg.core.geometry import quad_iou, whole_image_quad  # noqa: E402
 from furniseg.core.registry import FRONT  # noqa: E402
 from furniseg.data.generator import generate_sample  # noqa: E402
@@ -69,17 +70,8 @@ def finder_figures(
 
 
 def _auto_config(overrides: list[str]) -> dict:
-    """``front=auto`` as its YAML sets it, with the overrides of ``front.`` keys."""
-    from importlib.resources import files
-
-    from omegaconf import OmegaConf
-
-    node = OmegaConf.load(str(files("furniseg") / "conf" / "front" / "auto.yaml"))
-    ours = [o.removeprefix("front.") for o in overrides if o.startswith("front.")]
-    node = OmegaConf.merge(node, OmegaConf.from_dotlist(ours))
-    cfg = OmegaConf.to_container(node, resolve=True)
-    assert isinstance(cfg, dict)
-    return cfg
+    """``front=auto`` as the config composes it, with the overrides of ``front.`` keys."""
+    return compose(["front=auto", *(o for o in overrides if o.startswith("front."))])["front"]
 
 
 def main() -> None:

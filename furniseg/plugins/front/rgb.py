@@ -4,7 +4,7 @@ The furniture's front is bounded by four long straight edges: two near-vertical 
 camera has no roll, so a piece's vertical edges stay within a few tens of degrees of the
 image's vertical, whatever its pitch) and two more horizontal ones (turned by up to the
 view's yaw). Line segments (OpenCV's LSD, on the image scaled to ``work_side`` px) are
-merged into lines, the ``k_lines`` longest of each kind are kept (the image's borders
+merged into lines, the ``lines`` longest of each kind are kept (the image's borders
 too: furniture cut by the frame), and every pair of vertical lines with every pair of
 horizontal lines makes a candidate quad (its corners the lines' intersections).
 
@@ -24,8 +24,9 @@ import cv2
 import numpy as np
 
 from furniseg.core.errors import ConfigError
-from furniseg.core.geometry import quad_iou
+from furniseg.core.geometry import box_iou, quad_iou
 from furniseg.core.types import Sample
+from furniseg.ops.boxes import box_sums, integral
 from furniseg.ops.trees import fit_boosting, flatten_boosting, raw_predict
 
 N_ALONG = 24  # points sampled along each side
@@ -36,7 +37,8 @@ Prior = tuple[Sequence[np.ndarray], np.ndarray | None]
 
 class LineQuads:
     """Candidate front quads from an image's lines, and the scorer that ranks them. The
-    scorer (a fitted regressor) is the caller's learned state, passed to :meth:`find`."""
+    scorer (a fitted regressor's flattened trees, :mod:`furniseg.ops.trees`) is the
+    caller's learned state, passed to :meth:`find`."""
 
     def __init__(
         self,
@@ -109,9 +111,9 @@ class LineQuads:
         """The scorer: a gradient-boosted regressor of a candidate's IoU with the true front
         (raised to ``power``, so that the near-right candidates stand out from the roughly
         right ones), learned on every candidate above IoU 0.5 and ``negatives`` others per
-        training image and, with ``mirror``, per its mirror image; with ``depth``, from the depth steps too, and with ``prior`` (a
-        sample's depth-finder quads) from the overlap with them. None without training
-        images that have a ``front_quad``."""
+        training image and, with ``mirror``, per its mirror image; with ``depth``, from the
+        depth steps too, and with ``prior`` (a sample's depth-finder quads and plane mask)
+        from those. None without training images that have a ``front_quad``."""
         rng = np.random.default_rng(self.seed)
         xs, ys = [], []
         views = [m for s in samples for m in ((s, mirrored(s)) if self.mirror else (s,))]
@@ -262,9 +264,7 @@ def _quads(vert: list, horiz: list, w: int, h: int) -> tuple[np.ndarray, np.ndar
     ones, as quads (TL TR BR BL, work pixels) that are convex and lie about in the image,
     and each quad's lines (left, right, top, bottom: indices into ``vert`` and ``horiz``)."""
     V, H = np.array(vert), np.array(horiz)
-    # x of each vertical line at mid-height, y of each horizontal one at mid-width
-    vx = (V[:, 2] - V[:, 1] * h / 2) / V[:, 0]
-    hy = (H[:, 2] - H[:, 0] * w / 2) / H[:, 1]
+    vx, hy = _mid(V, H, w, h)
     li, ri = np.nonzero(vx[:, None] + 0.08 * w < vx[None, :])
     ti, bi = np.nonzero(hy[:, None] + 0.08 * h < hy[None, :])
     if not len(li) or not len(ti):
@@ -286,6 +286,11 @@ def _quads(vert: list, horiz: list, w: int, h: int) -> tuple[np.ndarray, np.ndar
     e2 = np.roll(e, -1, axis=1)
     ok &= np.all(e[:, :, 0] * e2[:, :, 1] - e[:, :, 1] * e2[:, :, 0] > 0, axis=1)
     return q[ok], idx[ok]
+
+
+def _mid(V: np.ndarray, H: np.ndarray, w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """x of each vertical line at mid-height, y of each horizontal one at mid-width."""
+    return (V[:, 2] - V[:, 1] * h / 2) / V[:, 0], (H[:, 2] - H[:, 0] * w / 2) / H[:, 1]
 
 
 def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -310,7 +315,7 @@ def _side_features(
     on: np.ndarray | None = None,
 ) -> np.ndarray:
     """(S, F) per side from ``p0`` to ``p1`` ((S, 2) each): the mean gradient across it,
-    the share of its points on a strong edge across it, the median colour step across it
+    the share of its points on a strong edge across it, the mean colour step across it
     and the share of it on the image's border (where nothing lies outside). With depth
     ``z``, two more: the median relative depth step across it (outside farther is
     positive) and the share of its points where the outside lies 3 cm or more behind; with
@@ -355,8 +360,9 @@ def _features(
     scale_prior: float = 1.0,
     on: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(M, N_FEATURES): per side (left, right, top, bottom) its four side features, their
-    minima and means, the quad's size, shape and place, and the edge density inside it
+    """(M, F): per side (left, right, top, bottom) its side features, their minima and
+    means, the nearest parallel line outside each side, key features against the image's
+    best, the quad's size, shape and place, and the edge density inside it
     against the ring around it. A side is a line cut by two crossing lines: each is
     described once, for every quad that has it."""
     h, w = gray.shape
@@ -392,12 +398,11 @@ def _features(
     bottom = fh[idx[:, 3], idx[:, 0], idx[:, 1]]
     sides = np.stack([left, right, top, bottom], axis=1)  # (M, 4, nf)
 
-    edges = cv2.Canny(gray, 50, 150) > 0
-    integ = cv2.integral(edges.astype(np.uint8)).astype(np.float64)
+    integ = integral(cv2.Canny(gray, 50, 150) > 0)
     x0, y0 = quads[..., 0].min(1), quads[..., 1].min(1)
     x1, y1 = quads[..., 0].max(1), quads[..., 1].max(1)
     area = np.abs(_area(quads)) / (w * h)
-    dens_in = _box_sum(integ, x0, y0, x1, y1, w, h) / np.maximum(_box_area(x0, y0, x1, y1, w, h), 1)
+    dens_in = _box_mean(integ, x0, y0, x1, y1, w, h)
     mx, my = 0.1 * (x1 - x0), 0.1 * (y1 - y0)
     ring = _box_sum(integ, x0 - mx, y0 - my, x1 + mx, y1 + my, w, h) - _box_sum(
         integ, x0, y0, x1, y1, w, h
@@ -409,8 +414,7 @@ def _features(
     side_len = np.hypot(*(np.roll(quads, -1, axis=1) - quads).transpose(2, 0, 1))  # (M, 4)
     # the nearest parallel line just outside each side (a side panel, a plinth, a cornice),
     # in units of the quad's width or height
-    vx = (V[:, 2] - V[:, 1] * h / 2) / V[:, 0]
-    hy = (H[:, 2] - H[:, 0] * w / 2) / H[:, 1]
+    vx, hy = _mid(V, H, w, h)
     qw, qh = np.maximum(x1 - x0, 1.0), np.maximum(y1 - y0, 1.0)
     gap_v = vx[None, :] - vx[:, None]  # (nv, nv): how far line j lies right of line i
     gap_h = hy[None, :] - hy[:, None]
@@ -427,7 +431,14 @@ def _features(
     if z is not None:  # the weakest side's depth step
         extra = [sides[:, :, 4].min(1), sides[:, :, 5].min(1)]
     if prior is not None:  # the best overlap with the depth finder's quads (their boxes)
-        extra.append(_box_iou_max(np.c_[x0, y0, x1, y1], [q * scale_prior for q in prior]))
+        near = np.zeros(len(quads))
+        if len(prior):
+            q = np.asarray(prior, dtype=np.float64) * scale_prior
+            boxes = np.c_[
+                q[:, :, 0].min(1), q[:, :, 1].min(1), q[:, :, 0].max(1), q[:, :, 1].max(1)
+            ]
+            near = box_iou(np.c_[x0, y0, x1, y1], boxes).max(axis=1)
+        extra.append(near)
     if on is not None:  # the side least on the plane inside, and most on it outside
         extra += [sides[:, :, -2].min(1), sides[:, :, -1].max(1)]
     head = np.column_stack(extra) if extra else np.zeros((len(quads), 0))
@@ -440,25 +451,6 @@ def _features(
         side_len[:, 0] / np.maximum(side_len[:, 2], 1e-6),
         side_len[:, 3] / np.maximum(side_len[:, 1], 1e-6),
     ]  # fmt: skip
-
-
-def _box_iou_max(boxes: np.ndarray, quads: Sequence[np.ndarray]) -> np.ndarray:
-    """For each box (x0, y0, x1, y1), its best IoU with the bounding boxes of ``quads``
-    (0 without any)."""
-    best = np.zeros(len(boxes))
-    for q in quads:
-        qx0, qy0 = q[:, 0].min(), q[:, 1].min()
-        qx1, qy1 = q[:, 0].max(), q[:, 1].max()
-        iw = np.clip(np.minimum(boxes[:, 2], qx1) - np.maximum(boxes[:, 0], qx0), 0, None)
-        ih = np.clip(np.minimum(boxes[:, 3], qy1) - np.maximum(boxes[:, 1], qy0), 0, None)
-        inter = iw * ih
-        union = (
-            (boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])
-            + (qx1 - qx0) * (qy1 - qy0)
-            - inter
-        )
-        best = np.maximum(best, inter / np.maximum(union, 1e-9))
-    return best
 
 
 def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -489,7 +481,7 @@ def _clipbox(x0, y0, x1, y1, w, h):
 
 def _box_sum(integ, x0, y0, x1, y1, w, h) -> np.ndarray:
     a, b, c, d = _clipbox(x0, y0, x1, y1, w, h)
-    return integ[d, c] - integ[b, c] - integ[d, a] + integ[b, a]
+    return box_sums(integ, b, d, a, c)
 
 
 def _box_area(x0, y0, x1, y1, w, h) -> np.ndarray:
