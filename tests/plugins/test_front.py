@@ -97,6 +97,21 @@ def test_two_units_with_a_gap_give_two_fronts():
         assert max(quad_iou(q, t) for q in found.quads) > 0.93
 
 
+def test_the_line_quad_takes_the_place_of_the_depth_front_it_overlaps_and_the_rest_keep_order():
+    depth, _ = scene([(-0.6, -0.4, -0.3, 0.9), (-0.25, 0.25, -0.3, 0.9), (0.4, 0.6, -0.3, 0.9)])
+    finder = AutoFront(use_depth=True, pretrained=False, second_share=0.1)
+    alone = finder.find(_sample(depth)).quads
+    assert len(alone) == 3
+    line_quad = alone[1] + 1.0  # what the line scorer chose: near the second depth front
+    finder.scorer_ = {"stands for": np.zeros(1)}  # fitted: find asks the lines
+    finder._lines.find = lambda *a, **k: line_quad  # type: ignore[method-assign]
+    quads = finder.find(_sample(depth)).quads
+    assert len(quads) == 3
+    np.testing.assert_array_equal(quads[0], line_quad)
+    np.testing.assert_array_equal(quads[1], alone[0])
+    np.testing.assert_array_equal(quads[2], alone[2])
+
+
 def test_a_bare_wall_gives_no_front_and_says_why():
     depth, _ = scene([])
     found = AutoFront(use_depth=True, pretrained=False).find(_sample(depth))

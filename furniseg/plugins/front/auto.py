@@ -117,11 +117,11 @@ class AutoFront(FrontFinder):
             quad = self._lines.find(sample.rgb, scorer, sample.depth, (found.quads, plane))
             if quad is None:
                 return found
-            # the line quad stands for the depth quad it overlaps most; the others stay (it
-            # may overlap none: the depth finder took a neighbour or a fragment)
+            # the line quad stands for the depth quad it overlaps most; the others stay, in
+            # their order (it may overlap none: the depth finder took a neighbour or a fragment)
             overlap = [quad_iou(q, quad) for q in found.quads]
-            rest = [found.quads[i] for i in np.argsort(overlap)[::-1][1:]]
-            return Found([quad, *rest])
+            drop = int(np.argmax(overlap)) if overlap else -1
+            return Found([quad, *(q for i, q in enumerate(found.quads) if i != drop)])
         scorer = self._scorer(depth=False)
         quad = self._lines.find(sample.rgb, scorer)
         if quad is None:
