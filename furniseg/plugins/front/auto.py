@@ -29,6 +29,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from furniseg.core.errors import ConfigError
 from furniseg.core.geometry import quad_iou
 from furniseg.core.interfaces import FrontFinder
 from furniseg.core.metric import Intrinsics, refit_plane
@@ -60,7 +61,11 @@ class AutoFront(FrontFinder):
         rgb: dict | None = None,
         lines_with_depth: bool = True,
         pretrained: bool = True,
+        fit: str = "fold",
     ) -> None:
+        if fit not in ("fold", "shipped"):
+            raise ConfigError(f"front.fit: {fit!r}; one of: fold, shipped")
+        self.fit = fit
         self.lines_with_depth = lines_with_depth
         self.pretrained = pretrained
         self.long_side = long_side
@@ -85,8 +90,11 @@ class AutoFront(FrontFinder):
     def fit_samples(self, samples: Sequence[Sample]) -> AutoFront:
         """Learn the line quads' scorer on the training images' fronts: from colour alone
         without depth; with depth (``lines_with_depth``) from the sides' depth steps and
-        the depth finder's quads too. With depth and ``lines_with_depth=false``: nothing."""
-        if not self.use_depth:
+        the depth finder's quads too. With depth and ``lines_with_depth=false``, or with
+        ``fit="shipped"`` (the scorer shipped with furniseg is used instead): nothing."""
+        if self.fit == "shipped":
+            self.scorer_ = None
+        elif not self.use_depth:
             self.scorer_ = self._lines.fit(samples)
         elif self.lines_with_depth:
             self.scorer_ = self._lines.fit(samples, depth=True, prior=self._depth_quads)
@@ -101,10 +109,11 @@ class AutoFront(FrontFinder):
         return found.quads, plane
 
     def _scorer(self, depth: bool) -> dict[str, np.ndarray] | None:
-        """The fitted scorer, else (``pretrained``) the one shipped with furniseg."""
+        """The fitted scorer, else (``pretrained``, or ``fit="shipped"``) the one shipped
+        with furniseg."""
         if self.scorer_ is not None:
             return self.scorer_
-        if not self.pretrained:
+        if not self.pretrained and self.fit != "shipped":
             return None
         return shipped.load(depth)
 
