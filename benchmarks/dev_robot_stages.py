@@ -48,6 +48,19 @@ def without_depth(front: Front) -> Front:
     return replace(front, depth=None)
 
 
+def jittered(front: Front, scale: float, seed: int) -> Front:
+    """The front with its true boxes' sides moved by Laplace draws of ``scale`` times the
+    box's width or height (clipped to 0.2): boxes like the selection's, the handles kept."""
+    from dataclasses import replace
+
+    b = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
+    size = np.c_[b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]][:, [0, 1, 0, 1]]
+    move = np.clip(np.random.default_rng(seed).laplace(0.0, scale, b.shape), -0.2, 0.2)
+    out = b + move * size
+    out[:, 2:] = np.maximum(out[:, 2:], out[:, :2] + 2.0)
+    return replace(front, gt_boxes=out)
+
+
 def match_handles(pred: np.ndarray, true: np.ndarray, thr: float = 0.5) -> tuple[int, int]:
     """(true positives, centre hits) of one element: greedy one-to-one IoU > thr matching,
     and the true handles whose box holds some predicted handle's centre."""
@@ -134,6 +147,13 @@ def main() -> None:
         default="",
         help="extra handle parameters as a Python dict literal, e.g. \"{'thresholds': [0.25, 0.5]}\"",
     )
+    ap.add_argument(
+        "--test-jitter",
+        type=float,
+        default=0.0,
+        help="move the test boxes' sides by a Laplace draw of this scale times the box's size "
+        "(0.032: as far as the main job's selected boxes lie from the true ones, median 2 %%)",
+    )
     ap.add_argument("--verbose", action="store_true")
     args = ap.parse_args()
     use_depth = args.depth == "on"
@@ -155,6 +175,8 @@ def main() -> None:
     detected = [handles.detect(f, f.gt_boxes, f.gt_labels) for f in train]
     artic.fit_detected(train, detected)
     print(f"fit in {time.perf_counter() - t0:.1f}s ({handles.n_train_} handle candidates)")
+    if args.test_jitter > 0:
+        test = [jittered(f, args.test_jitter, k) for k, f in enumerate(test)]
     res = evaluate(handles, artic, test, args.verbose)
     print(
         f"depth {args.depth}  train seed {args.seed} n {args.n_train}  test seed "

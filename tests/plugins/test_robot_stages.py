@@ -183,3 +183,24 @@ def test_config_builds(kind: str) -> None:
     plugin = registry.build(cfg, use_depth=False)
     assert plugin.use_depth is False
     assert type(plugin) is (LearnedHandles if kind == "handles" else LearnedArticulation)
+
+
+def _moved(f: Front, seed: int, scale: float = 0.032) -> Front:
+    """The front with its boxes' sides moved as far as the selection's boxes lie from the
+    true ones (median about 2 % of the box's size); the true handles stay."""
+    b = np.asarray(f.gt_boxes, dtype=np.float64)
+    size = np.c_[b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]][:, [0, 1, 0, 1]]
+    move = np.clip(np.random.default_rng(seed).laplace(0.0, scale, b.shape), -0.2, 0.2)
+    return replace(f, gt_boxes=b + move * size)
+
+
+def test_views_with_moved_boxes_are_learned_from(fronts) -> None:
+    """``jitter_views``: each training front is seen again with its boxes moved, and those
+    views' candidates are learned from too (about twice the rows of the plain fit)."""
+    train = fronts[:N_TRAIN]
+    plain = LearnedHandles(use_depth=True, jitter_views=0, **SMALL).fit(train)
+    twice = LearnedHandles(use_depth=True, jitter_views=1, **SMALL).fit(train)
+    assert 1.6 * plain.n_train_ < twice.n_train_ < 2.4 * plain.n_train_
+    moved = [_moved(f, k) for k, f in enumerate(fronts[N_TRAIN:])]
+    recall, hits = _recall_and_hits(twice, moved)
+    assert recall >= 0.4 and hits >= 0.6, (recall, hits)

@@ -25,4 +25,7 @@ max_iter: 300                  # boosted trees of the classifier
 learning_rate: 0.08            # of the classifier and the regressors
 max_leaf_nodes: 31             # per tree
 min_samples_leaf: 20           # training rows per leaf
+jitter_views: 1                # training: this many more views of each front with its boxes moved (the selected
+                               # boxes a test front gives are a few per cent off the true ones) ...
+jitter: 0.06                   # ... each side by up to this share of the box's width or height
 seed: 0                        # random state of the boosting

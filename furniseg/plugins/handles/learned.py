@@ -92,8 +92,12 @@ class LearnedHandles(HandleDetector):
         learning_rate: float = 0.08,
         max_leaf_nodes: int = 31,
         min_samples_leaf: int = 20,
+        jitter_views: int = 1,
+        jitter: float = 0.06,
         seed: int = 0,
     ) -> None:
+        self.jitter_views = jitter_views
+        self.jitter = jitter
         self.use_depth = use_depth
         self.kernels = kernels
         self.thresholds = thresholds
@@ -381,11 +385,22 @@ class LearnedHandles(HandleDetector):
 
     def fit(self, fronts: Sequence[Front]) -> LearnedHandles:
         rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        rng = np.random.default_rng(self.seed)
+        views = []
         for fi, front in enumerate(fronts):
             keep = [j for j in range(len(front.gt_boxes)) if _true_handles(front, j) is not None]
             if not keep:
                 continue
             boxes = np.asarray(front.gt_boxes, dtype=np.float64)[keep]
+            views.append((fi, front, keep, boxes))
+            # the selected boxes a test front gives are a few per cent off the true ones:
+            # views of the front with its boxes moved so, the handles the same
+            for _ in range(self.jitter_views):
+                size = np.c_[boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]][:, [0, 1, 0, 1]]
+                moved = boxes + rng.uniform(-self.jitter, self.jitter, boxes.shape) * size
+                moved[:, 2:] = np.maximum(moved[:, 2:], moved[:, :2] + 2.0)
+                views.append((fi, front, keep, moved))
+        for fi, front, keep, boxes in views:
             labels = np.asarray(front.gt_labels)[keep]
             cb, own, feats = self._candidates(front, boxes, labels)
             if len(cb) == 0:
@@ -409,7 +424,9 @@ class LearnedHandles(HandleDetector):
         cb = np.concatenate([r[1] for r in rows])
         x = np.concatenate([r[2] for r in rows])
         match = np.concatenate([r[3] for r in rows])
-        fold = np.concatenate([np.full(len(r[1]), k % 2) for k, r in enumerate(rows)])
+        # halves of the fronts (all views of a front in one half)
+        rank = {f: k for k, f in enumerate(dict.fromkeys(r[0] for r in rows))}
+        fold = np.concatenate([np.full(len(r[1]), rank[r[0]] % 2) for r in rows])
         has = ~np.isnan(match[:, 0])
         size = np.column_stack([cb[:, 2] - cb[:, 0], cb[:, 3] - cb[:, 1]] * 2)[:, [0, 1, 0, 1]]
         target = np.where(has[:, None], (np.nan_to_num(match) - cb) / size, 0.0)
