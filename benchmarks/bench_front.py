@@ -1,6 +1,6 @@
 """Finding the front: ``front=auto`` against the built-in set's true front quads.
 
-    python benchmarks/bench_front.py [--n 40] [--seed 1] [--n-train 120] [--depth on off]
+    python benchmarks/bench_front.py [--n 120] [--seed 1] [--n-train 120] [--depth on off]
                                      [--end-to-end] [--out DIR] [-- overrides]
 
 For head-on views (``data.angled=0``) and views at an angle (``angled=1``: yaw and pitch up
@@ -76,7 +76,7 @@ def _auto_config(overrides: list[str]) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--n", type=int, default=120)  # sets of 40 differ by up to 0.1
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n-train", type=int, default=120)
     ap.add_argument("--depth", nargs="+", default=["on", "off"], choices=["on", "off"])
