@@ -13,13 +13,16 @@ on the training fold.
 
 ``--end-to-end`` also runs the real main job on each view (4-fold) with ``front=given`` and
 ``front=auto`` and prints structure F1 of both and the drop (the issue's target: at most
-0.02 with depth, 0.04 without); each run has its own folder under ``--out``. The overrides
+0.02 with depth, 0.04 without); each run has its own folder under ``--out``. Then, per
+view, the images binned by the IoU of the front found: both runs' F1 in each bin and the
+true elements ``auto`` loses there (a wrong front, or one a few pixels off). The overrides
 go to those runs; the ``front.`` ones (``front.rgb.lines=16``) to the finder's table too.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -33,6 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from lib_runs import run_furniseg  # noqa: E402
 
 from furniseg.app.config import compose  # noqa: E402
+from furniseg.app.experiment import load_samples  # noqa: E402
+from furniseg.core import evaluation as ev  # noqa: E402
 from furniseg.core.geometry import quad_iou, whole_image_quad  # noqa: E402
 from furniseg.core.registry import FRONT  # noqa: E402
 from furniseg.data.generator import generate_sample  # noqa: E402
@@ -69,6 +74,46 @@ def finder_figures(
     }
 
 
+BINS = (0.0, 0.8, 0.9, 0.95, 1.01)
+LABELS = {"door": 0, "drawer": 1, "shelf": 2}
+
+
+def by_front_iou(given: Path, auto: Path, overrides: list[str]) -> list[str]:
+    """Table rows: the test images binned by the IoU of the front ``auto`` found, with
+    structure F1 of both runs over each bin's images and the true elements ``auto`` loses."""
+    cfg = compose([*overrides, f"data.cache_dir={given / 'runs' / 'datasets'}"])
+    truth = {s.id: s for s in load_samples(cfg["data"], "data")}
+    runs = []
+    for folder in (given, auto):
+        (path,) = (folder / "runs" / "outputs").glob("*/predictions.jsonl")
+        runs.append({r["image_id"]: r for r in map(json.loads, path.open())})
+    rows = []  # (front iou, tp/pred/true of given, of auto)
+    for sid, rec in runs[1].items():
+        s = truth[sid]
+        counts = []
+        for run in runs:
+            res = run[sid]["results"]
+            boxes = np.array([[x, y, x + w, y + h] for x, y, w, h in (e["bbox"] for e in res)])
+            labels = np.array([LABELS[e["label"]] for e in res], dtype=np.int64)
+            c = ev.evaluate_image(boxes.reshape(-1, 4), labels, s.boxes, s.labels)
+            counts += [c.tp, c.n_pred, c.n_gt]
+        whole = whole_image_quad(s.width, s.height)
+        quads = [whole if q is None else np.asarray(q) for q in rec.get("front_quads") or [None]]
+        rows.append((max(quad_iou(q, s.front_quad) for q in quads), *counts))
+    a = np.array(rows, dtype=np.float64)
+    out = []
+    for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
+        m = (a[:, 0] >= lo) & (a[:, 0] < hi)
+        if not m.any():
+            continue
+        f1 = [2 * a[m, k].sum() / max(a[m, k + 1].sum() + a[m, k + 2].sum(), 1) for k in (1, 4)]
+        lost = int(a[m, 1].sum() - a[m, 4].sum())
+        out.append(
+            f"| [{lo:.2f}, {min(hi, 1):.2f}) | {m.sum()} | {f1[0]:.3f} | {f1[1]:.3f} | {lost} |"
+        )
+    return out
+
+
 def _auto_config(overrides: list[str]) -> dict:
     """``front=auto`` as the config composes it, with the overrides of ``front.`` keys."""
     return compose(["front=auto", *(o for o in overrides if o.startswith("front."))])["front"]
@@ -100,6 +145,7 @@ def main() -> None:
     if not args.end_to_end:
         return
     work = Path(args.out or tempfile.mkdtemp(prefix="furniseg-front-")).resolve()
+    bins: dict[tuple[str, str], list[str]] = {}
     print("\n| view | depth | F1 given | F1 auto | drop | front/iou |")
     print("|---|---|---|---|---|---|")
     for view, angled in VIEWS.items():
@@ -117,6 +163,16 @@ def main() -> None:
             print(
                 f"| {view} | {depth} | {g:.3f} | {a:.3f} | {g - a:+.3f} | {iou:.3f} |", flush=True
             )
+            bins[(view, depth)] = by_front_iou(
+                work / f"{view}_{depth}_given",
+                work / f"{view}_{depth}_auto",
+                [f"data.angled={angled}", *args.overrides],
+            )
+    for (view, depth), rows in bins.items():
+        print(f"\n{view}, depth {depth}: images by the found front's IoU")
+        print("| front/iou | images | F1 given | F1 auto | true elements lost |")
+        print("|---|---|---|---|---|")
+        print("\n".join(rows))
 
 
 if __name__ == "__main__":
