@@ -234,17 +234,18 @@ def test_the_shipped_scorer_finds_generated_fronts_for_an_unfitted_finder(use_de
     assert np.median(ious) > 0.8, ious
 
 
-def test_fit_shipped_learns_nothing_and_finds_with_the_shipped_scorer():
+def test_scorer_from_shipped_learns_nothing_and_finds_with_the_shipped_scorer():
     from furniseg.core.errors import ConfigError
     from furniseg.plugins.front import shipped
 
     train = [photo(i) for i in range(4)]
     test = photo(200)
-    finder = AutoFront(use_depth=False, fit="shipped", pretrained=False).fit_samples(train)
+    finder = AutoFront(use_depth=False, scorer_from="shipped", pretrained=False).fit_samples(train)
     assert finder.scorer_ is None  # nothing fitted: the shipped scorer is the scorer
     found = finder.find(test)
     want = finder._lines.find(test.rgb, shipped.load(False))
     assert len(found.quads) == 1 and found.note == ""
     np.testing.assert_array_equal(found.quads[0], want)
-    with pytest.raises(ConfigError, match="front.fit"):
-        AutoFront(fit="folds")
+    assert callable(finder.fit)  # the plugin's fit method is not shadowed by the option
+    with pytest.raises(ConfigError, match="front.scorer_from"):
+        AutoFront(scorer_from="folds")

@@ -19,7 +19,7 @@ close_m: 0.1            # gaps, handles and seams narrower than this are closed 
 seed: 0                 # RANSAC's random draws
 lines_with_depth: true  # with depth, the line quads' scorer (below) also picks among the image's lines
 pretrained: true        # a model trained without front=auto uses the scorer shipped with furniseg
-fit: fold               # the line quads' scorer: learned on the training fronts (fold), or the one shipped
+scorer_from: fold       # the line quads' scorer: learned on the training fronts (fold), or the one shipped
                         # with furniseg (shipped: 300 generated views, no fitting)
 rgb:                    # line quads ranked by a scorer learned on the training fronts (docs/front.md)
   work_side: 320        # lines are found on the image scaled to this longer side (px)

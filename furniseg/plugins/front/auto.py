@@ -61,11 +61,11 @@ class AutoFront(FrontFinder):
         rgb: dict | None = None,
         lines_with_depth: bool = True,
         pretrained: bool = True,
-        fit: str = "fold",
+        scorer_from: str = "fold",
     ) -> None:
-        if fit not in ("fold", "shipped"):
-            raise ConfigError(f"front.fit: {fit!r}; one of: fold, shipped")
-        self.fit = fit
+        if scorer_from not in ("fold", "shipped"):
+            raise ConfigError(f"front.scorer_from: {scorer_from!r}; one of: fold, shipped")
+        self.scorer_from = scorer_from
         self.lines_with_depth = lines_with_depth
         self.pretrained = pretrained
         self.long_side = long_side
@@ -91,8 +91,8 @@ class AutoFront(FrontFinder):
         """Learn the line quads' scorer on the training images' fronts: from colour alone
         without depth; with depth (``lines_with_depth``) from the sides' depth steps and
         the depth finder's quads too. With depth and ``lines_with_depth=false``, or with
-        ``fit="shipped"`` (the scorer shipped with furniseg is used instead): nothing."""
-        if self.fit == "shipped":
+        ``scorer_from="shipped"`` (the scorer shipped with furniseg is used instead): nothing."""
+        if self.scorer_from == "shipped":
             self.scorer_ = None
         elif not self.use_depth:
             self.scorer_ = self._lines.fit(samples)
@@ -109,11 +109,11 @@ class AutoFront(FrontFinder):
         return found.quads, plane
 
     def _scorer(self, depth: bool) -> dict[str, np.ndarray] | None:
-        """The fitted scorer, else (``pretrained``, or ``fit="shipped"``) the one shipped
-        with furniseg."""
+        """The fitted scorer, else (``pretrained``, or ``scorer_from="shipped"``) the one
+        shipped with furniseg."""
         if self.scorer_ is not None:
             return self.scorer_
-        if not self.pretrained and self.fit != "shipped":
+        if not self.pretrained and self.scorer_from != "shipped":
             return None
         return shipped.load(depth)
 
