@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from furniseg.core.geometry import rectify
+from furniseg.core.geometry import moved_boxes, rectify
 from furniseg.core.registry import ARTICULATION, HANDLES
 from furniseg.core.types import Front
 from furniseg.data.generator import generate_sample
@@ -53,12 +53,9 @@ def jittered(front: Front, scale: float, seed: int) -> Front:
     box's width or height (clipped to 0.2): boxes like the selection's, the handles kept."""
     from dataclasses import replace
 
-    b = np.asarray(front.gt_boxes, dtype=np.float64).reshape(-1, 4)
-    size = np.c_[b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]][:, [0, 1, 0, 1]]
-    move = np.clip(np.random.default_rng(seed).laplace(0.0, scale, b.shape), -0.2, 0.2)
-    out = b + move * size
-    out[:, 2:] = np.maximum(out[:, 2:], out[:, :2] + 2.0)
-    return replace(front, gt_boxes=out)
+    shape = np.asarray(front.gt_boxes).reshape(-1, 4).shape
+    move = np.clip(np.random.default_rng(seed).laplace(0.0, scale, shape), -0.2, 0.2)
+    return replace(front, gt_boxes=moved_boxes(front.gt_boxes, move))
 
 
 def match_handles(pred: np.ndarray, true: np.ndarray, thr: float = 0.5) -> tuple[int, int]:

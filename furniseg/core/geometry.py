@@ -40,6 +40,16 @@ def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return iou
 
 
+def moved_boxes(boxes: np.ndarray, frac: np.ndarray) -> np.ndarray:
+    """(N, 4) boxes with each side (x0, y0, x1, y1) moved by ``frac`` ((N, 4)) times the
+    box's width or height; each stays at least 2 px wide and high."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    size = np.c_[b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]][:, [0, 1, 0, 1]]
+    out = b + np.asarray(frac, dtype=np.float64).reshape(-1, 4) * size
+    out[:, 2:] = np.maximum(out[:, 2:], out[:, :2] + 2.0)
+    return out
+
+
 def xywh_to_xyxy(b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=np.float64).reshape(-1, 4)
     return np.stack([b[:, 0], b[:, 1], b[:, 0] + b[:, 2], b[:, 1] + b[:, 3]], axis=1)

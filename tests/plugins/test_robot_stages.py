@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from furniseg.core.geometry import box_iou, rectify
+from furniseg.core.geometry import box_iou, moved_boxes, rectify
 from furniseg.core.registry import ARTICULATION, HANDLES
 from furniseg.core.types import HINGES, Front
 from furniseg.data.generator import generate_sample
@@ -188,10 +188,8 @@ def test_config_builds(kind: str) -> None:
 def _moved(f: Front, seed: int, scale: float = 0.032) -> Front:
     """The front with its boxes' sides moved as far as the selection's boxes lie from the
     true ones (median about 2 % of the box's size); the true handles stay."""
-    b = np.asarray(f.gt_boxes, dtype=np.float64)
-    size = np.c_[b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]][:, [0, 1, 0, 1]]
-    move = np.clip(np.random.default_rng(seed).laplace(0.0, scale, b.shape), -0.2, 0.2)
-    return replace(f, gt_boxes=b + move * size)
+    move = np.clip(np.random.default_rng(seed).laplace(0.0, scale, f.gt_boxes.shape), -0.2, 0.2)
+    return replace(f, gt_boxes=moved_boxes(f.gt_boxes, move))
 
 
 def test_views_with_moved_boxes_are_learned_from(fronts) -> None:

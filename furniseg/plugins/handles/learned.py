@@ -42,7 +42,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from furniseg.core.geometry import box_iou
+from furniseg.core.geometry import box_iou, moved_boxes
 from furniseg.core.interfaces import HandleDetector
 from furniseg.core.registry import HANDLES
 from furniseg.core.types import Front
@@ -396,10 +396,8 @@ class LearnedHandles(HandleDetector):
             # the selected boxes a test front gives are a few per cent off the true ones:
             # views of the front with its boxes moved so, the handles the same
             for _ in range(self.jitter_views):
-                size = np.c_[boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1]][:, [0, 1, 0, 1]]
-                moved = boxes + rng.uniform(-self.jitter, self.jitter, boxes.shape) * size
-                moved[:, 2:] = np.maximum(moved[:, 2:], moved[:, :2] + 2.0)
-                views.append((fi, front, keep, moved))
+                move = rng.uniform(-self.jitter, self.jitter, boxes.shape)
+                views.append((fi, front, keep, moved_boxes(boxes, move)))
         for fi, front, keep, boxes in views:
             labels = np.asarray(front.gt_labels)[keep]
             cb, own, feats = self._candidates(front, boxes, labels)
