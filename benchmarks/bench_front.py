@@ -38,8 +38,9 @@ from lib_runs import run_furniseg  # noqa: E402
 from furniseg.app.config import compose  # noqa: E402
 from furniseg.app.experiment import load_samples  # noqa: E402
 from furniseg.core import evaluation as ev  # noqa: E402
-from furniseg.core.geometry import quad_iou, whole_image_quad  # noqa: E402
+from furniseg.core.geometry import quad_iou, whole_image_quad, xywh_to_xyxy  # noqa: E402
 from furniseg.core.registry import FRONT  # noqa: E402
+from furniseg.core.types import LABELS  # noqa: E402
 from furniseg.data.generator import generate_sample  # noqa: E402
 from furniseg.data.params import GeneratorParams  # noqa: E402
 
@@ -75,7 +76,6 @@ def finder_figures(
 
 
 BINS = (0.0, 0.8, 0.9, 0.95, 1.01)
-LABELS = {"door": 0, "drawer": 1, "shelf": 2}
 
 
 def by_front_iou(given: Path, auto: Path, overrides: list[str]) -> list[str]:
@@ -93,9 +93,9 @@ def by_front_iou(given: Path, auto: Path, overrides: list[str]) -> list[str]:
         counts = []
         for run in runs:
             res = run[sid]["results"]
-            boxes = np.array([[x, y, x + w, y + h] for x, y, w, h in (e["bbox"] for e in res)])
-            labels = np.array([LABELS[e["label"]] for e in res], dtype=np.int64)
-            c = ev.evaluate_image(boxes.reshape(-1, 4), labels, s.boxes, s.labels)
+            boxes = xywh_to_xyxy([e["bbox"] for e in res])
+            labels = np.array([LABELS.index(e["label"]) for e in res], dtype=np.int64)
+            c = ev.evaluate_image(boxes, labels, s.boxes, s.labels)
             counts += [c.tp, c.n_pred, c.n_gt]
         whole = whole_image_quad(s.width, s.height)
         quads = [whole if q is None else np.asarray(q) for q in rec.get("front_quads") or [None]]
