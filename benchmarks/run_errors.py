@@ -11,7 +11,8 @@ is found from the run's ``config.json`` (``data=synthetic``: its cache folder un
 ``data.root``; ``protocol=transfer``: ``test_data.root``) unless ``--root`` names it.
 
 Boxes are compared in the image frame (the predictions' ``bbox`` against the annotations'),
-one-to-one at IoU > 0.65 as the evaluation matches them. For fronts seen head-on this is the
+one-to-one at IoU > 0.65 as the evaluation matches them; for the found ones it prints how far
+their sides lie from the true ones (what the handle stage is handed). For fronts seen head-on this is the
 evaluation's own result (the front frame is the image frame scaled), so the printed recall
 equals the run's ``structure/recall`` — printed beside it as a check; in perspective the two
 may differ a little. Error kinds as in ``bench_pipeline.py --errors`` (``error_kinds``): a
@@ -48,6 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_pipeline import error_kinds  # noqa: E402
 
 from furniseg.core.errors import InputError  # noqa: E402
+from furniseg.core.evaluation import match  # noqa: E402
 from furniseg.core.geometry import xywh_to_xyxy  # noqa: E402
 from furniseg.data.coco import read_depth  # noqa: E402
 
@@ -115,6 +117,7 @@ def analyse(run: Path, root: Path, fold: int | None = None, seams: bool = False)
     fn_label: dict[tuple[str, str], int] = defaultdict(int)
     rows: list[dict[str, Any]] = []
     depth: dict[str, list[float]] = {"merged": [], "separated": []}
+    offsets: list[np.ndarray] = []
     n_pred = n_images = 0
     for line in (run / "predictions.jsonl").read_text().splitlines():
         rec = json.loads(line)
@@ -129,6 +132,9 @@ def analyse(run: Path, root: Path, fold: int | None = None, seams: bool = False)
         gt = xywh_to_xyxy([b for b, _ in truth[im["id"]]])
         labels = [names[c] for _, c in truth[im["id"]]]
         fp, fn, which, missed = error_kinds(boxes, gt)
+        pi, gi = match(boxes, gt)  # found elements: how far their sides lie from the truth
+        size = np.c_[gt[gi, 2] - gt[gi, 0], gt[gi, 3] - gt[gi, 1]][:, [0, 1, 0, 1]]
+        offsets.append((boxes[pi] - gt[gi]) / np.maximum(size, 1e-9))
         for k, v in fp.items():
             fp_all[k] += v
         for k, v in fn.items():
@@ -154,6 +160,7 @@ def analyse(run: Path, root: Path, fold: int | None = None, seams: bool = False)
     res = {
         "fp": dict(fp_all), "fn": dict(fn_all), "fn_label": dict(fn_label), "rows": rows,
         "n_pred": n_pred, "n_images": n_images, "run_recall": run_recall,
+        "offsets": np.concatenate(offsets) if offsets else np.zeros((0, 4)),
     }  # fmt: skip
     if seams:
         res["seams"] = depth
@@ -299,6 +306,11 @@ def report(res: dict[str, Any]) -> None:
         if per:
             print(f"  {kind}: " + ", ".join(f"{lab} {v}" for lab, v in sorted(per.items())))
     print(f"false positives {fp_total}: " + ", ".join(f"{k} {v}" for k, v in res["fp"].items()))
+    off = np.abs(res["offsets"])
+    if len(off):
+        q = " / ".join(f"{v:.3f}" for v in np.percentile(off, [50, 75, 90]))
+        print(f"found elements' sides off the true ones (share of the box's width or height), "
+              f"p50/75/90: {q} ({len(off)} elements)")  # fmt: skip
     print("recall by label: " + grouped(rows, hits, "label"))
     side = np.array([r["side"] for r in rows])
     area = np.array([r["area"] for r in rows])

@@ -75,6 +75,17 @@ def test_counts_by_kind_label_and_size(tmp_path: Path) -> None:
     assert one["n_images"] == 1 and one["fn"]["uncovered"] == 1 and one["fn"]["merged"] == 0
 
 
+def test_found_elements_sides_are_measured_against_the_truth(tmp_path: Path) -> None:
+    run, root = write_run(tmp_path)
+    preds = [json.loads(x) for x in (run / "predictions.jsonl").read_text().splitlines()]
+    preds[0]["results"][1]["bbox"] = xywh(110, 0, 200, 95)  # the door: left +10 %, bottom -5 %
+    (run / "predictions.jsonl").write_text("\n".join(json.dumps(p) for p in preds) + "\n")
+    off = analyse(run, root)["offsets"]
+    assert off.shape == (2, 4)  # the door of image 1 and the door of image 2
+    np.testing.assert_allclose(off[0], [0.1, 0.0, 0.0, -0.05])
+    np.testing.assert_allclose(off[1], 0.0)
+
+
 def test_cli_prints_the_report_and_refuses_a_wrong_folder(tmp_path: Path) -> None:
     run, _ = write_run(tmp_path)
     script = str(BENCH / "run_errors.py")
