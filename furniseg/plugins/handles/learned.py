@@ -47,6 +47,7 @@ from furniseg.core.interfaces import HandleDetector
 from furniseg.core.registry import HANDLES
 from furniseg.core.types import Front
 from furniseg.ops.boxes import box_sums
+from furniseg.ops.images import threshold_components
 from furniseg.ops.trees import fit_boosting, flatten_boosting, raw_predict
 
 _EMPTY = np.zeros((0, 4), dtype=np.float64)
@@ -144,8 +145,8 @@ class LearnedHandles(HandleDetector):
             for e in active:
                 x0, y0, x1, y1 = inner[e]
                 crop = lab[y0:y1, x0:x1]
-                med = np.median(crop[::3, ::3].reshape(-1, 3), axis=0)
-                dist[y0:y1, x0:x1] = np.sqrt(((crop - med) ** 2).sum(axis=2))
+                diff = crop - np.median(crop[::3, ::3].reshape(-1, 3), axis=0)
+                dist[y0:y1, x0:x1] = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
             k = cv2.getStructuringElement(
                 cv2.MORPH_RECT, (_odd(max(self.kernels) * long_side),) * 2
             )
@@ -162,13 +163,15 @@ class LearnedHandles(HandleDetector):
                 floors.append(6.0)
         if self.use_depth and front.depth is not None:
             d = np.asarray(front.depth, dtype=np.float32)
-            valid = (d > 0).astype(np.float32)
-            num = cv2.boxFilter(d * valid, -1, (7, 7), normalize=False)
-            den = cv2.boxFilter(valid, -1, (7, 7), normalize=False)
-            fill = float(np.median(d[::4, ::4][d[::4, ::4] > 0])) if (d > 0).any() else 1.0
-            filled = np.where(
-                valid > 0, d, np.where(den > 0, num / np.maximum(den, 1e-6), fill)
-            ).astype(np.float32)
+            filled = d
+            if not (d > 0).all():
+                valid = (d > 0).astype(np.float32)
+                num = cv2.boxFilter(d * valid, -1, (7, 7), normalize=False)
+                den = cv2.boxFilter(valid, -1, (7, 7), normalize=False)
+                fill = float(np.median(d[::4, ::4][d[::4, ::4] > 0])) if (d > 0).any() else 1.0
+                filled = np.where(
+                    valid > 0, d, np.where(den > 0, num / np.maximum(den, 1e-6), fill)
+                ).astype(np.float32)
             smooth = cv2.GaussianBlur(cv2.medianBlur(filled, 5), (0, 0), 1.0)
             k = cv2.getStructuringElement(
                 cv2.MORPH_RECT, (_odd(max(self.kernels) * long_side),) * 2
@@ -211,8 +214,10 @@ class LearnedHandles(HandleDetector):
         for e in active:
             x0, y0, x1, y1 = inner[e]
             owner_img[y0:y1, x0:x1] = e
+        fracs = np.asarray(self.thresholds, dtype=np.float64)
         found: list[np.ndarray] = []
         for m, (mp, floor) in enumerate(zip(maps, floors, strict=True)):
+            # each element's pixels are cut at fractions of the element's peak
             top_img = np.full((h, w), np.inf, dtype=np.float32)
             for e in active:
                 x0, y0, x1, y1 = inner[e]
@@ -220,42 +225,33 @@ class LearnedHandles(HandleDetector):
                 tops[e, m] = top
                 if top > floor:
                     top_img[y0:y1, x0:x1] = top
-            for t, frac in enumerate(self.thresholds):
-                binary = (mp >= np.maximum(frac * top_img, floor)).astype(np.uint8)
-                n, _, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
-                st = stats[1:].astype(np.int64)
-                st = st[st[:, 4] >= self.min_area_px]
-                if len(st) == 0:
-                    continue
-                cxs = np.clip(st[:, 0] + st[:, 2] // 2, 0, w - 1)
-                cys = np.clip(st[:, 1] + st[:, 3] // 2, 0, h - 1)
-                own = owner_img[cys, cxs]
-                keep = own >= 0
-                st, own = st[keep], own[keep]
-                if len(st) == 0:
-                    continue
-                order = np.lexsort((-st[:, 4], own))
-                st, own = st[order], own[order]
-                first = np.r_[0, np.flatnonzero(np.diff(own)) + 1]
-                rank = np.arange(len(own)) - np.repeat(first, np.diff(np.r_[first, len(own)]))
-                sel = rank < self.max_components
-                st, own, rank = st[sel], own[sel], rank[sel]
-                fill = st[:, 4] / (st[:, 2] * st[:, 3])
-                found.append(
-                    np.column_stack(
-                        [
-                            own,
-                            st[:, 0],
-                            st[:, 1],
-                            st[:, 0] + st[:, 2],
-                            st[:, 1] + st[:, 3],
-                            np.full(len(st), m),
-                            np.full(len(st), t),
-                            fill,
-                            rank,
-                        ]
-                    )
+            img = np.ascontiguousarray(mp, dtype=np.float32)
+            st = threshold_components(img, top_img, float(floor), fracs, self.min_area_px)
+            if len(st) == 0:
+                continue
+            # a component belongs to the element that holds its centre
+            cx = np.clip(st[:, 1] + (st[:, 3] - st[:, 1]) // 2, 0, w - 1)
+            cy = np.clip(st[:, 2] + (st[:, 4] - st[:, 2]) // 2, 0, h - 1)
+            own = owner_img[cy, cx].astype(np.int64)
+            keep = own >= 0
+            st, own = st[keep], own[keep]
+            if len(st) == 0:
+                continue
+            # each element's largest components per threshold (ties: the first in raster
+            # order)
+            order = np.lexsort((st[:, 6], -st[:, 5], own, st[:, 0]))
+            st, own = st[order], own[order]
+            group = st[:, 0] * len(boxes) + own
+            first = np.r_[0, np.flatnonzero(np.diff(group)) + 1]
+            rank = np.arange(len(st)) - np.repeat(first, np.diff(np.r_[first, len(st)]))
+            sel = rank < self.max_components
+            st, own, rank = st[sel], own[sel], rank[sel]
+            bw, bh = st[:, 3] - st[:, 1], st[:, 4] - st[:, 2]
+            found.append(
+                np.column_stack(
+                    [own, st[:, 1:5], np.full(len(st), m), st[:, 0], st[:, 5] / (bw * bh), rank]
                 )
+            )
         if not found:
             return _EMPTY.copy(), np.zeros(0, dtype=np.int64), np.zeros((0, 0))
         allc = np.concatenate(found)
@@ -313,36 +309,39 @@ class LearnedHandles(HandleDetector):
             np.bincount(own, minlength=len(boxes))[own].astype(np.float64),
         ]
         cols += [src[:, i] for i in range(src.shape[1])]
+        integrals = []
         for m, img in enumerate(maps):
             ii = cv2.integral(img, sdepth=cv2.CV_64F)
+            integrals.append(ii)
             s_in = box_sums(ii, iy0, iy1, ix0, ix1)
             s_out = box_sums(ii, oy0, oy1, ox0, ox1) - s_in
             m_in, m_out = s_in / a_in, s_out / a_out
             cols += [m_in, m_in - m_out, m_in / np.maximum(tops[own, m], 1e-6)]
-        ii, ii2 = cv2.integral2(front.gray, sdepth=cv2.CV_64F, sqdepth=cv2.CV_64F)
-        g_in = box_sums(ii, iy0, iy1, ix0, ix1) / a_in
-        g_out = (box_sums(ii, oy0, oy1, ox0, ox1) - g_in * a_in) / a_out
+        ii_g, ii2 = cv2.integral2(front.gray, sdepth=cv2.CV_64F, sqdepth=cv2.CV_64F)
+        g_in = box_sums(ii_g, iy0, iy1, ix0, ix1) / a_in
+        g_out = (box_sums(ii_g, oy0, oy1, ox0, ox1) - g_in * a_in) / a_out
         var = box_sums(ii2, iy0, iy1, ix0, ix1) / a_in - g_in**2
         cols += [g_in, g_in - g_out, np.sqrt(np.clip(var, 0, None))]
         # the one-pixel strips just inside and just outside each side, relative to the
         # candidate's contrast with its surround: how sharp each side is (box refinement)
-        sides = (
+        sides = []
+        for r0, r1, c0, c1, q0, q1, d0, d1 in (
             (iy0, iy1, ix0, ix0 + 1, iy0, iy1, ix0 - 1, ix0),
             (iy0, iy1, ix1 - 1, ix1, iy0, iy1, ix1, ix1 + 1),
             (iy0, iy0 + 1, ix0, ix1, iy0 - 1, iy0, ix0, ix1),
             (iy1 - 1, iy1, ix0, ix1, iy1, iy1 + 1, ix0, ix1),
-        )
-        for img in (front.gray, maps[0], maps[1]):
-            ii = cv2.integral(img, sdepth=cv2.CV_64F)
+        ):
+            r0, r1, q0, q1 = (np.clip(v, 0, h) for v in (r0, r1, q0, q1))
+            c0, c1, d0, d1 = (np.clip(v, 0, w) for v in (c0, c1, d0, d1))
+            a1 = np.maximum((r1 - r0) * (c1 - c0), 1)
+            a2 = np.maximum((q1 - q0) * (d1 - d0), 1)
+            sides.append((r0, r1, c0, c1, a1, q0, q1, d0, d1, a2))
+        for ii in (ii_g, integrals[0], integrals[1]):
             c_in = box_sums(ii, iy0, iy1, ix0, ix1) / a_in
             c_out = (box_sums(ii, oy0, oy1, ox0, ox1) - c_in * a_in) / a_out
             span = c_in - c_out
             span = np.where(np.abs(span) < 1e-3, 1e-3, span)
-            for r0, r1, c0, c1, q0, q1, d0, d1 in sides:
-                r0, r1, q0, q1 = (np.clip(v, 0, h) for v in (r0, r1, q0, q1))
-                c0, c1, d0, d1 = (np.clip(v, 0, w) for v in (c0, c1, d0, d1))
-                a1 = np.maximum((r1 - r0) * (c1 - c0), 1)
-                a2 = np.maximum((q1 - q0) * (d1 - d0), 1)
+            for r0, r1, c0, c1, a1, q0, q1, d0, d1, a2 in sides:
                 cols.append((box_sums(ii, r0, r1, c0, c1) / a1 - c_out) / span)
                 cols.append((box_sums(ii, q0, q1, d0, d1) / a2 - c_out) / span)
         return np.nan_to_num(np.stack(cols, axis=1), nan=0.0, posinf=0.0, neginf=0.0)

@@ -1,0 +1,52 @@
+"""``ops.images.threshold_components`` against OpenCV's labelling of the same thresholded map."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from furniseg.ops.images import threshold_components
+
+
+def _expected(mask: np.ndarray, min_area: int) -> list[tuple]:
+    """(first pixel's raster index, left, top, right, bottom, area) per component of
+    ``mask`` by OpenCV, in the raster order of their first pixels."""
+    _, lab, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    out = []
+    for k in range(1, len(stats)):
+        left, top, w, h, area = (int(v) for v in stats[k])
+        if area >= min_area:
+            first = int(np.flatnonzero(lab.ravel() == k)[0])
+            out.append((first, left, top, left + w, top + h, area))
+    return sorted(out)
+
+
+def test_components_match_opencv_at_every_fraction() -> None:
+    rng = np.random.default_rng(3)
+    img = cv2.GaussianBlur(rng.random((90, 160)).astype(np.float32), (0, 0), 1.5)
+    img[30:33, 20:120] = 2.0  # a bar across two regions of different peaks
+    top = np.full(img.shape, np.inf, np.float32)  # inf: never above the cut
+    top[:50, :70] = img[:50, :70].max()
+    top[20:, 60:] = 0.8  # overlapping the first region: its own peak wins there
+    fracs = np.array([0.2, 0.35, 0.7])
+    floor = 0.5
+    rows = threshold_components(img, top, floor, fracs, 3)
+    seen = 0
+    for t, frac in enumerate(fracs):
+        got = rows[rows[:, 0] == t]
+        got = got[np.argsort(got[:, 6])]
+        want = _expected(img >= np.maximum(np.float32(frac) * top, np.float32(floor)), 3)
+        assert [tuple(int(v) for v in g[1:6]) for g in got] == [w[1:] for w in want]
+        seen += len(want)
+    assert seen > 20 and len(rows) == seen
+
+
+def test_nothing_passes_below_the_floor_or_where_the_peak_is_unset() -> None:
+    img = np.full((20, 20), 0.1, np.float32)
+    img[5:8, 5:15] = 0.3
+    top = np.full(img.shape, 0.3, np.float32)
+    assert threshold_components(img, top, 0.5, np.array([0.2]), 1).shape == (0, 7)
+    rows = threshold_components(img, top, 0.2, np.array([0.5]), 1)
+    assert rows[:, 1:6].tolist() == [[5, 5, 15, 8, 30]]
+    top[:] = np.inf
+    assert threshold_components(img, top, 0.0, np.array([0.5]), 1).shape == (0, 7)
