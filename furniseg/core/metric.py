@@ -27,6 +27,7 @@ import numpy as np
 from furniseg.core.errors import InputError
 from furniseg.core.geometry import box_corners
 from furniseg.core.types import HINGES
+from furniseg.ops.depth import inlier_counts
 
 #: intrinsics assumed when an image carries none: a Kinect-like 525 px focal length at
 #: 640 px width, scaled with the image, principal point at the centre
@@ -154,7 +155,7 @@ def fit_plane(
         raise InputError("front plane: the depth readings are collinear")
     normals = normals[ok] / norms[ok, None]
     offsets = np.einsum("ij,ij->i", normals, tri[ok, 0])
-    counts = (np.abs(sub @ normals.T - offsets[None, :]) < band_m).sum(axis=0)
+    counts = inlier_counts(sub, normals, offsets, np.full(len(sub), band_m))
     k = int(np.argmax(counts))
     n, off = normals[k], float(offsets[k])
     keep = np.abs(pts @ n - off) < band_m

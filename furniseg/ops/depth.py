@@ -1,9 +1,30 @@
-"""Depth operations: missing readings filled, the front plane fitted and taken away."""
+"""Depth operations: missing readings filled, the front plane fitted and taken away, and
+RANSAC's vote of many plane hypotheses."""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
+
+
+@njit(cache=True)
+def inlier_counts(
+    points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, band: np.ndarray
+) -> np.ndarray:
+    """(H,) how many of the (N, 3) ``points`` lie within ``band`` ((N,), per point) of each
+    plane ``normals[j] . X = offsets[j]``: RANSAC's vote, in one compiled pass per
+    hypothesis (no N x H matrix of distances is made)."""
+    n_h = normals.shape[0]
+    out = np.zeros(n_h, np.int64)
+    for j in range(n_h):
+        a, b, c, off = normals[j, 0], normals[j, 1], normals[j, 2], offsets[j]
+        k = 0
+        for i in range(points.shape[0]):
+            if abs(points[i, 0] * a + points[i, 1] * b + points[i, 2] * c - off) < band[i]:
+                k += 1
+        out[j] = k
+    return out
 
 
 def fill_depth(depth: np.ndarray) -> np.ndarray:

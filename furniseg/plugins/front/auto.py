@@ -35,6 +35,7 @@ from furniseg.core.interfaces import FrontFinder
 from furniseg.core.metric import Intrinsics, refit_plane
 from furniseg.core.registry import FRONT
 from furniseg.core.types import Found, Sample
+from furniseg.ops.depth import inlier_counts
 from furniseg.plugins.front import shipped
 from furniseg.plugins.front.rgb import LineQuads
 
@@ -165,7 +166,7 @@ class AutoFront(FrontFinder):
                 break
             nrm = nrm[ok] / norm[ok, None]
             offs = np.einsum("ij,ij->i", nrm, tri[ok, 0])
-            counts = (np.abs(sub @ nrm.T - offs[None, :]) < sub_band[:, None]).sum(axis=0)
+            counts = inlier_counts(sub, nrm, offs, sub_band)
             b = int(np.argmax(counts))
             n, off = nrm[b], float(offs[b])
             near = remaining & (np.abs(pts @ n - off) < band)

@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 
 import cv2
 import numpy as np
+from numba import njit
 
 from furniseg.core.errors import ConfigError
 from furniseg.core.geometry import box_iou, quad_iou
@@ -305,6 +306,84 @@ def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 # --- features ---------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def _px(v: float, n: int) -> int:
+    """The nearest pixel index to ``v`` (halves to even, as ``np.round``), clamped."""
+    return min(max(int(np.rint(v)), 0), n - 1)
+
+
+@njit(cache=True)
+def _side_stats(  # noqa: PLR0913
+    p0: np.ndarray,
+    p1: np.ndarray,
+    gx: np.ndarray,
+    gy: np.ndarray,
+    lab: np.ndarray,
+    z: np.ndarray,
+    on: np.ndarray,
+    use_z: bool,
+    use_on: bool,
+    n_along: int,
+) -> np.ndarray:
+    """The columns of ``_side_features``, one compiled loop over sides and their points."""
+    h, w = gx.shape
+    nf = 4 + 2 * use_z + 2 * use_on
+    out = np.zeros((p0.shape[0], nf))
+    rel = np.empty(n_along)
+    for s in range(p0.shape[0]):
+        dx, dy = p1[s, 0] - p0[s, 0], p1[s, 1] - p0[s, 1]
+        ln = np.hypot(dx, dy) + 1e-9
+        nx, ny = dy / ln, -dx / ln
+        c_across = c_strong = c_step = 0.0
+        n_valid = n_rel = n_far = 0
+        on_in = on_out = 0.0
+        for k in range(n_along):
+            t = (k + 0.5) / n_along
+            px, py = p0[s, 0] + dx * t, p0[s, 1] + dy * t
+            xi, yi = _px(px, w), _px(py, h)
+            across = abs(gx[yi, xi] * nx + gy[yi, xi] * ny)
+            c_across += min(across, 1.5)
+            c_strong += across > 0.25
+            ax, ay, bx, by = px + 3.0 * nx, py + 3.0 * ny, px - 3.0 * nx, py - 3.0 * ny
+            valid = 0 <= ax < w and 0 <= ay < h and 0 <= bx < w and 0 <= by < h
+            if valid:
+                n_valid += 1
+                xa, ya, xb, yb = _px(ax, w), _px(ay, h), _px(bx, w), _px(by, h)
+                d2 = 0.0
+                for c in range(3):
+                    diff = lab[ya, xa, c] - lab[yb, xb, c]
+                    d2 += diff * diff
+                c_step += np.sqrt(d2)
+            if use_z:
+                za = z[_px(py + 5.0 * ny, h), _px(px + 5.0 * nx, w)]
+                zb = z[_px(py - 5.0 * ny, h), _px(px - 5.0 * nx, w)]
+                if valid and za > 0 and zb > 0:
+                    rel[n_rel] = (za - zb) / max(zb, 1e-3)
+                    n_rel += 1
+                    n_far += za - zb > 0.03
+            if use_on:
+                on_in += on[_px(py - 5.0 * ny, h), _px(px - 5.0 * nx, w)]
+                on_out += on[_px(py + 5.0 * ny, h), _px(px + 5.0 * nx, w)]
+        out[s, 0] = c_across / n_along
+        out[s, 1] = c_strong / n_along
+        out[s, 2] = c_step / max(n_valid, 1) / 50.0
+        out[s, 3] = 1.0 - n_valid / n_along
+        col = 4
+        if use_z:
+            med = 0.0
+            if n_rel:
+                r = np.sort(rel[:n_rel])
+                m = n_rel // 2
+                med = r[m] if n_rel % 2 else 0.5 * (r[m - 1] + r[m])
+            out[s, col] = min(max(med, -1.0), 1.0)
+            out[s, col + 1] = n_far / n_along
+            col += 2
+        if use_on:
+            out[s, col] = on_in / n_along
+            out[s, col + 1] = on_out / n_along
+    return out
+
+
 def _side_features(
     p0: np.ndarray,
     p1: np.ndarray,
@@ -314,38 +393,27 @@ def _side_features(
     z: np.ndarray | None,
     on: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(S, F) per side from ``p0`` to ``p1`` ((S, 2) each): the mean gradient across it,
-    the share of its points on a strong edge across it, the mean colour step across it
+    """(S, F) per side from ``p0`` to ``p1`` ((S, 2) each), read at ``N_ALONG`` points
+    along it (each at its nearest pixel): the mean gradient across it, the share of its
+    points on a strong edge across it, the mean colour step across it (3 px either side)
     and the share of it on the image's border (where nothing lies outside). With depth
-    ``z``, two more: the median relative depth step across it (outside farther is
-    positive) and the share of its points where the outside lies 3 cm or more behind; with
-    the front plane's mask ``on``, the share of the plane just inside and just outside."""
-    h, w = gx.shape
-    t = (np.arange(N_ALONG) + 0.5) / N_ALONG
-    d = p1 - p0
-    n = np.stack([d[:, 1], -d[:, 0]], axis=-1) / (np.hypot(d[:, 0], d[:, 1])[:, None] + 1e-9)
-    pts = p0[:, None] + d[:, None] * t[None, :, None]  # (S, N, 2)
-    nrm = n[:, None, :]
-    across = np.abs(_sample(gx, pts) * nrm[..., 0] + _sample(gy, pts) * nrm[..., 1])
-    a, b = pts + 3.0 * nrm, pts - 3.0 * nrm
-    valid = _in_image(a, w, h) & _in_image(b, w, h)
-    step = np.linalg.norm(_sample(lab, a) - _sample(lab, b), axis=-1)
-    cols = [
-        np.clip(across, 0, 1.5).mean(axis=1),
-        (across > 0.25).mean(axis=1),
-        (step * valid).sum(axis=1) / np.maximum(valid.sum(axis=1), 1) / 50.0,
-        1.0 - valid.mean(axis=1),
-    ]
-    if z is not None:
-        za, zb = _sample(z, pts + 5.0 * nrm), _sample(z, pts - 5.0 * nrm)
-        ok = valid & (za > 0) & (zb > 0)
-        rel = np.where(ok, (za - zb) / np.maximum(zb, 1e-3), np.nan)
-        with np.errstate(all="ignore"):
-            med = np.nan_to_num(np.nanmedian(np.where(ok.any(1, keepdims=True), rel, 0.0), axis=1))
-        cols += [np.clip(med, -1, 1), (ok & (za - zb > 0.03)).sum(1) / max(N_ALONG, 1)]
-    if on is not None:
-        cols += [_sample(on, pts - 5.0 * nrm).mean(1), _sample(on, pts + 5.0 * nrm).mean(1)]
-    return np.stack(cols, axis=1)
+    ``z``, two more: the median relative depth step across it (5 px either side; outside
+    farther is positive) and the share of its points where the outside lies 3 cm or more
+    behind; with the front plane's mask ``on``, the share of the plane just inside and
+    just outside."""
+    none = np.zeros((1, 1), np.float32)
+    return _side_stats(
+        np.ascontiguousarray(p0, dtype=np.float64).reshape(-1, 2),
+        np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 2),
+        gx,
+        gy,
+        lab,
+        none if z is None else np.ascontiguousarray(z, dtype=np.float32),
+        none if on is None else np.ascontiguousarray(on, dtype=np.float32),
+        z is not None,
+        on is not None,
+        N_ALONG,
+    )
 
 
 def _features(

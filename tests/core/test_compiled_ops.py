@@ -1,10 +1,12 @@
-"""``ops.images.threshold_components`` against OpenCV's labelling of the same thresholded map."""
+"""The compiled operations against the library calls they replace: ``threshold_components``
+against OpenCV's labelling, ``inlier_counts`` against the distance matrix."""
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
 
+from furniseg.ops.depth import inlier_counts
 from furniseg.ops.images import threshold_components
 
 
@@ -50,3 +52,20 @@ def test_nothing_passes_below_the_floor_or_where_the_peak_is_unset() -> None:
     assert rows[:, 1:6].tolist() == [[5, 5, 15, 8, 30]]
     top[:] = np.inf
     assert threshold_components(img, top, 0.0, np.array([0.5]), 1).shape == (0, 7)
+
+
+def test_inlier_counts_are_the_distance_matrix_vote() -> None:
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(500, 3))
+    band = rng.uniform(0.05, 0.5, 500)
+    nrm = rng.normal(size=(40, 3))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    off = rng.normal(size=40)
+    want = (np.abs(pts @ nrm.T - off[None, :]) < band[:, None]).sum(axis=0)
+    assert inlier_counts(pts, nrm, off, band).tolist() == want.tolist()
+    # a plane through most of the points wins the vote
+    flat = np.c_[rng.uniform(-1, 1, (500, 2)), np.full(500, 2.0)]
+    flat[:100, 2] += rng.uniform(0.2, 1.0, 100)
+    cands = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
+    got = inlier_counts(flat, cands, np.array([2.0, 0.0]), np.full(500, 0.01))
+    assert got[0] == 400 and got[1] < 50
