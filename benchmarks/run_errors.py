@@ -80,6 +80,18 @@ def dataset_root(run: Path, root: str) -> Path:
     return base / f"synthetic-{params.cache_key()}"
 
 
+def side_offsets(
+    boxes: np.ndarray, gt: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The found elements (``match`` at IoU > 0.65: predicted and true indices) and how far
+    their sides (x0, y0, x1, y1) lie from the true ones, predicted minus true: in pixels,
+    and as a share of the true box's width or height."""
+    pi, gi = match(boxes, gt)
+    px = boxes[pi] - gt[gi]
+    size = np.c_[gt[gi, 2] - gt[gi, 0], gt[gi, 3] - gt[gi, 1]][:, [0, 1, 0, 1]]
+    return pi, gi, px, px / np.maximum(size, 1e-9)
+
+
 def binned(values: np.ndarray, hits: np.ndarray, edges: list[float], unit: str) -> str:
     parts = []
     for lo, hi in zip(edges[:-1], edges[1:], strict=True):
@@ -132,9 +144,7 @@ def analyse(run: Path, root: Path, fold: int | None = None, seams: bool = False)
         gt = xywh_to_xyxy([b for b, _ in truth[im["id"]]])
         labels = [names[c] for _, c in truth[im["id"]]]
         fp, fn, which, missed = error_kinds(boxes, gt)
-        pi, gi = match(boxes, gt)  # found elements: how far their sides lie from the truth
-        size = np.c_[gt[gi, 2] - gt[gi, 0], gt[gi, 3] - gt[gi, 1]][:, [0, 1, 0, 1]]
-        offsets.append((boxes[pi] - gt[gi]) / np.maximum(size, 1e-9))
+        offsets.append(side_offsets(boxes, gt)[3])  # found elements: how far their sides lie
         for k, v in fp.items():
             fp_all[k] += v
         for k, v in fn.items():

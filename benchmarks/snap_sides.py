@@ -34,23 +34,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run_errors import dataset_root  # noqa: E402
+from run_errors import dataset_root, side_offsets  # noqa: E402
 
-from furniseg.core.evaluation import match  # noqa: E402
 from furniseg.core.geometry import box_corners, xywh_to_xyxy  # noqa: E402
 from furniseg.core.metric import Intrinsics, describe  # noqa: E402
-from furniseg.plugins.objectness.cues import smoothed  # noqa: E402
+from furniseg.data.coco import read_depth, read_rgb  # noqa: E402
+from furniseg.plugins.objectness.cues import smoothed, soft_gradients  # noqa: E402
 
 
 def gradients(gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """|d/dx|, |d/dy| of the grey image (smoothed, σ = 1 px) over the 95th percentile of
-    each, not clipped: a side is placed on the peak, which clipping would flatten."""
-    g = smoothed(gray)
-    out = []
-    for dx, dy in ((1, 0), (0, 1)):
-        a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
-        out.append(a / max(float(np.percentile(a, 95)), 1e-9))
-    return out[0], out[1]
+    """|d/dx|, |d/dy| of the grey image as the objectness cues read them (smoothed, σ = 1
+    px, over the 95th percentile of each) but not clipped: a side is placed on the peak,
+    which clipping would flatten."""
+    return soft_gradients(smoothed(gray), clip=False)
 
 
 def snapped(
@@ -119,24 +115,23 @@ def main() -> None:
         anns = truth.get(im["id"], [])
         gt = xywh_to_xyxy([a["bbox"] for a in anns])
         boxes = xywh_to_xyxy([r["bbox"] for r in rec["results"]])
-        rgb = cv2.imread(str(root / im["file_name"]))
-        gx, gy = gradients(cv2.cvtColor(rgb, cv2.COLOR_BGR2GRAY))
+        rgb_path = root / im["file_name"]
+        rgb = read_rgb(rgb_path)
+        gx, gy = gradients(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
         depth = None
         if im.get("depth_file"):
-            raw = cv2.imread(str(root / im["depth_file"]), cv2.IMREAD_UNCHANGED)
-            depth = raw.astype(np.float32) / float(im.get("depth_scale", 1000.0))
-        k = Intrinsics.of({"intrinsics": im.get("intrinsics")}, im["width"], im["height"])
+            scale = float(im.get("depth_scale", 1000))
+            depth = read_depth(root / im["depth_file"], scale, rgb.shape[:2], rgb_path)
+        k = Intrinsics.of(im, rgb.shape[1], rgb.shape[0])
         quad = np.asarray(im["front_quad"], float) if im.get("front_quad") else None
         moved = snapped(boxes, gx, gy, args.reach, args.max_px, args.min_edge)
         for key, bx in (("run", boxes), ("moved", moved)):
             t = tally[key]
-            pi, gi = match(bx, gt)
+            pi, gi, d, rel = side_offsets(bx, gt)
             t["tp"] += len(pi)
             t["pred"] += len(bx)
             t["gt"] += len(gt)
-            d = bx[pi] - gt[gi]
-            size = np.c_[gt[gi, 2] - gt[gi, 0], gt[gi, 3] - gt[gi, 1]][:, [0, 1, 0, 1]]
-            t["rel"].append(np.abs(d) / np.maximum(size, 1e-9))
+            t["rel"].append(np.abs(rel))
             t["px"].append(d)
             has = [j for j, g in enumerate(gi) if anns[g].get("corners_3d") is not None]
             if depth is None or not has:

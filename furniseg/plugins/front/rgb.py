@@ -521,18 +521,6 @@ def _features(
     ]  # fmt: skip
 
 
-def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """``img`` at the nearest pixel to each point (clamped to the image)."""
-    h, w = img.shape[:2]
-    x = np.clip(np.round(pts[..., 0]).astype(np.int64), 0, w - 1)
-    y = np.clip(np.round(pts[..., 1]).astype(np.int64), 0, h - 1)
-    return img[y, x]
-
-
-def _in_image(pts: np.ndarray, w: int, h: int) -> np.ndarray:
-    return (pts[..., 0] >= 0) & (pts[..., 0] < w) & (pts[..., 1] >= 0) & (pts[..., 1] < h)
-
-
 def _area(q: np.ndarray) -> np.ndarray:
     x, y = q[..., 0], q[..., 1]
     return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)

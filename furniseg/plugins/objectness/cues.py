@@ -34,14 +34,17 @@ def smoothed(img: np.ndarray) -> np.ndarray:
     return cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
 
 
-def soft_gradients(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """|∂x|, |∂y| of a ``smoothed`` channel, scaled by their 95th percentiles and clipped
-    to [0, 1]."""
+def soft_gradients(g: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """|∂x|, |∂y| of a ``smoothed`` channel, scaled by their 95th percentiles and (with
+    ``clip``) clipped to [0, 1]; unclipped, an edge's peak keeps its shape."""
     out = []
     for dx, dy in ((1, 0), (0, 1)):
         a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
         scale = float(np.percentile(a, 95))
-        out.append(np.clip(a / scale, 0.0, 1.0) if scale > 1e-9 else np.zeros_like(a))
+        if scale <= 1e-9:
+            out.append(np.zeros_like(a))
+        else:
+            out.append(np.clip(a / scale, 0.0, 1.0) if clip else a / scale)
     return out[0], out[1]
 
 
