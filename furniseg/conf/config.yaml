@@ -13,6 +13,7 @@ defaults:
   - objectness: learned
   - moves: default
   - optimizer: rjmcmc
+  - refine: snap         # the selected boxes' sides moved onto the element's edges
   - front: given         # where the front is: the dataset's quad (given), found (auto), whole image
   - handles: learned     # where to grasp each door and drawer (docs/robot.md)
   - articulation: learned  # which side each door is hinged on

@@ -148,6 +148,15 @@ class Optimizer(Plugin):
         raise NotImplementedError
 
 
+class BoxRefiner(Plugin):
+    """Where the selected boxes' sides end up: the selection's boxes, moved."""
+
+    def refine(self, front: Front, boxes: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        """The (N, 4) boxes (front pixels, xyxy) of the selected elements and their labels
+        -> the same N boxes, each side where the element's face ends."""
+        raise NotImplementedError
+
+
 class HandleDetector(Plugin):
     """Where to grasp: the handles, knobs or grips of each selected element."""
 

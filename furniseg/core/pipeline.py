@@ -1,7 +1,8 @@
 """The pipeline: configured plugins run in order, ``fit(samples)`` / ``predict(sample)``.
 
 sample -> front (rectify) -> edges -> lines -> proposals -> augmentation -> weighting
--> selection -> elements (mapped back to image pixels) -> their handles -> their hinge sides.
+-> selection -> its boxes' sides refined -> elements (mapped back to image pixels) -> their
+handles -> their hinge sides.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ STAGES: tuple[tuple[str, R.Registry], ...] = (
     ("weighting", R.WEIGHTING),
     ("objectness", R.OBJECTNESS),
     ("optimizer", R.OPTIMIZER),
+    ("refine", R.REFINE),
     ("handles", R.HANDLES),
     ("articulation", R.ARTICULATION),
 )
@@ -330,8 +332,11 @@ class Pipeline:
         lap("selection")
         rect = selection.entries // N_LABELS
         labels = (selection.entries % N_LABELS).astype(np.int64)
-        fboxes = weighted.boxes[rect].reshape(-1, 4)
         probs = weighted.probs[rect].reshape(-1, N_LABELS)
+        fboxes = np.asarray(
+            p["refine"].refine(front, weighted.boxes[rect].reshape(-1, 4), labels), np.float64
+        ).reshape(-1, 4)
+        lap("refine")
         front_handles = [
             np.asarray(h, dtype=np.float64).reshape(-1, 4)
             for h in p["handles"].detect(front, fboxes, labels)
@@ -340,6 +345,8 @@ class Pipeline:
         hinges = [str(h) for h in p["articulation"].infer(front, fboxes, labels, front_handles)]
         lap("articulation")
         t["total"] = last[0] - t0
+        if len(fboxes) != len(rect):
+            raise ValueError(f"refine stage gave {len(fboxes)} boxes for {len(rect)} elements")
         if len(front_handles) != len(fboxes) or len(hinges) != len(fboxes):
             raise ValueError(
                 f"handles/articulation stages gave {len(front_handles)}/{len(hinges)} answers "

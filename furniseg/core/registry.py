@@ -14,9 +14,10 @@ Kinds and what a plugin of each kind provides (see ``furniseg.core.interfaces``)
 ``data`` (``load() -> list[Sample]``), ``edges`` (``fit``, ``detect``), ``lines``
 (``detect``), ``proposer`` (``propose``), ``augment`` (``augment``), ``weighting``
 (``fit``, ``weigh``), ``objectness`` (``fit``, ``score``), ``energy`` (a term: ``total``,
-``delta``), ``moves`` (``propose``), ``optimizer`` (``select``), ``front`` (``fit_samples``, ``find``), ``handles`` (``fit``,
-``detect``), ``articulation`` (``fit_detected``, ``infer``). Each kind's name is its
-registry's, its folder's under ``furniseg/plugins/`` and its config group's.
+``delta``), ``moves`` (``propose``), ``optimizer`` (``select``), ``front``
+(``fit_samples``, ``find``), ``refine`` (``refine``), ``handles`` (``fit``, ``detect``),
+``articulation`` (``fit_detected``, ``infer``). Each kind's name is its registry's, its
+folder's under ``furniseg/plugins/`` and its config group's.
 
 Third-party plugins arrive through the ``furniseg.plugins`` entry-point group: each entry
 point names a module, imported on the first lookup, whose import registers its plugins.
@@ -183,6 +184,7 @@ ENERGY = Registry("energy")
 MOVES = Registry("moves")
 OPTIMIZER = Registry("optimizer")
 FRONT = Registry("front")
+REFINE = Registry("refine")
 HANDLES = Registry("handles")
 ARTICULATION = Registry("articulation")
 
@@ -200,6 +202,7 @@ REGISTRIES: dict[str, Registry] = {
         MOVES,
         OPTIMIZER,
         FRONT,
+        REFINE,
         HANDLES,
         ARTICULATION,
     )

@@ -21,6 +21,9 @@ PLUGIN_GROUPS = {
     "weighting": R.WEIGHTING,
     "objectness": R.OBJECTNESS,
     "optimizer": R.OPTIMIZER,
+    "refine": R.REFINE,
+    "handles": R.HANDLES,
+    "articulation": R.ARTICULATION,
     "data": R.DATA,
     "test_data": R.DATA,
 }

@@ -103,6 +103,7 @@ def oracle_cfg():
         "weighting": {"name": "oracle_test_labels"},
         "objectness": {"name": "none"},
         "optimizer": {"name": "oracle_test_select"},
+        "refine": {"name": "none"},
         "handles": {"name": "none"},
         "articulation": {"name": "none"},
         "energy": {"terms": {"oracle_test_term": {"weight": 1.0}}},

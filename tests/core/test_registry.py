@@ -60,6 +60,7 @@ def test_typo_and_wrong_type_name_the_key():
 def test_every_kind_has_a_registry_named_as_its_folder():
     assert set(REGISTRIES) == {
         "front",
+        "refine",
         "handles",
         "articulation",
         "data",

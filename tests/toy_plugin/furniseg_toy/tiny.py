@@ -235,6 +235,7 @@ def tiny_cfg(use_depth: bool = False, long_side: int = 160, seed: int = 0) -> di
         "weighting": {"name": "tiny_logreg"},
         "objectness": {"name": "none"},
         "optimizer": {"name": "tiny_greedy"},
+        "refine": {"name": "none"},
         "handles": {"name": "none"},
         "articulation": {"name": "none"},
         "energy": {"terms": {"tiny_size": {"weight": 1.0}}},

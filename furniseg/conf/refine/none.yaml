@@ -1,0 +1,2 @@
+# The selected boxes as the selection chose them (the paper's output).
+name: none
