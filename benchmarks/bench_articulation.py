@@ -10,8 +10,9 @@ For each depth setting, the real main job
 its MLflow store. Printed per run: ``handles/f1`` and ``handles/center_hit`` (over
 correctly found elements), ``articulation/hinge_acc`` (found doors) and ``motion_acc``,
 ``geometry/corner_err_mm`` and ``axis_err_deg`` (depth on), the element F1 they are
-conditioned on, and the median time per image the handles, articulation and 3D stages add
-(from each image's ``timings`` in ``predictions.jsonl``), against the issue's targets.
+conditioned on, and the median time per image the refine (which places the boxes' sides
+the corners inherit), handles, articulation and 3D stages add (from each image's
+``timings`` in ``predictions.jsonl``), against the issue's targets.
 Smaller runs for a quick look: ``-- data.n=40 protocol.folds=2``.
 """
 
@@ -49,7 +50,7 @@ TARGETS = {
     ("geometry/corner_err_mm", "on"): (15.0, "le"),
     ("geometry/axis_err_deg", "on"): (3.0, "le"),
 }
-STAGES = ("handles", "articulation", "geometry")
+STAGES = ("refine", "handles", "articulation", "geometry")
 TIME_TARGET_S = 0.05
 
 
