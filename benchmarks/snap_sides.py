@@ -2,7 +2,7 @@
 a finished run's boxes?
 
     python benchmarks/snap_sides.py runs/outputs/RUN_ID [--root DATASET_DIR]
-                                    [--reach 0.05] [--max-px 8] [--min-edge 0.1]
+                                    [--reach 0.08] [--max-px 12] [--min-edge 0.1]
 
 An offline test of the refine stage's parameters on a finished run (best one run with
 ``refine=none``: its boxes are the selection's): its ``predictions.jsonl`` and its test set (the
@@ -45,8 +45,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run", type=Path)
     ap.add_argument("--root", default="")
-    ap.add_argument("--reach", type=float, default=0.05)
-    ap.add_argument("--max-px", type=int, default=8)
+    ap.add_argument("--reach", type=float, default=0.08)
+    ap.add_argument("--max-px", type=int, default=12)
     ap.add_argument("--min-edge", type=float, default=0.1)
     args = ap.parse_args()
     root = dataset_root(args.run, args.root)

@@ -64,14 +64,18 @@ def furniseg_cli():
 @pytest.fixture(scope="session")
 def quick_overrides(small_dataset: Path) -> list[str]:
     """Overrides for a run of a few seconds on ``small_dataset``: 2 folds, the cheapest
-    stages (no training of an edge forest or codebook, no augmentation), a short annealing
-    schedule, two overlay pictures per fold. For tests of the machinery, not of the method."""
+    stages (no training of an edge forest, codebook, objectness or robot stages, no
+    augmentation), a short annealing schedule, two overlay pictures per fold. For tests of
+    the machinery, not of the method (the learned stages train in about twice the rest)."""
     return [
         "data=coco",
         f"data.root={small_dataset}",
         "protocol.folds=2",
         "edges=canny",
         "weighting=shape_only",
+        "objectness=none",
+        "handles=none",
+        "articulation=none",
         "augment=none",
         "optimizer.T_min=0.1",
         "optimizer.alpha=0.5",

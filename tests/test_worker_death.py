@@ -41,8 +41,9 @@ def test_a_fold_worker_killed_fails_the_run(tmp_path: Path, quick_overrides, whe
 def test_a_training_worker_killed_at_start_fails_the_run(tmp_path: Path, quick_overrides) -> None:
     """One fold at a time on two cores: the objectness stage runs the proposal stages on its
     training fronts in joblib's worker processes."""
-    args = [a for a in quick_overrides if a != "n_jobs=1"]
-    proc = start(["+energy=full", *args, "n_jobs=2", "protocol.parallel_folds=false"], tmp_path)
+    args = [a for a in quick_overrides if a not in ("n_jobs=1", "objectness=none")]
+    args += ["objectness=learned", "n_jobs=2", "protocol.parallel_folds=false"]
+    proc = start(["+energy=full", *args], tmp_path)
     t0 = time.time()
     kill_a_worker(proc, LOKY, "start")
     line = ended_failed(proc, t0)

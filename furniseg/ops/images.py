@@ -15,6 +15,10 @@ peak (runs of pixels joined row by row in a compiled union-find) and returns eac
 component's box and area: several times cheaper on sparse maps than thresholding the whole
 image and calling ``cv2.connectedComponentsWithStats`` once per fraction (its statistics
 pass visits every pixel, background included).
+
+Percentiles: :func:`percentile` is ``np.percentile(a, q)`` (linear interpolation) to the bit,
+from one ``np.partition`` of the two order statistics it needs: several times cheaper on a
+front-sized map, where the per-front maps (gradients, edge and valley scales) take it.
 """
 
 from __future__ import annotations
@@ -22,6 +26,23 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from numba import njit
+
+
+def percentile(a: np.ndarray, q: float) -> float:
+    """``np.percentile(a, q)`` of all of ``a`` (no NaN), the same value to the bit."""
+    flat = np.asarray(a).ravel()
+    if flat.size == 0:
+        raise ValueError("percentile of an empty array")
+    pos = (q / 100.0) * (flat.size - 1)
+    lo = int(np.floor(pos))
+    hi = min(lo + 1, flat.size - 1)
+    part = np.partition(flat, lo)  # one kth: several times faster than [lo, hi]
+    a_lo = part[lo]
+    a_hi = part[hi:].min() if hi > lo else a_lo  # everything after lo is >= it
+    t = pos - lo
+    d = a_hi - a_lo
+    # numpy's lerp: from the nearer end, so an exact order statistic comes back unrounded
+    return float(a_hi - d * (1.0 - t) if t >= 0.5 else a_lo + d * t)
 
 
 def _axis_ridges(d2: np.ndarray, across: int, k: float) -> np.ndarray:

@@ -69,3 +69,16 @@ def test_inlier_counts_are_the_distance_matrix_vote() -> None:
     cands = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
     got = inlier_counts(flat, cands, np.array([2.0, 0.0]), np.full(500, 0.01))
     assert got[0] == 400 and got[1] < 50
+
+
+def test_percentile_is_numpys_to_the_bit():
+    from furniseg.ops.images import percentile
+
+    rng = np.random.default_rng(2)
+    for t in range(400):
+        a = np.abs(rng.normal(size=(int(rng.integers(1, 120)), int(rng.integers(1, 120)))))
+        a = a.astype(np.float32 if t % 2 else np.float64)
+        if t % 3 == 0:
+            a[a < 1] = 0  # ties
+        for q in (0, 90, 95, 99, 99.5, 100):
+            assert percentile(a, q) == float(np.percentile(a, q)), (t, q)

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from furniseg.ops.depth import fill_depth
+from furniseg.ops.images import percentile
 
 
 def otsu_threshold(gray: np.ndarray) -> float:
@@ -48,7 +49,7 @@ def _gradient_otsu(g: np.ndarray) -> float:
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
     mag = np.sqrt(gx * gx + gy * gy)
-    top = float(np.percentile(mag, 99.5))
+    top = percentile(mag, 99.5)
     if top <= 0:
         return 255.0
     scaled = np.clip(mag / top * 255.0, 0, 255).astype(np.uint8)

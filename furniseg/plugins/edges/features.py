@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from furniseg.ops.depth import front_plane_residual
+from furniseg.ops.images import percentile
 
 _SCALES = (1.0, 2.0, 4.0)
 _LINE_WINDOWS = (15, 41)
@@ -81,7 +82,7 @@ def rgb_features(rgb: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
     g = lab[..., 0]
     gx1, gy1 = _grad(_blur(g, 1.0))
     mag1 = np.sqrt(gx1 * gx1 + gy1 * gy1)
-    norm = max(float(np.percentile(mag1, 99)), 1e-3)
+    norm = max(percentile(mag1, 99), 1e-3)
     g = g / norm  # contrast normalisation: every gradient below is in units of the 99th pct
     feats: list[np.ndarray] = []
     gxs, gys = [], []

@@ -28,6 +28,7 @@ from furniseg.core.errors import ConfigError
 from furniseg.core.geometry import box_iou, quad_iou
 from furniseg.core.types import Sample
 from furniseg.ops.boxes import box_sums, integral
+from furniseg.ops.images import percentile
 from furniseg.ops.trees import fit_boosting, flatten_boosting, raw_predict
 
 N_ALONG = 24  # points sampled along each side
@@ -437,7 +438,7 @@ def _features(
     g = gray.astype(np.float32)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
-    norm = float(np.percentile(np.hypot(gx, gy), 95)) + 1e-6
+    norm = percentile(np.hypot(gx, gy), 95) + 1e-6
     gx, gy = gx / norm, gy / norm
     lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
     V, H = np.array(vert), np.array(horiz)

@@ -22,6 +22,7 @@ from numba import njit
 
 from furniseg.core.types import EdgeMap
 from furniseg.ops.boxes import box_sums, integral
+from furniseg.ops.images import percentile
 
 BAND = 2  # px either side of a side in which its edge may lie
 END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
@@ -40,7 +41,7 @@ def soft_gradients(g: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.nda
     out = []
     for dx, dy in ((1, 0), (0, 1)):
         a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
-        scale = float(np.percentile(a, 95))
+        scale = percentile(a, 95)
         if scale <= 1e-9:
             out.append(np.zeros_like(a))
         else:
@@ -144,7 +145,7 @@ def valley_maps(m: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray,
     out = []
     for r in (across_cols, across_rows):
         r = np.clip(r, 0.0, None)
-        scale = float(np.percentile(r, 99))
+        scale = percentile(r, 99)
         out.append(
             np.clip(r / scale, 0.0, 1.0).astype(np.float32) if scale > 1e-9 else np.zeros_like(r)
         )

@@ -16,6 +16,7 @@ a pixel (a parabola through the peak and its neighbours). A side with no edge ab
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from furniseg.core.interfaces import BoxRefiner
 from furniseg.core.registry import REFINE
@@ -32,56 +33,83 @@ def snap_sides(
     boxes: np.ndarray,
     gx: np.ndarray,
     gy: np.ndarray,
-    reach: float = 0.05,
-    max_px: int = 8,
+    reach: float = 0.08,
+    max_px: int = 12,
     min_edge: float = 0.1,
 ) -> np.ndarray:
     """The boxes (N, 4 xyxy, pixel-edge coordinates) with each side moved to the innermost
     strong edge near it (module docstring), kept inside the image and at least 1 px wide."""
-    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
+    gx = np.ascontiguousarray(gx, dtype=np.float32)
+    gy = np.ascontiguousarray(gy, dtype=np.float32)
+    out = _snap(boxes, gx, gy, float(reach), int(max_px), float(min_edge))
     h, w = gx.shape
-    cols = np.zeros((h + 1, w))
-    cols[1:] = np.cumsum(gx, axis=0)  # a vertical side reads |d/dx| down a column
-    rows = np.zeros((h, w + 1))
-    rows[:, 1:] = np.cumsum(gy, axis=1)
+    out[:, [0, 2]] = np.clip(out[:, [0, 2]], 0.0, float(w))
+    out[:, [1, 3]] = np.clip(out[:, [1, 3]], 0.0, float(h))
+    # a side that crossed its opposite one (a box thinner than its edges' reach) stays put
+    bad = (out[:, 2] - out[:, 0] < 1.0) | (out[:, 3] - out[:, 1] < 1.0)
+    out[bad] = boxes[bad]
+    return out
+
+
+@njit(cache=True)
+def _snap(
+    boxes: np.ndarray, gx: np.ndarray, gy: np.ndarray, reach: float, max_px: int, min_edge: float
+) -> np.ndarray:
+    h, w = gx.shape
     out = boxes.copy()
-    for b, (x0, y0, x1, y1) in enumerate(boxes):
+    for b in range(boxes.shape[0]):
+        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         bw, bh = x1 - x0, y1 - y0
-        ya, yb = max(int(round(y0 + 0.1 * bh)), 0), int(round(y1 - 0.1 * bh))
-        xa, xb = max(int(round(x0 + 0.1 * bw)), 0), int(round(x1 - 0.1 * bw))
+        # a side is read over the middle 80 % of its length
+        ya, yb = max(int(np.round(y0 + 0.1 * bh)), 0), int(np.round(y1 - 0.1 * bh))
+        xa, xb = max(int(np.round(x0 + 0.1 * bw)), 0), int(np.round(x1 - 0.1 * bw))
         yb, xb = min(max(yb, ya + 1), h), min(max(xb, xa + 1), w)
         ya, xa = min(ya, yb - 1), min(xa, xb - 1)
-        for k, (pos, size) in enumerate(((x0, bw), (y0, bh), (x1, bw), (y1, bh))):
+        for k in range(4):
             vertical = k % 2 == 0
-            r = int(min(max_px, max(2, reach * size)))
-            base = int(round(pos))
-            at = np.arange(base - r, base + r + 1)
-            inside = (at >= 0) & (at < (w if vertical else h))
+            pos = boxes[b, k]
+            size = bw if vertical else bh
+            r = int(min(max_px, max(2.0, reach * size)))
+            base = int(np.round(pos))
+            n = w if vertical else h
+            # the mean gradient across the side at each position base - r .. base + r (a
+            # vertical side reads |d/dx| down its rows ya..yb, a horizontal one |d/dy|)
             prof = np.zeros(2 * r + 1)
-            p = at[inside]
-            if vertical:
-                prof[inside] = (cols[yb, p] - cols[ya, p]) / (yb - ya)
-            else:
-                prof[inside] = (rows[p, xb] - rows[p, xa]) / (xb - xa)
+            for i in range(2 * r + 1):
+                p = base - r + i
+                if p < 0 or p >= n:
+                    continue
+                acc = 0.0
+                if vertical:
+                    for y in range(ya, yb):
+                        acc += gx[y, p]
+                    prof[i] = acc / (yb - ya)
+                else:
+                    for x in range(xa, xb):
+                        acc += gy[p, x]
+                    prof[i] = acc / (xb - xa)
             top = prof.max()
             if top < min_edge:
                 continue
-            up = np.r_[True, prof[1:] >= prof[:-1]] & np.r_[prof[:-1] >= prof[1:], True]
-            peaks = np.flatnonzero(up & (prof >= 0.5 * top))
-            i = peaks.max() if k < 2 else peaks.min()  # inside: right of a left side, ...
+            # of the local maxima at least half the strongest, the one farthest inside
+            best = -1
+            for i in range(2 * r + 1):
+                left = i == 0 or prof[i] >= prof[i - 1]
+                right = i == 2 * r or prof[i] >= prof[i + 1]
+                if left and right and prof[i] >= 0.5 * top:
+                    if k < 2 or best < 0:  # a left / top side: the last; right / bottom: the first
+                        best = i
+            i = best
             # to a fraction of a pixel: a step between two pixels gives two equal values and
             # the side lies between them; then from the pixel's centre to pixel-edge units
             frac = 0.0
             if 0 < i < 2 * r:
                 a, c, e = prof[i - 1], prof[i], prof[i + 1]
                 den = a - 2.0 * c + e
-                frac = 0.5 * (a - e) / den if den < -1e-12 else 0.0
+                if den < -1e-12:
+                    frac = 0.5 * (a - e) / den
             out[b, k] = base - r + i + frac + 0.5
-    out[:, [0, 2]] = np.clip(out[:, [0, 2]], 0.0, float(w))
-    out[:, [1, 3]] = np.clip(out[:, [1, 3]], 0.0, float(h))
-    # a side that crossed its opposite one (a box thinner than its edges' reach) stays put
-    bad = (out[:, 2] - out[:, 0] < 1.0) | (out[:, 3] - out[:, 1] < 1.0)
-    out[bad] = boxes[bad]
     return out
 
 
