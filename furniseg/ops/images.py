@@ -16,8 +16,11 @@ component's box and area: several times cheaper on sparse maps than thresholding
 image and calling ``cv2.connectedComponentsWithStats`` once per fraction (its statistics
 pass visits every pixel, background included).
 
+Gradients: :func:`smoothed` and :func:`soft_gradients`, the grey image's |d/dx| and |d/dy|
+over their 95th percentiles, as the objectness cues and the refine stage read them.
+
 Percentiles: :func:`percentile` is ``np.percentile(a, q)`` (linear interpolation) to the bit,
-from one ``np.partition`` of the two order statistics it needs: several times cheaper on a
+from one ``np.partition`` and a minimum over what lies above it: several times cheaper on a
 front-sized map, where the per-front maps (gradients, edge and valley scales) take it.
 """
 
@@ -43,6 +46,25 @@ def percentile(a: np.ndarray, q: float) -> float:
     d = a_hi - a_lo
     # numpy's lerp: from the nearer end, so an exact order statistic comes back unrounded
     return float(a_hi - d * (1.0 - t) if t >= 0.5 else a_lo + d * t)
+
+
+def smoothed(img: np.ndarray) -> np.ndarray:
+    """The channel as float32, Gaussian-smoothed (σ = 1 px): the input of every cue map."""
+    return cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
+
+
+def soft_gradients(g: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """|∂x|, |∂y| of a ``smoothed`` channel, scaled by their 95th percentiles and (with
+    ``clip``) clipped to [0, 1]; unclipped, an edge's peak keeps its shape."""
+    out = []
+    for dx, dy in ((1, 0), (0, 1)):
+        a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
+        scale = percentile(a, 95)
+        if scale <= 1e-9:
+            out.append(np.zeros_like(a))
+        else:
+            out.append(np.clip(a / scale, 0.0, 1.0) if clip else a / scale)
+    return out[0], out[1]
 
 
 def _axis_ridges(d2: np.ndarray, across: int, k: float) -> np.ndarray:

@@ -22,31 +22,12 @@ from numba import njit
 
 from furniseg.core.types import EdgeMap
 from furniseg.ops.boxes import box_sums, integral
-from furniseg.ops.images import percentile
+from furniseg.ops.images import percentile, smoothed, soft_gradients
 
 BAND = 2  # px either side of a side in which its edge may lie
 END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
 COVER_LEVEL = 0.3  # a side pixel "has an edge" above this share of the 95th percentile
 N_PER_MAP = 7
-
-
-def smoothed(img: np.ndarray) -> np.ndarray:
-    """The channel as float32, Gaussian-smoothed (σ = 1 px): the input of every cue map."""
-    return cv2.GaussianBlur(np.ascontiguousarray(img, dtype=np.float32), (0, 0), 1.0)
-
-
-def soft_gradients(g: np.ndarray, clip: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """|∂x|, |∂y| of a ``smoothed`` channel, scaled by their 95th percentiles and (with
-    ``clip``) clipped to [0, 1]; unclipped, an edge's peak keeps its shape."""
-    out = []
-    for dx, dy in ((1, 0), (0, 1)):
-        a = np.abs(cv2.Sobel(g, cv2.CV_32F, dx, dy, ksize=3))
-        scale = percentile(a, 95)
-        if scale <= 1e-9:
-            out.append(np.zeros_like(a))
-        else:
-            out.append(np.clip(a / scale, 0.0, 1.0) if clip else a / scale)
-    return out[0], out[1]
 
 
 def _integrals(gx: np.ndarray, gy: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:

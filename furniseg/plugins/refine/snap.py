@@ -21,7 +21,7 @@ from numba import njit
 from furniseg.core.interfaces import BoxRefiner
 from furniseg.core.registry import REFINE
 from furniseg.core.types import Front
-from furniseg.plugins.objectness.cues import smoothed, soft_gradients
+from furniseg.ops.images import smoothed, soft_gradients
 
 
 def edge_gradients(gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
