@@ -52,10 +52,6 @@ def main() -> None:
     root = dataset_root(args.run, args.root)
     cfg = json.loads((args.run / "config.json").read_text())
     long_side = int(cfg["front"]["long_side"])
-    ann = json.loads((root / "annotations.json").read_text())
-    truth: dict[int, list[dict]] = {}
-    for a in ann["annotations"]:
-        truth.setdefault(a["image_id"], []).append(a)
     samples = {s.id: s for s in load_dataset(root)}
     snap = SnapSides(reach=args.reach, max_px=args.max_px, min_edge=args.min_edge)
     tally = {
@@ -64,8 +60,9 @@ def main() -> None:
     for line in (args.run / "predictions.jsonl").read_text().splitlines():
         rec = json.loads(line)
         sample = samples[rec["image_id"]]
-        anns = truth.get(sample.id, [])
         gt = sample.boxes
+        # per true box, its checked annotation fields ("corners", ...); none recorded: empty
+        attrs = sample.attrs or [{}] * len(gt)
         elems = rec["elements"]
         boxes = np.asarray([e["bbox_xyxy"] for e in elems], float).reshape(-1, 4)
         moved = boxes.copy()
@@ -90,13 +87,13 @@ def main() -> None:
             t["gt"] += len(gt)
             t["rel"].append(np.abs(rel))
             t["px"].append(d)
-            has = [j for j, g in enumerate(gi) if anns[g].get("corners_3d") is not None]
+            has = [j for j, g in enumerate(gi) if attrs[g].get("corners") is not None]
             if depth is None or not has:
                 continue
             n = len(pi)
             geo = describe(box_corners(bx[pi]), ["prismatic"] * n, [""] * n, [], k, depth, quad)
             for j in has:
-                true_c = np.asarray(anns[gi[j]]["corners_3d"], float).reshape(4, 3)
+                true_c = attrs[gi[j]]["corners"]
                 t["mm"] += list(np.linalg.norm(geo.corners[j] - true_c, axis=1) * 1000.0)
     for key, t in tally.items():
         rel, px = np.concatenate(t["rel"]), np.concatenate(t["px"])

@@ -337,6 +337,8 @@ class Pipeline:
             p["refine"].refine(front, weighted.boxes[rect].reshape(-1, 4), labels), np.float64
         ).reshape(-1, 4)
         lap("refine")
+        if len(fboxes) != len(rect):  # before the later stages are handed them
+            raise ValueError(f"refine stage gave {len(fboxes)} boxes for {len(rect)} elements")
         front_handles = [
             np.asarray(h, dtype=np.float64).reshape(-1, 4)
             for h in p["handles"].detect(front, fboxes, labels)
@@ -345,8 +347,6 @@ class Pipeline:
         hinges = [str(h) for h in p["articulation"].infer(front, fboxes, labels, front_handles)]
         lap("articulation")
         t["total"] = last[0] - t0
-        if len(fboxes) != len(rect):
-            raise ValueError(f"refine stage gave {len(fboxes)} boxes for {len(rect)} elements")
         if len(front_handles) != len(fboxes) or len(hinges) != len(fboxes):
             raise ValueError(
                 f"handles/articulation stages gave {len(front_handles)}/{len(hinges)} answers "
