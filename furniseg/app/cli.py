@@ -20,6 +20,7 @@ from furniseg.app.signals import (
     stop_on_sigterm,
     stop_once_on_sigint,
     terminated,
+    wait_for_fellow_workers,
 )
 from furniseg.core.errors import FurnisegError
 
@@ -34,12 +35,14 @@ def fail(message: str, code: int = 2) -> NoReturn:
 def interrupted(exc: BaseException) -> NoReturn:
     """Exit as an interrupt: 143 after a SIGTERM, else 130. In a sweep's worker process
     (joblib), the job's clean-up done, the process itself exits: a ``SystemExit`` would only
-    end the job, and the worker would go on to the launcher's next one."""
+    end the job, and the worker would go on to the launcher's next one. It exits once the
+    other workers have ended their jobs too (:func:`wait_for_fellow_workers`)."""
     code = 143 if terminated(exc) else 130
     print("terminated" if code == 143 else "interrupted", file=sys.stderr)
     if in_sweep_worker():
         sys.stdout.flush()
         sys.stderr.flush()
+        wait_for_fellow_workers()  # its exit would have the pool kill them mid-clean-up
         os._exit(code)
     sys.exit(code)
 

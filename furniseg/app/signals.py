@@ -63,6 +63,11 @@ WORKER_OF_ENV = "FURNISEG_SWEEP_WORKERS_OF"
 FORWARD_GRACE_S = 20.0
 
 
+#: set by such a sweep's launching process to a folder of its own: a worker whose job a stop
+#: has ended leaves a file named by its pid there (:func:`wait_for_fellow_workers`)
+STOPPED_DIR_ENV = "FURNISEG_SWEEP_STOPPED_DIR"
+
+
 def children_of(pid: int) -> list[int]:
     """The child processes of ``pid``, zombies included (Linux ``/proc``; elsewhere, none)."""
     pids: list[int] = []
@@ -78,11 +83,12 @@ def children_of(pid: int) -> list[int]:
     return list(dict.fromkeys(pids))
 
 
-def child_processes() -> list[int]:
-    """The live child processes of this process, the resource trackers of multiprocessing and
-    loky left out (they hold no work and exit when this process closes their pipe)."""
+def child_processes(parent: int | None = None) -> list[int]:
+    """The live child processes of ``parent`` (this process by default), the resource trackers
+    of multiprocessing and loky left out (they hold no work and exit when their parent closes
+    their pipe)."""
     out = []
-    for pid in children_of(os.getpid()):
+    for pid in children_of(os.getpid() if parent is None else parent):
         try:
             cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
         except OSError:
@@ -194,3 +200,26 @@ def terminated(exc: BaseException | None = None) -> bool:
     """True when this process has received a SIGTERM (or ``exc``'s chain holds one). An error
     that surfaces after it -- a worker the same signal killed, say -- is part of the stop."""
     return _TERMINATED or any(isinstance(x, Terminated) for x in chain(exc))
+
+
+def wait_for_fellow_workers() -> None:
+    """In a sweep's worker whose job a stop has ended (its clean-up done): say so, and wait
+    until every other worker of the launching process has said so too or exited, for at most
+    :data:`FORWARD_GRACE_S`. The launcher's pool (loky) kills every remaining worker with
+    SIGKILL as soon as one exits, so a worker that exited at once would cut short the
+    clean-up of a job still stopping beside it (its finished images left unmerged in
+    ``parts/``, its run never ended by itself)."""
+    folder, launcher = os.environ.get(STOPPED_DIR_ENV), os.environ.get(WORKER_OF_ENV)
+    if not folder or not launcher or not launcher.isdigit():
+        return
+    me = os.getpid()
+    try:
+        (Path(folder) / str(me)).touch()
+    except OSError:
+        return  # the launching process has gone, and its folder with it
+    deadline = time.monotonic() + FORWARD_GRACE_S
+    while time.monotonic() < deadline:
+        fellows = [p for p in child_processes(int(launcher)) if p != me]
+        if all((Path(folder) / str(p)).exists() for p in fellows):
+            return
+        time.sleep(0.05)

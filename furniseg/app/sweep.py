@@ -10,7 +10,8 @@ ends it).
 With a launcher whose jobs run in this process's children (joblib), a SIGTERM or SIGINT to
 this process alone (``kill PID``, ``kill -INT PID``) is passed on to the workers as a
 SIGTERM, and waited for: each stops its job as its own SIGTERM would (the child run KILLED,
-the finished images kept) and then exits, so that it takes no further job; the sweep exits
+the finished images kept) and then exits, so that it takes no further job -- once every other
+worker has ended its job too, since the pool kills the rest when one exits; the sweep exits
 143 (130). A worker ignores any signal after its first, so a Ctrl-C that reached the whole
 group is not followed by a SIGTERM that cuts its clean-up short. A child its worker could
 not end (the worker was killed first) is ended KILLED here. Without this, after a SIGTERM
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import atexit
 import os
+import tempfile
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -30,7 +32,12 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from furniseg.app.parallel import JOB_CORES_ENV, SWEEP_JOBS_ENV, cores_per_job, usable_cores
-from furniseg.app.signals import WORKER_OF_ENV, stop_on_sigterm, stop_once_on_sigint
+from furniseg.app.signals import (
+    STOPPED_DIR_ENV,
+    WORKER_OF_ENV,
+    stop_on_sigterm,
+    stop_once_on_sigint,
+)
 from furniseg.app.tracking import PARENT_ENV, PARENT_FILE, SWEEP_TAG, Run, retrying, run_name
 
 
@@ -114,6 +121,9 @@ class SweepCallback(Callback):
         self.children_local = runs_jobs_in_children(config)
         if self.children_local:
             os.environ[WORKER_OF_ENV] = str(os.getpid())
+            # where stopped workers say so, to exit together (signals.wait_for_fellow_workers)
+            stopped = tempfile.TemporaryDirectory(prefix="furniseg-stopped-")
+            os.environ[STOPPED_DIR_ENV] = self._signals.enter_context(stopped)
             self._signals.enter_context(stop_on_sigterm(forward=True))
             self._signals.enter_context(stop_once_on_sigint(forward=True))
         print(f"MLflow sweep (parent) run: {self.run.id}")
@@ -133,6 +143,7 @@ class SweepCallback(Callback):
         """End the parent from its children's states (idempotent)."""
         if self._signals is not None:
             self._signals.close()
+            os.environ.pop(STOPPED_DIR_ENV, None)
         run = self.run
         if run is None or run.status is not None:
             return

@@ -211,3 +211,61 @@ def test_only_a_sweeps_worker_process_counts_as_one(monkeypatch):
     assert not errors.in_sweep_worker()
     monkeypatch.setenv(errors.WORKER_OF_ENV, str(os.getpid() + 1))
     assert errors.in_sweep_worker()
+
+
+_POOL = """
+import os, sys, time
+from pathlib import Path
+from joblib import Parallel, delayed
+from furniseg.app import signals
+
+out = Path(sys.argv[1])
+os.environ[signals.WORKER_OF_ENV] = str(os.getpid())
+os.environ[signals.STOPPED_DIR_ENV] = str(out / "stopped")
+(out / "stopped").mkdir()
+
+def job(i):
+    from furniseg.app.cli import guarded
+
+    def work():
+        (out / f"started{i}").touch()
+        try:
+            time.sleep(60)
+        finally:  # a clean-up of 0.2 s in one job, 2.2 s in the other
+            time.sleep(0.2 + 2.0 * i)
+            (out / f"cleaned{i}").touch()
+
+    guarded(work)
+
+with signals.stop_on_sigterm(forward=True):
+    try:
+        Parallel(n_jobs=2)(delayed(job)(i) for i in range(2))
+    except KeyboardInterrupt:
+        sys.exit(143)
+"""
+
+
+def test_stopped_sweep_workers_exit_together_so_none_is_killed_mid_clean_up(tmp_path):
+    """A joblib pool SIGKILLs every remaining worker as soon as one exits: a stopped sweep
+    worker that exited once its own clean-up was done would cut short the clean-up of a
+    job still stopping beside it. With a real pool of two workers whose jobs take 0.2 s and
+    2.2 s to clean up after a SIGTERM to the launching process, both finish."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.Popen([sys.executable, "-c", _POOL, str(tmp_path)], env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (tmp_path / "started0").exists() and (tmp_path / "started1").exists():
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the pool ended before it could be stopped"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 143
+    finally:
+        proc.kill()
+    assert (tmp_path / "cleaned0").exists()
+    assert (tmp_path / "cleaned1").exists(), "the pool killed the slower job mid-clean-up"
+    assert len(list((tmp_path / "stopped").iterdir())) == 2  # each said it had stopped
