@@ -18,7 +18,7 @@ styles: real        # construction mix (furniseg/data/styles.py, docs/dataset.md
                     # glass fronts drawn flat: the generator before styles, image for image)
 leave_out: ""       # a style taken out of the mix (the style-transfer protocol: benchmarks/bench_styles.py)
 only: ""            # a style made the only choice of its kind (shaker, raised, glass, face_frame, bar, filled, ...)
-angled: 0.0         # share of images seen at an angle (docs/dataset.md, views at an angle)
+angled: 0.25        # share of images seen at an angle (docs/dataset.md, views at an angle); 0: all head-on
 yaw_max: 35.0       # their camera turned up to this many degrees left or right
 pitch_max: 35.0     # and up or down
 height_min: 0.5     # camera height above the floor, metres: a crouch ...
