@@ -154,6 +154,17 @@ def test_expand_sweep_gives_every_job_of_a_sweep():
     ]
 
 
+def test_the_angled_preset_sees_every_image_at_an_angle_front_given_and_found():
+    jobs = expand_sweep(["+experiment=angled"])
+    assert sorted(" ".join(sorted(j[:2])) for j in jobs) == [
+        f"depth={d} front={f}" for d in ("off", "on") for f in ("auto", "given")
+    ]
+    for job in jobs:
+        cfg = compose(job)
+        assert cfg["data"]["angled"] == 1.0 and cfg["tracking"]["experiment"] == "angled"
+    assert compose(["+energy=full"])["data"]["angled"] == 0.25  # the default mix: a quarter
+
+
 @pytest.mark.parametrize(
     ("args", "pattern"),
     [
