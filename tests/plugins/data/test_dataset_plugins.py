@@ -90,9 +90,13 @@ def test_yaml_keys_are_plugin_parameters(group, option):
     assert plugin.plugin_name == option
 
 
-def test_synthetic_defaults_are_the_generator_defaults():
-    cfg = yaml.safe_load((CONF / "data" / "synthetic.yaml").read_text())
-    assert DATA.build(cfg).params() == GeneratorParams()
+def test_synthetic_defaults_are_the_generator_defaults_but_for_the_angled_share():
+    """The main job's built-in set is the generator's default set, but a quarter of it seen
+    at an angle; the generator (and ``furniseg.datagen``) looks head-on unless asked."""
+    for group in ("data", "test_data"):
+        cfg = yaml.safe_load((CONF / group / "synthetic.yaml").read_text())
+        assert DATA.build(cfg).params() == GeneratorParams(angled=0.25)
+    assert GeneratorParams().angled == 0.0
 
 
 def test_bad_datagen_arguments_exit_2_with_one_line(tmp_path, capsys):
