@@ -39,8 +39,8 @@ from furniseg.app.versions import differences, library_versions, machine
 from furniseg.core.errors import ConfigError, InputError
 
 FORMAT = "furniseg-model"
-FORMAT_VERSION = 5  # 2: the objectness stage without its removed options (docs/objectness.md);
-# 3: the handles and articulation stages; 4: the refine stage; 5: the objectness span cues
+FORMAT_VERSION = 4  # 2: the objectness stage without its removed options (docs/objectness.md);
+# 3: the handles and articulation stages; 4: the refine stage
 MODEL_FILE = "model.json"
 MAX_MODEL_BYTES = 100 * 1024 * 1024
 RUN_ID_RE = re.compile(r"^[0-9a-fA-F]{32}$")

@@ -106,7 +106,7 @@ def test_missing_and_corrupt_parts(saved):
     ("edit", "message"),
     [
         (lambda m: m.update(format_version=99), "format version 99"),
-        (lambda m: m.update(format_version=4), "format version 4, this furniseg reads version 5"),
+        (lambda m: m.update(format_version=3), "format version 3, this furniseg reads version 4"),
         (lambda m: m.update(furniseg_version="0.0.1"), "saved by furniseg '0.0.1'"),
         (lambda m: m["components"].pop("edges"), "components differ"),
         (

@@ -21,6 +21,5 @@ shape: full          # shape cues: full (+ size relative to the front), scale_fr
 handles: true        # handle layout inside the box (the handle detectors of furniseg/ops/handles.py, unlearned); fewer merges, F1 +0.7, combined +1.3 depth on (docs/objectness.md)
 copies: 0            # photometric copies of each training front (contrast, light, blur, noise; depth noise, dropouts)
 parts: 4             # the stack's cross-fitting: 4 first-stage models, each fitted without one quarter of the images (2 = halves: F1 -1.1, combined -1.7 over seeds 0-2; docs/objectness.md)
-spans: true          # interior lines that run on into both ends of the box: a merge's gap does, a panel's frame stops short (docs/objectness.md)
 edge_cues: true      # cues read from the learned edge map; trained on held-out edge maps (docs/objectness.md)
 seed: 0

@@ -6,9 +6,7 @@ Every furniture front shares two facts whatever the renderer, material or light:
   length has a strong gradient across it (within ±2 px); a fragment has at least one side
   cut through a flat panel (or along a handle that covers a fraction of it);
 * **interior crossing** -- a merge of elements is crossed by the gap between them, a straight
-  line over (nearly) the whole width or height; handles and texture give short lines. A
-  panelled door is crossed too, by its panel's frame, but that line stops at the stiles or
-  rails: the gap of a merge runs on to the box's sides (the *span* cues read a line's ends).
+  line over (nearly) the whole width or height; handles and texture give short lines.
 
 Gradients are scaled by the image's own 95th percentile (lighting and contrast do not
 matter) and read both softly (mean strength along a side) and as coverage (share of the side
@@ -29,9 +27,7 @@ from furniseg.ops.images import percentile, smoothed, soft_gradients
 BAND = 2  # px either side of a side in which its edge may lie
 END = 0.1  # share of a side's length ignored at each end (corners, neighbouring gaps)
 COVER_LEVEL = 0.3  # a side pixel "has an edge" above this share of the 95th percentile
-SPAN_END = 0.08  # share of a side's length at each end where a spanning line must go on
 N_PER_MAP = 7
-N_SPAN = 2  # per map and reading, with ``spans``: the strongest spanning row and column
 
 
 def _integrals(gx: np.ndarray, gy: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
@@ -60,22 +56,13 @@ def _middle(x0, y0, x1, y1, end, h, w):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True)
-def _end_mean(c, lo, hi, mid):  # noqa: ANN001, ANN202
-    """Mean over [lo, hi) of a line whose cumulative sums are ``c``; ``mid`` when empty."""
-    return (c[hi] - c[lo]) / (hi - lo) if hi > lo else mid
-
-
-@njit(cache=True)
-def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end, span_end):  # noqa: ANN001, ANN202
-    """(N, 8): support of the top, bottom, left and right sides, the strongest interior
-    horizontal and vertical line (rows/columns ≥ 15% of the size and 4 px from the sides),
-    and the strongest interior row and column that also go on into both ends: the smallest
-    of a line's mean over the middle and over each end (``span_end`` of the length, at least
-    4 px, the BAND px at the side itself left out)."""
+def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end):  # noqa: ANN001, ANN202
+    """(N, 6): support of the top, bottom, left and right sides, the strongest interior
+    horizontal and vertical line (rows/columns ≥ 15% of the size and 4 px from the sides)."""
     h = ch_s.shape[0]
     w = cv_s.shape[1]
     n = boxes.shape[0]
-    out = np.zeros((n, 8))
+    out = np.zeros((n, 6))
     for b in range(n):
         x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
         bw, bh = x1 - x0, y1 - y0
@@ -90,41 +77,24 @@ def _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, end, span_end):  # noqa: ANN001, AN
         out[b, 3] = (cv_s[yb, c1] - cv_s[ya, c1]) / (yb - ya)
         my = max(4, int(0.15 * bh))
         mx = max(4, int(0.15 * bw))
-        # the ends where a spanning line goes on: [x0 + BAND, x0 + e) and [x1 - e, x1 - BAND)
-        ex = max(4.0, span_end * bw)
-        la, lb = min(c0 + BAND, xa), min(max(int(round(x0 + ex)), c0 + BAND), xa)
-        ra, rb = max(min(int(round(x1 - ex)), c1 - BAND), xb), max(c1 + 1 - BAND, xb)
-        ey = max(4.0, span_end * bh)
-        ta, tb = min(r0 + BAND, ya), min(max(int(round(y0 + ey)), r0 + BAND), ya)
-        ba, bb = max(min(int(round(y1 - ey)), r1 - BAND), yb), max(r1 + 1 - BAND, yb)
         best = 0.0
-        span = 0.0
         for r in range(max(int(round(y0)) + my, 0), min(int(round(y1)) - my, h)):
-            row = ch_i[r]
-            v = (row[xb] - row[xa]) / (xb - xa)
+            v = (ch_i[r, xb] - ch_i[r, xa]) / (xb - xa)
             best = max(best, v)
-            span = max(span, min(v, _end_mean(row, la, lb, v), _end_mean(row, ra, rb, v)))
         out[b, 4] = best
-        out[b, 6] = span
         best = 0.0
-        span = 0.0
         for c in range(max(int(round(x0)) + mx, 0), min(int(round(x1)) - mx, w)):
-            col = cv_i[:, c]
-            v = (col[yb] - col[ya]) / (yb - ya)
+            v = (cv_i[yb, c] - cv_i[ya, c]) / (yb - ya)
             best = max(best, v)
-            span = max(span, min(v, _end_mean(col, ta, tb, v), _end_mean(col, ba, bb, v)))
         out[b, 5] = best
-        out[b, 7] = span
     return out
 
 
-def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray, spans: bool = False) -> np.ndarray:
+def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """(N, 2 × N_PER_MAP) from across-line strength maps (``gx`` for vertical sides,
     ``gy`` for horizontal ones): for soft strength and for coverage, the four side supports
     sorted (weakest first), the strongest interior horizontal and vertical lines, and the
-    strongest line relative to the mean side support; with ``spans`` another 2 × N_SPAN, the
-    strongest interior row and column that go on into both ends (a merge's gap, not a
-    panel's frame)."""
+    strongest line relative to the mean side support."""
     feats = []
     for a, b in (
         (gx, gy),
@@ -132,12 +102,10 @@ def _cues_of(gx: np.ndarray, gy: np.ndarray, boxes: np.ndarray, spans: bool = Fa
     ):
         ch_s, cv_s = _integrals(a, b, BAND)
         ch_i, cv_i = _integrals(a, b, 1)
-        raw = _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, END, SPAN_END)
+        raw = _box_cues(ch_s, cv_s, ch_i, cv_i, boxes, END)
         sides = np.sort(raw[:, :4], axis=1)
-        line = raw[:, 4:6].max(axis=1)
-        feats.append(np.c_[sides, raw[:, 4:6], line / (sides.mean(axis=1) + 0.05)])
-        if spans:
-            feats.append(raw[:, 6:8])
+        line = raw[:, 4:].max(axis=1)
+        feats.append(np.c_[sides, raw[:, 4:], line / (sides.mean(axis=1) + 0.05)])
     return np.concatenate(feats, axis=1)
 
 
@@ -165,17 +133,14 @@ def valley_maps(m: np.ndarray, sign: float, reach: int = 3) -> tuple[np.ndarray,
     return out[0], out[1]
 
 
-def map_cues(
-    img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0, spans: bool = False
-) -> np.ndarray:
+def map_cues(img: np.ndarray, boxes: np.ndarray, valley_sign: float = 0.0) -> np.ndarray:
     """(N, 2 × N_PER_MAP) cues of one image channel from its gradients (``_cues_of``), and
-    with ``valley_sign`` ≠ 0 another 2 × N_PER_MAP from its thin valleys (``valley_maps``);
-    ``spans`` adds the spanning-line cues to each."""
+    with ``valley_sign`` ≠ 0 another 2 × N_PER_MAP from its thin valleys (``valley_maps``)."""
     boxes = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 4)
     g = smoothed(img)
-    feats = [_cues_of(*soft_gradients(g), boxes, spans)]
+    feats = [_cues_of(*soft_gradients(g), boxes)]
     if valley_sign:
-        feats.append(_cues_of(*valley_maps(g, valley_sign), boxes, spans))
+        feats.append(_cues_of(*valley_maps(g, valley_sign), boxes))
     return np.concatenate(feats, axis=1)
 
 
@@ -320,7 +285,7 @@ def edge_layers(edges: EdgeMap) -> list[np.ndarray]:
     return maps or [edges.strength]
 
 
-def edge_cues(edges: EdgeMap, boxes: np.ndarray, spans: bool = False) -> np.ndarray:
+def edge_cues(edges: EdgeMap, boxes: np.ndarray) -> np.ndarray:
     """(N, 2 × N_PER_MAP × maps) border support, coverage and interior crossing read directly
     from each ``edge_layers`` map (an edge probability in [0, 1] is already the
     across-side strength a gradient map only approximates; coverage counts the side pixels
@@ -331,5 +296,5 @@ def edge_cues(edges: EdgeMap, boxes: np.ndarray, spans: bool = False) -> np.ndar
     out = []
     for m in edge_layers(edges):
         p = np.clip(np.ascontiguousarray(m, dtype=np.float32), 0.0, 1.0)
-        out.append(_cues_of(p, p, boxes, spans))
+        out.append(_cues_of(p, p, boxes))
     return np.concatenate(out, axis=1)

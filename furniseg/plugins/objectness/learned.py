@@ -67,7 +67,6 @@ def features(
     handles: bool = False,
     recess: bool = False,
     shape: str = "full",
-    spans: bool = False,
 ) -> np.ndarray:
     """(N, F): image cues, depth cues when ``use_depth`` (missing readings filled with the
     front's median, so they add no edges), shape relative to the front; ``valleys`` adds
@@ -77,15 +76,14 @@ def features(
     handles off where an element's sit), ``recess`` (with depth) how far behind its nearest
     surroundings the rest of them and its surface lie (``cues.depth_recess``); ``shape``
     which shape cues (``cues.geometry``: ``full``, ``scale_free`` without the box's size,
-    ``none``); ``spans`` the interior lines that run on into both ends of the box (a merge's
-    gap, where a panel's frame stops short)."""
+    ``none``)."""
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-    feats = [map_cues(front.gray, boxes, -1.0 if valleys else 0.0, spans)]  # gaps: dark
+    feats = [map_cues(front.gray, boxes, -1.0 if valleys else 0.0)]  # gaps: dark
     if use_depth:
         d = np.asarray(front.depth, dtype=np.float32).copy()
         valid = d > 0
         d[~valid] = float(np.median(d[valid])) if valid.any() else 0.0
-        feats.append(map_cues(d, boxes, 1.0 if valleys else 0.0, spans))  # farther
+        feats.append(map_cues(d, boxes, 1.0 if valleys else 0.0))  # farther
         if steps:
             feats.append(depth_steps(d, boxes))
         if recess:
@@ -147,9 +145,7 @@ class LearnedObjectness(Objectness):
     depth), ``recess`` (with depth) how far behind the nearest of its surroundings the
     others and the box itself lie (``cues.depth_recess``), ``shape`` the shape cues (``full``: also the box's size relative to the front;
     ``scale_free``: log aspect and border distance only, so that no size the training fronts
-    favour is learned), ``handles`` the handle layout inside the box (``ops.handles``),
-    ``spans`` the interior lines that run on into both ends of the box (``cues._box_cues``:
-    a merge's gap does, a panel's frame stops at the stiles);
+    favour is learned), ``handles`` the handle layout inside the box (``ops.handles``);
     ``parts`` how many parts the stack's cross-fitting splits the images into (each
     first-stage model learns from all but one part: 2 = halves; at most one part per
     training image); ``copies`` adds that many photometric copies of every training front
@@ -182,7 +178,6 @@ class LearnedObjectness(Objectness):
         recess: bool = True,
         shape: Literal["full", "scale_free", "none"] = "full",
         parts: int = 4,
-        spans: bool = True,
         seed: int = 0,
         n_jobs: int = 1,
     ) -> None:
@@ -206,7 +201,6 @@ class LearnedObjectness(Objectness):
         self.recess = recess
         self.shape = shape
         self.parts = parts
-        self.spans = spans
         self.seed = seed
         self.n_jobs = n_jobs
         # fitted ensembles
@@ -279,13 +273,12 @@ class LearnedObjectness(Objectness):
             self.handles,
             self.recess,
             self.shape,
-            self.spans,
         )
         if not self.edge_cues:
             return x
         if edges is None:
             raise ConfigError("objectness.edge_cues: needs the edge map (got none)")
-        return np.c_[x, edge_cues(edges, boxes, self.spans)]
+        return np.c_[x, edge_cues(edges, boxes)]
 
     def _fit_stacked(self, groups: Sequence[Sequence[Pool]]) -> bool:
         """Every stage on (boxes, features, positives, real pool size) per pool, the pools

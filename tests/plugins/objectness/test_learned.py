@@ -16,7 +16,6 @@ from furniseg.core.types import EdgeMap, Front
 from furniseg.plugins.objectness.context import N_CONTEXT, N_REPEAT, context_cues
 from furniseg.plugins.objectness.cues import (
     N_PER_MAP,
-    N_SPAN,
     edge_cues,
     geometry,
     map_cues,
@@ -25,14 +24,7 @@ from furniseg.plugins.objectness.learned import features, jittered
 
 # the settings these small cases are made for: a single-fold stack on gradient cues (the
 # YAML's defaults add edge, recess and handle cues and four parts)
-SMALL = {
-    "iou": 0.65,
-    "parts": 2,
-    "handles": False,
-    "recess": False,
-    "edge_cues": False,
-    "spans": False,
-}
+SMALL = {"iou": 0.65, "parts": 2, "handles": False, "recess": False, "edge_cues": False}
 
 
 def chest(seed: int, depth: bool = True) -> tuple[Front, np.ndarray, np.ndarray]:
@@ -383,34 +375,3 @@ def test_shape_cues_full_scale_free_or_none():
     assert features(front, gt, True, shape="none").shape[1] == n_full - 5
     with pytest.raises(ConfigError, match="objectness.shape"):
         OBJECTNESS.build({**SMALL, "name": "learned", "shape": "sizes"})
-
-
-def test_span_cues_tell_a_merges_gap_from_a_panels_frame():
-    """Two drawers merged across their gap and a shaker door are both crossed by a strong
-    interior line; only the merge's runs on into the box's ends (the panel's frame stops at
-    the stiles), which the span cues read and the plain crossing cue cannot."""
-    img = np.full((300, 200), 170, np.uint8)
-
-    def outline(x0: int, y0: int, x1: int, y1: int, tone: int) -> None:
-        img[y0 - 2 : y0, x0 - 2 : x1 + 2] = img[y1 : y1 + 2, x0 - 2 : x1 + 2] = tone
-        img[y0 - 2 : y1 + 2, x0 - 2 : x0] = img[y0 - 2 : y1 + 2, x1 : x1 + 2] = tone
-
-    outline(20, 20, 180, 80, 60)  # two drawers, a 4-px gap between them
-    outline(20, 84, 180, 144, 60)
-    outline(20, 160, 180, 280, 60)  # a door ...
-    outline(42, 182, 158, 258, 120)  # ... with its panel inset 22 px
-    merged, door = [20, 20, 180, 144], [20, 160, 180, 280]
-    plain = map_cues(img, np.array([merged, door], float))
-    c = map_cues(img, np.array([merged, door], float), spans=True)
-    k = N_PER_MAP + N_SPAN
-    assert c.shape == (2, 2 * k) and plain.shape == (2, 2 * N_PER_MAP)
-    for reading in (0, 1):  # soft strength, coverage
-        cues = c[:, reading * k : (reading + 1) * k]
-        assert np.array_equal(cues[:, :N_PER_MAP], plain[:, reading * N_PER_MAP :][:, :N_PER_MAP])
-        assert min(cues[0, 4], cues[1, 4]) > 0.6  # both crossed ...
-        assert cues[0, N_PER_MAP] > 0.9 > 0.1 > cues[1, N_PER_MAP]  # ... one spanned
-        assert cues[:, N_PER_MAP + 1].max() < 0.1  # no vertical line spans either
-    front = Front(0, np.dstack([img] * 3), None, np.eye(3))
-    n = features(front, np.array([merged], float), False).shape[1]
-    with_spans = features(front, np.array([merged], float), False, spans=True)
-    assert with_spans.shape[1] == n + 4 * N_SPAN  # gradients and valleys, two readings each
